@@ -138,24 +138,42 @@ SafeTensors read_safetensors(const fs::path& file) {
   return st;
 }
 
-void save_checkpoint(const fs::path& file, ParameterSet& params, const std::map<std::string, std::string>& metadata,
-                     const Adam* adam) {
+namespace {
+
+std::string adam_key(const CheckpointPart& part, const std::string& what) {
+  return part.optimizer.empty() ? "adam." + what : "adam." + part.optimizer + "." + what;
+}
+
+}  // namespace
+
+void save_checkpoint(const fs::path& file, const std::vector<CheckpointPart>& parts,
+                     const std::map<std::string, std::string>& metadata) {
   SafeTensors st;
   st.metadata = metadata;
-  Context& c = params.ctx();
-  for (const Tensor& p : params.params()) st.tensors[p.name()] = {p.shape(), p.download(c)};
-  for (const Tensor& s : params.states()) st.tensors[s.name()] = {s.shape(), s.download(c)};
-  if (adam) {
-    st.metadata["adam.step"] = std::to_string(adam->step());
-    for (const Tensor& p : params.params()) {
-      st.tensors["adam.m." + p.name()] = {p.shape(), adam->moment(0, p).download(c)};
-      st.tensors["adam.v." + p.name()] = {p.shape(), adam->moment(1, p).download(c)};
+  auto put = [&](const std::string& name, const Tensor& t, Context& c) {
+    if (!st.tensors.emplace(name, HostArray{t.shape(), t.download(c)}).second)
+      throw Error(where(file) + ": tensor '" + name + "' appears in two parts of the checkpoint");
+  };
+  for (const CheckpointPart& part : parts) {
+    Context& c = part.params->ctx();
+    for (const Tensor& p : part.params->params()) put(p.name(), p, c);
+    for (const Tensor& s : part.params->states()) put(s.name(), s, c);
+    if (!part.adam) continue;
+    st.metadata[adam_key(part, "step")] = std::to_string(part.adam->step());
+    for (const Tensor& p : part.params->params()) {
+      put(adam_key(part, "m." + p.name()), part.adam->moment(0, p), c);
+      put(adam_key(part, "v." + p.name()), part.adam->moment(1, p), c);
     }
   }
   write_safetensors(file, st);
 }
 
-std::map<std::string, std::string> load_checkpoint(const fs::path& file, ParameterSet& params, Adam* adam) {
+void save_checkpoint(const fs::path& file, ParameterSet& params, const std::map<std::string, std::string>& metadata,
+                     const Adam* adam) {
+  save_checkpoint(file, {{&params, const_cast<Adam*>(adam), ""}}, metadata);
+}
+
+std::map<std::string, std::string> load_checkpoint(const fs::path& file, const std::vector<CheckpointPart>& parts) {
   SafeTensors st = read_safetensors(file);
   // Check everything first, so that a bad file changes nothing.
   std::vector<std::pair<Tensor, const HostArray*>> plan;
@@ -167,31 +185,45 @@ std::map<std::string, std::string> load_checkpoint(const fs::path& file, Paramet
                   t.shape().str());
     plan.emplace_back(t, &it->second);
   };
-  for (const Tensor& p : params.params()) want(p.name(), p);
-  for (const Tensor& s : params.states()) want(s.name(), s);
-  uint64_t step = 0;
-  if (adam) {
-    auto it = st.metadata.find("adam.step");
-    if (it == st.metadata.end()) throw Error(where(file) + ": no optimizer state (adam.step) to resume from");
-    try {
-      step = std::stoull(it->second);
-    } catch (const std::exception&) {
-      throw Error(where(file) + ": adam.step '" + it->second + "' is not a number");
+  std::vector<uint64_t> steps(parts.size(), 0);
+  bool optimizer_skipped = false;
+  for (size_t i = 0; i < parts.size(); ++i) {
+    const CheckpointPart& part = parts[i];
+    for (const Tensor& p : part.params->params()) want(p.name(), p);
+    for (const Tensor& s : part.params->states()) want(s.name(), s);
+    if (!part.adam) {
+      optimizer_skipped = true;
+      continue;
     }
-    for (const Tensor& p : params.params()) {
-      want("adam.m." + p.name(), adam->moment(0, p));
-      want("adam.v." + p.name(), adam->moment(1, p));
+    const std::string key = adam_key(part, "step");
+    auto it = st.metadata.find(key);
+    if (it == st.metadata.end()) throw Error(where(file) + ": no optimizer state (" + key + ") to resume from");
+    try {
+      size_t used = 0;
+      steps[i] = std::stoull(it->second, &used);
+      if (used != it->second.size()) throw std::invalid_argument("trailing characters");
+    } catch (const std::exception&) {
+      throw Error(where(file) + ": " + key + " '" + it->second + "' is not a number");
+    }
+    for (const Tensor& p : part.params->params()) {
+      want(adam_key(part, "m." + p.name()), part.adam->moment(0, p));
+      want(adam_key(part, "v." + p.name()), part.adam->moment(1, p));
     }
   }
   // Every tensor of the file must be used (optimizer moments may be skipped when not resuming).
   std::set<const HostArray*> used;
   for (const auto& entry : plan) used.insert(entry.second);
   for (const auto& [name, t] : st.tensors)
-    if (!used.count(&t) && !(adam == nullptr && name.rfind("adam.", 0) == 0))
+    if (!used.count(&t) && !(optimizer_skipped && name.rfind("adam.", 0) == 0))
       throw Error(where(file) + ": tensor '" + name + "' does not belong to this network");
-  for (const auto& [target, host] : plan) target.upload(params.ctx(), host->data);
-  if (adam) adam->set_step(step);
+  for (const auto& [target, host] : plan) target.upload(parts.front().params->ctx(), host->data);
+  for (size_t i = 0; i < parts.size(); ++i)
+    if (parts[i].adam) parts[i].adam->set_step(steps[i]);
   return st.metadata;
+}
+
+std::map<std::string, std::string> load_checkpoint(const fs::path& file, ParameterSet& params, Adam* adam) {
+  return load_checkpoint(file, {{&params, adam, ""}});
 }
 
 }  // namespace epc

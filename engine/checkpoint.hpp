@@ -30,6 +30,25 @@ struct SafeTensors {
 void write_safetensors(const std::filesystem::path& file, const SafeTensors& st);
 SafeTensors read_safetensors(const std::filesystem::path& file);
 
+// One parameter set of a checkpoint and, optionally, its optimizer. A model trained in stages
+// keeps one set per group of networks trained together, each with its own Adam; `optimizer`
+// names that Adam's entries: moments "adam.<optimizer>.m.<param>", "adam.<optimizer>.v.<param>"
+// and metadata "adam.<optimizer>.step" (empty name: "adam.m.<param>" and "adam.step").
+struct CheckpointPart {
+  ParameterSet* params = nullptr;
+  Adam* adam = nullptr;
+  std::string optimizer;
+};
+
+// Parameters and states of every part (and each given Adam's moments and step) to one file.
+void save_checkpoint(const std::filesystem::path& file, const std::vector<CheckpointPart>& parts,
+                     const std::map<std::string, std::string>& metadata = {});
+// Loads every parameter and state of every part (all must be present with the same shapes;
+// tensors of no part are an error, except optimizer entries of parts loaded without an Adam),
+// and the moments and step of each given Adam. Returns the metadata. On error nothing changes.
+std::map<std::string, std::string> load_checkpoint(const std::filesystem::path& file,
+                                                   const std::vector<CheckpointPart>& parts);
+
 // Parameters and states of `params` (and Adam's moments and step when given) to a file.
 void save_checkpoint(const std::filesystem::path& file, ParameterSet& params,
                      const std::map<std::string, std::string>& metadata = {}, const Adam* adam = nullptr);

@@ -10,16 +10,20 @@
 layout(local_size_x = 64) in;
 layout(constant_id = 0) const bool FLOW = false;
 layout(constant_id = 1) const bool VEC4 = false;  // Ho * Wo % 4 == 0
+// LIST = true: the fallback of the tiled path (grid_sample_tile.comp, BWD): invocation
+// t < list[0] processes the L x RB block list[1 + t] that the tiled kernel could not take.
+layout(constant_id = 2) const bool LIST = false;
+layout(constant_id = 3) const uint L = 16u;
+layout(constant_id = 4) const uint RB = 2u;
 layout(std430, binding = 0) readonly buffer Img { float img[]; };
 layout(std430, binding = 1) readonly buffer Crd { float crd[]; };
 layout(std430, binding = 2) readonly buffer DY { float dy[]; };
 layout(std430, binding = 2) readonly buffer DY4 { vec4 dy4[]; };
 layout(std430, binding = 3) buffer DC { float dc[]; };
+layout(std430, binding = 4) readonly buffer List { uint list[]; };
 
-void main() {
-  const uint t = flat_invocation(64u);
-  if (t >= pc.N * pc.runs) return;
-  const uint n = t / pc.runs, p0 = (t % pc.runs) * 4u;
+// Pixels p0 .. p0+3 of image n over nch channels; live: store the result.
+void process_run(uint n, uint p0, uint nch, bool live) {
   const uint P = pc.Ho * pc.Wo;
   Taps tp[4];
   [[unroll]] for (uint k = 0u; k < 4u; ++k) {
@@ -34,7 +38,7 @@ void main() {
   vec4 gx = vec4(0.0), gy = vec4(0.0);
   const uint hw = pc.H * pc.W;
   uint ib = n * pc.C * hw, ob = n * pc.C * P + p0;
-  for (uint c = 0u; c < pc.C; ++c, ib += hw, ob += P) {
+  for (uint c = 0u; c < nch; ++c, ib += hw, ob += P) {
     vec4 d;
     if (VEC4) {
       d = dy4[ob / 4u];
@@ -50,6 +54,7 @@ void main() {
       gy[k] += d[k] * ((1.0 - q.fx) * (t10 - t00) + q.fx * (t11 - t01));
     }
   }
+  if (!live) return;
   [[unroll]] for (uint k = 0u; k < 4u; ++k) {
     const uint p = p0 + k;
     if (p >= P) break;
@@ -57,4 +62,24 @@ void main() {
     dc[ix] = pc.accumulate != 0u ? dc[ix] + gx[k] : gx[k];
     dc[iy] = pc.accumulate != 0u ? dc[iy] + gy[k] : gy[k];
   }
+}
+
+void main() {
+  const uint t = flat_invocation(64u);
+  if (!LIST) {
+    if (t >= pc.N * pc.runs) return;
+    process_run(t / pc.runs, (t % pc.runs) * 4u, pc.C, true);
+    return;
+  }
+  if (t >= pc.N * pc.bx * pc.by) return;
+  const bool busy = t < list[0];
+  const uint blk = busy ? list[1u + t] : 0u;
+  const uint n = blk / (pc.bx * pc.by), byi = (blk / pc.bx) % pc.by, bxi = blk % pc.bx;
+  const uint rows = busy ? RB : 0u;  // (see grid_sample.comp)
+  for (uint r = 0u; r < rows; ++r)
+    for (uint j = 0u; j < L / 4u; ++j) {
+      const uint y = byi * RB + r, x = bxi * L + 4u * j;
+      const bool ok = y < pc.Ho && x < pc.Wo;
+      process_run(n, ok ? y * pc.Wo + x : 0u, ok ? pc.C : 0u, ok);
+    }
 }

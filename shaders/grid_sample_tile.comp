@@ -13,6 +13,9 @@
 // occlusion boundaries, non-finite coordinates) are appended to a list that the general
 // kernel (grid_sample.comp, LIST) then processes; the order of the list does not matter,
 // each block is written by exactly one kernel. The validity mask is written here for all.
+// BWD = true: the same blocks and window for the coordinate (flow) gradient: binding 2 holds
+// dy, binding 3 receives d/d(coords) (the formulas and the channel order of
+// grid_sample_bwd_coords.comp, whose LIST mode takes the blocks that do not fit).
 #include "epc.glsl"
 #include "sample.glsl"
 layout(local_size_x = 64) in;
@@ -20,14 +23,15 @@ layout(constant_id = 0) const bool FLOW = false;
 layout(constant_id = 1) const bool VALID = false;
 layout(constant_id = 2) const uint L = 16u;   // block width (multiple of 4)
 layout(constant_id = 3) const uint RB = 2u;   // block height
+layout(constant_id = 4) const bool BWD = false;
 const uint NP = RB * L;            // pixels per block
 const uint WR = RB + 2u;           // window rows
 const uint NS = L + 2u;            // window columns used after the alignment shift
 const uint NW = (L + 5u + 3u) / 4u;  // window vec4s per row (shift <= 3, columns <= L + 4)
 layout(std430, binding = 0) readonly buffer Img4 { vec4 img4[]; };
 layout(std430, binding = 1) readonly buffer Crd4 { vec4 crd4[]; };
-layout(std430, binding = 2) writeonly buffer Out4 { vec4 o4[]; };
-layout(std430, binding = 3) writeonly buffer Valid4 { vec4 valid4[]; };
+layout(std430, binding = 2) buffer Out4 { vec4 o4[]; };        // BWD: dy (read)
+layout(std430, binding = 3) buffer Valid4 { vec4 valid4[]; };  // BWD: d/d(coords)
 layout(std430, binding = 4) buffer List { uint list[]; };
 
 void main() {
@@ -102,6 +106,8 @@ void main() {
     esel[i] = tx[i] - b >= 1;
   }
 
+  float gxa[NP], gya[NP];  // BWD: coordinate gradients
+  [[unroll]] for (uint i = 0u; i < NP; ++i) gxa[i] = gya[i] = 0.0;
   const uint hw = pc.H * pc.W;
   const uint nch = fast ? pc.C : 0u;
   uint ib = n * pc.C * hw, ob = n * pc.C * P;
@@ -123,7 +129,12 @@ void main() {
     [[unroll]] for (uint r = 0u; r < RB; ++r) {
       if (y0b + r >= pc.Ho) continue;
       [[unroll]] for (uint j = 0u; j < L / 4u; ++j) {
-        vec4 out4;
+        vec4 out4, d4 = vec4(0.0);
+        if (BWD) {
+          const bool inside = x0b + 4u * j < pc.Wo;
+          const vec4 v = o4[(ob + (y0b + r) * pc.Wo + min(x0b + 4u * j, pc.Wo - 4u)) / 4u];
+          d4 = inside ? v : vec4(0.0);
+        }
         [[unroll]] for (uint e = 0u; e < 4u; ++e) {
           const uint k = 4u * j + e, i = r * L + k;
           // Rows rsel (top) and rsel + 1 (bottom), columns k, k+1, k+2 of the shifted window.
@@ -139,10 +150,30 @@ void main() {
           }
           const float t00 = esel[i] ? top[1] : top[0], t01 = esel[i] ? top[2] : top[1];
           const float t10 = esel[i] ? bot[1] : bot[0], t11 = esel[i] ? bot[2] : bot[1];
-          out4[e] = (1.0 - fy[i]) * ((1.0 - fx[i]) * t00 + fx[i] * t01) + fy[i] * ((1.0 - fx[i]) * t10 + fx[i] * t11);
+          if (BWD) {
+            gxa[i] += d4[e] * ((1.0 - fy[i]) * (t01 - t00) + fy[i] * (t11 - t10));
+            gya[i] += d4[e] * ((1.0 - fx[i]) * (t10 - t00) + fx[i] * (t11 - t01));
+          } else {
+            out4[e] = (1.0 - fy[i]) * ((1.0 - fx[i]) * t00 + fx[i] * t01) + fy[i] * ((1.0 - fx[i]) * t10 + fx[i] * t11);
+          }
         }
-        if (x0b + 4u * j < pc.Wo) o4[(ob + (y0b + r) * pc.Wo + x0b + 4u * j) / 4u] = out4;
+        if (!BWD && x0b + 4u * j < pc.Wo) o4[(ob + (y0b + r) * pc.Wo + x0b + 4u * j) / 4u] = out4;
       }
     }
+  }
+  if (BWD && fast) {
+    [[unroll]] for (uint r = 0u; r < RB; ++r)
+      [[unroll]] for (uint j = 0u; j < L / 4u; ++j) {
+        const uint y = y0b + r, x = x0b + 4u * j;
+        if (y >= pc.Ho || x >= pc.Wo) continue;
+        const uint kx = (n * 2u * P + y * pc.Wo + x) / 4u, ky = kx + P / 4u;
+        vec4 gx4, gy4;
+        [[unroll]] for (uint e = 0u; e < 4u; ++e) {
+          gx4[e] = gxa[r * L + 4u * j + e];
+          gy4[e] = gya[r * L + 4u * j + e];
+        }
+        valid4[kx] = pc.accumulate != 0u ? valid4[kx] + gx4 : gx4;
+        valid4[ky] = pc.accumulate != 0u ? valid4[ky] + gy4 : gy4;
+      }
   }
 }

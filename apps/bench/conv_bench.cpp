@@ -11,6 +11,7 @@
 
 #include "apps/bench/bench_common.hpp"
 #include "engine/ops/conv2d.hpp"
+#include "engine/ops/conv_transpose2d.hpp"
 
 namespace epc::bench {
 namespace {
@@ -84,6 +85,18 @@ void bench_pass(benchmark::State& state, const ConvCase& k, Conv2dPass pass) {
   state.counters["cpu_ms"] = (cpu_seconds() - cpu0) / replays * 1e3;
 }
 
+// The decoders' upconvolution: kernel 4, stride 2, padding 1, 64 -> 32 channels, output
+// 4x32x128x416, through the public op (bias included). GFLOP/s counts 2 * MACs.
+void bench_conv_transpose(benchmark::State& state) {
+  Context& c = ctx();
+  Graph g(c);
+  Tensor x = g.alloc(Shape{4, 64, 64, 208}, "x"), w = g.alloc(Shape{64, 32, 4, 4}, "w"), b = g.alloc(Shape{32}, "b");
+  for (const auto& [t, seed] : {std::pair{x, 1u}, std::pair{w, 2u}, std::pair{b, 3u}}) fill_random(c, t, seed);
+  const Tensor y = ops::conv_transpose2d(g, x, w, b, ops::ConvTranspose2dParams::square(2, 1));
+  const double macs = double(x.numel()) * 32.0 * 16.0;
+  run_graph(state, g, 2 * macs, double(x.bytes() + w.bytes() + b.bytes() + y.bytes()));
+}
+
 const int kRegistered = [] {
   const std::pair<const char*, Conv2dPass> passes[] = {{"conv2d_fwd/", Conv2dPass::Forward},
                                                        {"conv2d_bwd_data/", Conv2dPass::BackwardData},
@@ -98,6 +111,11 @@ const int kRegistered = [] {
           ->MinTime(0.3);
   benchmark::RegisterBenchmark("conv2d_bwd_bias/3x3_64-64/4x64x208",
                                [](benchmark::State& s) { bench_pass(s, kCases[0], Conv2dPass::BackwardBias); })
+      ->UseManualTime()
+      ->Unit(benchmark::kMillisecond)
+      ->Repetitions(5)
+      ->MinTime(0.3);
+  benchmark::RegisterBenchmark("conv_transpose2d_fwd/4x4s2_64-32/4x32x128x416", bench_conv_transpose)
       ->UseManualTime()
       ->Unit(benchmark::kMillisecond)
       ->Repetitions(5)

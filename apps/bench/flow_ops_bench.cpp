@@ -3,6 +3,8 @@
 // gradient passes: upstream gradient and forward inputs read once, gradients written once).
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <random>
 
@@ -61,6 +63,9 @@ void report_backward(benchmark::State& state, Graph& g, const std::string& prefi
   }
   std::sort(ms.begin(), ms.end());
   state.counters["bwd_ms"] = ms[2];
+  if (std::getenv("EPC_FLOW_PROFILE"))  // per-dispatch times of the last replay
+    for (const auto& row : g.profile())
+      std::fprintf(stderr, "  %-40s %3zu calls %8.3f ms\n", row.op.c_str(), row.calls, row.ms);
 }
 
 Tensor seeded_loss(Graph& g, const Tensor& y) {

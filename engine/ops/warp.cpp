@@ -28,6 +28,23 @@ SampleTile sample_tile() {
   return t;
 }
 
+// Image gradient: the gather over inverse tap lists (grid_sample_bwd_gather.comp), or the
+// fixed-point atomic scatter (grid_sample_bwd_image.comp) where the lists' 32-bit indices
+// would overflow or EPC_WARP_SCATTER is set (A/B and tests). Both give the same fixed-point
+// sums.
+uint32_t gather_channels() {  // channels per walk over a list (multiple of 4)
+  const char* s = std::getenv("EPC_WARP_GATHER_CB");
+  const int v = s ? std::atoi(s) : 0;
+  return v >= 4 && v <= 32 && v % 4 == 0 ? uint32_t(v) : 8u;
+}
+bool use_scatter(const Tensor& image, const Tensor& coords) {
+  const int64_t taps = 4 * coords.shape()[0] * coords.shape()[2] * coords.shape()[3];
+  if (2 * taps + 1 > int64_t(UINT32_MAX) || image.shape()[0] * image.shape()[2] * image.shape()[3] + 1 > int64_t(UINT32_MAX))
+    return true;
+  const char* s = std::getenv("EPC_WARP_SCATTER");
+  return s && *s && *s != '0';
+}
+
 Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid, bool flow) {
   const char* op = flow ? "flow_warp" : "grid_sample";
   const char* what = flow ? "flow" : "coords";
@@ -66,7 +83,8 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
   const OpCost cost{8.0 * double(out.numel()),
                     double(image.bytes() + coords.bytes() + y.bytes()) + (valid ? double(v.bytes()) : 0.0)};
   const uint32_t fl = uint32_t(flow), va = uint32_t(valid != nullptr);
-  if (si[3] % 4 == 0 && sc[3] % 4 == 0) {
+  const bool tiled = si[3] % 4 == 0 && sc[3] % 4 == 0;
+  if (tiled) {
     // Tiled path; blocks it cannot take go to a list for the general kernel.
     const SampleTile t = sample_tile();
     push.bx = div_up(sc[3], t.L);
@@ -75,8 +93,8 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
     u32(blocks + 1, op);
     Tensor list = g.alloc(Shape{blocks + 1}, std::string(op) + ".fallback_blocks");
     fill(g, list, 0.0f);  // the counter list[0] (and the slots) to 0
-    const Kernel& tiled = g.ctx().kernels().get("grid_sample_tile", 5, {fl, va, t.L, t.RB});
-    g.rec().dispatch(op, tiled,
+    const Kernel& tk = g.ctx().kernels().get("grid_sample_tile", 5, {fl, va, t.L, t.RB, 0u});
+    g.rec().dispatch(op, tk,
                      {{image, Access::Read}, {coords, Access::Read}, {y, Access::Write}, {valid ? v : y, Access::Write},
                       {list, Access::ReadWrite}},
                      push, detail::grid(blocks), cost);
@@ -103,33 +121,99 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
         GradTarget dc = gg.grad_target(coords);
         SamplePush bp = push;
         bp.accumulate = dc.accumulate;
-        const Kernel& k = gg.ctx().kernels().get("grid_sample_bwd_coords", 4, {uint32_t(flow), uint32_t(vec4)});
-        gg.rec().dispatch(std::string(op) + "_bwd_" + what, k,
-                          {{image, Access::Read}, {coords, Access::Read}, {dy, Access::Read},
-                           {dc.grad, dc.accumulate ? Access::ReadWrite : Access::Write}},
-                          bp, groups, {16.0 * double(out.numel()), double(image.bytes() + coords.bytes() + dy.bytes())});
+        const std::string name = std::string(op) + "_bwd_" + what;
+        const OpCost ccost{16.0 * double(out.numel()), double(image.bytes() + coords.bytes() + dy.bytes())};
+        const Access dc_access = dc.accumulate ? Access::ReadWrite : Access::Write;
+        if (tiled) {
+          // The forward's blocks and window (grid_sample_tile.comp, BWD); the blocks that do
+          // not fit go to the general kernel's LIST mode.
+          const SampleTile t = sample_tile();
+          const int64_t blocks = int64_t(push.bx) * push.by * push.N;
+          Tensor list = gg.alloc(Shape{blocks + 1}, name + ".fallback_blocks");
+          fill(gg, list, 0.0f);
+          const Kernel& kt = gg.ctx().kernels().get("grid_sample_tile", 5, {fl, 0u, t.L, t.RB, 1u});
+          gg.rec().dispatch(name, kt,
+                            {{image, Access::Read}, {coords, Access::Read}, {dy, Access::Read}, {dc.grad, dc_access},
+                             {list, Access::ReadWrite}},
+                            bp, detail::grid(blocks), ccost);
+          const Kernel& kr = gg.ctx().kernels().get("grid_sample_bwd_coords", 5, {fl, 1u, 1u, t.L, t.RB});
+          gg.rec().dispatch(name + "_fallback", kr,
+                            {{image, Access::Read}, {coords, Access::Read}, {dy, Access::Read},
+                             {dc.grad, Access::ReadWrite}, {list, Access::Read}},
+                            bp, detail::grid(blocks), {0, 0});
+        } else {
+          const Kernel& k = gg.ctx().kernels().get("grid_sample_bwd_coords", 5, {fl, uint32_t(vec4), 0u, 16u, 2u});
+          gg.rec().dispatch(name, k,
+                            {{image, Access::Read}, {coords, Access::Read}, {dy, Access::Read}, {dc.grad, dc_access},
+                             {coords, Access::Read}},
+                            bp, groups, ccost);
+        }
       }
       if (image.requires_grad()) {
         GradTarget di = gg.grad_target(image);
-        // Fixed-point accumulator: (low, high) words per image element, then the header.
-        Tensor acc = gg.alloc(Shape{image.numel() * 2 + 4}, std::string(op) + ".grad_accumulator");
+        const bool scatter = use_scatter(image, coords);
         SamplePush bp = push;
         bp.accumulate = di.accumulate;
-        bp.hdr = uint32_t(image.numel() * 2);
+        // Fixed-point scale from M = max |dy|: the header word (scatter: after the accumulator).
+        Tensor acc = gg.alloc(Shape{scatter ? image.numel() * 2 + 4 : 4}, std::string(op) + ".grad_accumulator");
+        bp.hdr = scatter ? uint32_t(image.numel() * 2) : 0u;
         fill(gg, acc, 0.0f);  // +0.0f is all-zero bits
         bp.count = uint32_t(dy.numel());
-        const Kernel& k1 = gg.ctx().kernels().get("grid_sample_bwd_prep", 2);
-        gg.rec().dispatch(std::string(op) + "_bwd_image_max", k1, {{dy, Access::Read}, {acc, Access::ReadWrite}}, bp,
-                          detail::grid(div_up(dy.numel(), 64)), {double(dy.numel()), double(dy.bytes())});
-        const Kernel& k2 = gg.ctx().kernels().get("grid_sample_bwd_image", 3, {uint32_t(flow)});
-        gg.rec().dispatch(std::string(op) + "_bwd_image", k2,
-                          {{coords, Access::Read}, {dy, Access::Read}, {acc, Access::ReadWrite}}, bp, groups,
-                          {8.0 * double(out.numel()), double(coords.bytes() + dy.bytes()) + 8.0 * 4.0 * double(out.numel())});
-        bp.count = uint32_t(image.numel());
-        const Kernel& k3 = gg.ctx().kernels().get("grid_sample_bwd_convert", 2);
-        gg.rec().dispatch(std::string(op) + "_bwd_image_convert", k3,
-                          {{acc, Access::Read}, {di.grad, di.accumulate ? Access::ReadWrite : Access::Write}}, bp,
-                          detail::grid(image.numel()), {2.0 * double(image.numel()), double(acc.bytes() + image.bytes())});
+        const Access dx_access = di.accumulate ? Access::ReadWrite : Access::Write;
+        if (scatter) {
+          const Kernel& k1 = gg.ctx().kernels().get("grid_sample_bwd_prep", 2);
+          gg.rec().dispatch(std::string(op) + "_bwd_image_max", k1, {{dy, Access::Read}, {acc, Access::ReadWrite}}, bp,
+                            detail::grid(div_up(dy.numel(), 64)), {double(dy.numel()), double(dy.bytes())});
+          const Kernel& k2 = gg.ctx().kernels().get("grid_sample_bwd_image", 3, {uint32_t(flow)});
+          gg.rec().dispatch(std::string(op) + "_bwd_image", k2,
+                            {{coords, Access::Read}, {dy, Access::Read}, {acc, Access::ReadWrite}}, bp, groups,
+                            {8.0 * double(out.numel()), double(coords.bytes() + dy.bytes()) + 8.0 * 4.0 * double(out.numel())});
+          bp.count = uint32_t(image.numel());
+          const Kernel& k3 = gg.ctx().kernels().get("grid_sample_bwd_convert", 2);
+          gg.rec().dispatch(std::string(op) + "_bwd_image_convert", k3, {{acc, Access::Read}, {di.grad, dx_access}}, bp,
+                            detail::grid(image.numel()), {2.0 * double(image.numel()), double(acc.bytes() + image.bytes())});
+        } else {
+          // Gather: inverse tap lists (channel-independent, built once from the coordinates),
+          // then every image pixel sums its list's contributions for all channels.
+          const int64_t NHW = si[0] * si[2] * si[3], taps = 4 * int64_t(push.N) * P;
+          Tensor starts = gg.alloc(Shape{NHW + 1}, std::string(op) + ".grad_list_starts");
+          Tensor sums = gg.alloc(Shape{int64_t(div_up(NHW + 1, 64))}, std::string(op) + ".grad_list_chunks");
+          Tensor rank = gg.alloc(Shape{taps}, std::string(op) + ".grad_tap_rank");
+          Tensor ent = gg.alloc(Shape{2 * taps}, std::string(op) + ".grad_lists");
+          fill(gg, starts, 0.0f);
+          const auto tap_groups = detail::grid(int64_t(push.N) * P);
+          const Kernel& kc = gg.ctx().kernels().get("grid_sample_bwd_count", 4, {uint32_t(flow), 0u});
+          gg.rec().dispatch(std::string(op) + "_bwd_image_count", kc,
+                            {{coords, Access::Read}, {starts, Access::ReadWrite}, {rank, Access::Write}, {ent, Access::Write}},
+                            bp, tap_groups, {0, double(coords.bytes() + rank.bytes())});
+          SamplePush sp = bp;
+          sp.count = u32(NHW + 1, op);
+          sp.bx = div_up(NHW + 1, 64);
+          for (uint32_t phase = 0; phase < 3; ++phase) {
+            const Kernel& ks = gg.ctx().kernels().get("grid_sample_bwd_scan", 2, {phase});
+            gg.rec().dispatch(std::string(op) + "_bwd_image_scan", ks,
+                              {{starts, Access::ReadWrite}, {sums, Access::ReadWrite}}, sp,
+                              phase == 1 ? detail::grid(1) : detail::grid(sp.bx), {0, double(starts.bytes())});
+          }
+          const Kernel& kf = gg.ctx().kernels().get("grid_sample_bwd_count", 4, {uint32_t(flow), 1u});
+          gg.rec().dispatch(std::string(op) + "_bwd_image_lists", kf,
+                            {{coords, Access::Read}, {starts, Access::ReadWrite}, {rank, Access::ReadWrite}, {ent, Access::Write}},
+                            bp, tap_groups, {0, double(coords.bytes() + rank.bytes() + ent.bytes())});
+          // dy pixel-major (channels padded to 4) and max |dy| into the header.
+          const int64_t CQ = (si[1] + 3) / 4;
+          Tensor dyt = gg.alloc(Shape{int64_t(push.N) * P * CQ * 4}, std::string(op) + ".grad_dy_pixel_major");
+          u32(dyt.numel(), op);
+          const Kernel& kt = gg.ctx().kernels().get("grid_sample_bwd_transpose", 3, {uint32_t(vec4)});
+          gg.rec().dispatch(std::string(op) + "_bwd_image_transpose", kt,
+                            {{dy, Access::Read}, {dyt, Access::Write}, {acc, Access::ReadWrite}}, bp,
+                            detail::grid(int64_t(push.N) * push.runs * CQ), {double(dy.numel()), double(dy.bytes() + dyt.bytes())});
+          const Kernel& kg = gg.ctx().kernels().get("grid_sample_bwd_gather", 5, {gather_channels()});
+          gg.rec().dispatch(std::string(op) + "_bwd_image", kg,
+                            {{starts, Access::Read}, {ent, Access::Read}, {dyt, Access::Read}, {acc, Access::Read},
+                             {di.grad, dx_access}},
+                            bp, detail::grid(NHW),
+                            {8.0 * double(out.numel()), double(dy.bytes() + ent.bytes() + image.bytes())});
+        }
       }
     });
   }

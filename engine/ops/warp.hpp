@@ -10,7 +10,7 @@ namespace epc::ops {
 // receives a new [N,1,Ho,Wo] tensor (no gradient): 1 where the sample's support lies inside the
 // image, i.e. 0 <= x <= W-1 and 0 <= y <= H-1 (every tap with non-zero weight inside), else 0.
 // A non-finite coordinate samples 0, is invalid and gets (and passes on) zero gradient.
-// Gradients: image (fixed-point integer atomics, bitwise deterministic, see docs below) and
+// Gradients: image (64-bit fixed point, bitwise deterministic, see below) and
 // coords.
 Tensor grid_sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid = nullptr);
 
@@ -21,8 +21,13 @@ Tensor flow_warp(Graph& g, const Tensor& image, const Tensor& flow, Tensor* vali
 
 // Image-gradient fixed point: the contributions dy * w are rounded to integers at the scale
 // 2^e with e chosen per backward pass from max|dy| so that one contribution is below 2^30 in
-// magnitude (2^29 <= max|dy| * 2^e < 2^30), and summed exactly in 64-bit two's complement
-// (two 32-bit atomics with carry). See docs/flow_ops.md.
+// magnitude (2^29 <= max|dy| * 2^e < 2^30; e at most 126 on the gather path), and summed
+// exactly in 64-bit two's complement, so the sum does not depend on the order. Computed as a
+// gather: the inverse tap lists (which output pixels sample each image pixel, with their
+// weights) are built once per backward from the coordinates, then each image pixel sums its
+// list over all channels in registers. Where the lists' 32-bit indices would overflow (or with
+// EPC_WARP_SCATTER=1) the same sums are made by scattering with two 32-bit atomics per
+// contribution (10x slower on lavapipe). See docs/kernels.md, "Flow ops performance".
 constexpr int kGridSampleContributionBits = 30;
 
 }  // namespace epc::ops

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <random>
@@ -194,6 +195,38 @@ TEST(FlowWarp, TiledPathMatchesReference) {
     const std::string what = "tiled flow_warp " + image.shape.str() + " shift " + std::to_string(k.shift);
     test::expect_close(y, yref, 1e-6, 1e-6, what);
     test::expect_close(valid, vref, 0, 0, what + " valid");
+  }
+}
+
+// The backward on the same smooth flows: the flow gradient takes the tiled kernel
+// (grid_sample_tile.comp, BWD) for blocks that fit and the general kernel's LIST mode for the
+// rest (the step); the image gradient goes through the gather over inverse tap lists, and,
+// with EPC_WARP_SCATTER set, through the fixed-point atomic scatter, which must give the same
+// bits. (A smooth flow puts a sample within h = 1e-5 of a cell border with probability
+// ~1e-4 per pixel; none of these do.)
+TEST(FlowWarp, TiledBackwardMatchesFiniteDifferences) {
+  struct Case { SampleCase c; float shift; bool step; };
+  const Case cases[] = {{{2, 3, 9, 20, 9, 20}, 0.4f, false}, {{1, 4, 7, 36, 7, 36}, -5.3f, false},
+                        {{2, 2, 8, 16, 8, 16}, 2.2f, true}};
+  for (const auto& k : cases) {
+    const auto& c = k.c;
+    HostTensor image = random_tensor(Shape{c.N, c.C, c.H, c.W}, 120);
+    HostTensor flow = smooth_flow(c.N, c.H, c.W, k.shift, k.step);
+    HostTensor dy = random_tensor(Shape{c.N, c.C, c.H, c.W}, 121);
+    auto r = test::run_op({image, flow}, warp_op(), &dy.data);
+    auto ref = [&](const std::vector<std::vector<double>>& in) {
+      return ref::grid_sample<double>(in[0], in[1], c.N, c.C, c.H, c.W, c.H, c.W, true);
+    };
+    const std::string what = "tiled flow_warp backward " + image.shape.str() + " shift " + std::to_string(k.shift);
+    test::expect_close(r.grads[0], test::finite_difference(ref, {image, flow}, 0, dy.data), 1e-5, 1e-5, what + " dimage");
+    test::expect_close(r.grads[1], test::finite_difference(ref, {image, flow}, 1, dy.data), 1e-5, 1e-5, what + " dflow");
+    setenv("EPC_WARP_SCATTER", "1", 1);
+    auto s = test::run_op({image, flow}, warp_op(), &dy.data);
+    unsetenv("EPC_WARP_SCATTER");
+    ASSERT_EQ(s.grads[0].size(), r.grads[0].size());
+    EXPECT_EQ(std::memcmp(s.grads[0].data(), r.grads[0].data(), r.grads[0].size() * sizeof(float)), 0)
+        << what << ": gather and scatter image gradients differ";
+    EXPECT_EQ(std::memcmp(s.grads[1].data(), r.grads[1].data(), r.grads[1].size() * sizeof(float)), 0) << what;
   }
 }
 

@@ -1,0 +1,8 @@
+# Ablation "mono": monocular triplets only, no HMP stage (the paper's Yang et al. baseline row).
+base: tiny.yaml
+name: tiny_mono
+stereo: false
+hmp: false
+stages:
+  flow:
+    steps: 0

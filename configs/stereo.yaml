@@ -1,0 +1,8 @@
+# Ablation "stereo without HMP": monocular triplets plus the right image (eq. 6), no HMP stage.
+base: tiny.yaml
+name: tiny_stereo
+stereo: true
+hmp: false
+stages:
+  flow:
+    steps: 0

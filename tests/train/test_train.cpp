@@ -1,0 +1,227 @@
+// epc-train: configs (YAML subset, strict keys), short runs of every stage lower their loss,
+// resume is bitwise exact across a stage boundary, bad input gives clear errors.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cstdlib>
+#include <cstring>
+#include <functional>
+#include <map>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "engine/checkpoint.hpp"
+#include "engine/error.hpp"
+#include "tests/support/test_env.hpp"
+#include "train/config.hpp"
+#include "train/trainer.hpp"
+#include "train/yaml_subset.hpp"
+
+namespace epc::train {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+fs::path temp_dir(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / ("epc_test_train_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p;
+}
+
+void expect_error(const std::function<void()>& f, const std::string& fragment) {
+  try {
+    f();
+    ADD_FAILURE() << "expected an error containing '" << fragment << "'";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+  }
+}
+
+// A small synthetic KITTI raw set (3 drives of 12 frames at 128x64), made once per process.
+const fs::path& synthetic_data() {
+  static const fs::path dir = [] {
+    const fs::path d = temp_dir("data");
+    const std::string cmd = std::string(EPC_SYNTH_EXE) + " --out " + d.string() +
+                            " --width 128 --height 64 --sequences 3 --frames 12 --kitti2015-pairs 0 --ss 1 > /dev/null";
+    if (std::system(cmd.c_str()) != 0) throw Error("epc-synth failed: " + cmd);
+    return d;
+  }();
+  return dir;
+}
+
+TrainConfig micro_config() {
+  TrainConfig c;
+  c.model.height = 64;
+  c.model.width = 128;
+  c.model.depth_width = c.model.motion_width = c.model.flow_width = 0.25;
+  c.model.min_depth = 0.5f;
+  c.data.val_drives = {"2000_01_01/2000_01_01_drive_0003_sync"};
+  c.data.val_frames = 2;
+  c.data.threads = 1;
+  for (StageConfig* s : {&c.depth_motion, &c.flow, &c.hmp_stage}) s->batch = 2;
+  c.schedule.log_every = 5;
+  c.schedule.validate_every = 1000;
+  c.schedule.checkpoint_every = 1000;
+  c.schedule.summary_png = false;
+  return c;
+}
+
+TEST(TrainConfig, YamlSubsetReadsNestedMappingsListsAndScalars) {
+  const json j = parse_yaml_subset(
+      "# comment\nname: tiny   # trailing comment\nmodel:\n  height: 64\n  width_f: 0.25\n  flag: true\n"
+      "list: [a, 'b c', 3]\nblock:\n  - x\n  - 2\nquoted: \"a # not a comment\"\nempty:\n",
+      "t.yaml");
+  EXPECT_EQ(j["name"], "tiny");
+  EXPECT_EQ(j["model"]["height"], 64);
+  EXPECT_DOUBLE_EQ(j["model"]["width_f"].get<double>(), 0.25);
+  EXPECT_EQ(j["model"]["flag"], true);
+  EXPECT_EQ(j["list"], json::array({"a", "b c", 3}));
+  EXPECT_EQ(j["block"], json::array({"x", 2}));
+  EXPECT_EQ(j["quoted"], "a # not a comment");
+  EXPECT_TRUE(j["empty"].is_null());
+}
+
+TEST(TrainConfig, YamlSubsetRejectsWhatItDoesNotUnderstand) {
+  expect_error([] { parse_yaml_subset("a: 1\na: 2\n", "t.yaml"); }, "t.yaml:2: duplicate key 'a'");
+  expect_error([] { parse_yaml_subset("a:\n\tb: 1\n", "t.yaml"); }, "t.yaml:2: tabs");
+  expect_error([] { parse_yaml_subset("a: {b: 1}\n", "t.yaml"); }, "not supported");
+  expect_error([] { parse_yaml_subset("a: 1\n   b: 2\n", "t.yaml"); }, "unexpected indentation");
+  expect_error([] { parse_yaml_subset("just text\n", "t.yaml"); }, "expected 'key: value'");
+}
+
+TEST(TrainConfig, EveryShippedConfigParses) {
+  size_t n = 0;
+  for (const auto& e : fs::directory_iterator(EPC_CONFIG_DIR))
+    if (e.path().extension() == ".yaml") {
+      SCOPED_TRACE(e.path().string());
+      const TrainConfig c = read_config(e.path());
+      // The printed defaults read back to the same configuration.
+      EXPECT_EQ(to_json(config_from_json(to_json(c))), to_json(c));
+      ++n;
+    }
+  EXPECT_GE(n, 6u);  // tiny, kitti and the four ablations
+}
+
+TEST(TrainConfig, UnknownKeysAndWrongTypesAreErrorsNamingTheKey) {
+  expect_error([] { config_from_json(json{{"stages", {{"flow", {{"stepz", 3}}}}}}, "c.yaml"); },
+               "c.yaml: 'stages.flow.stepz' is not a known setting");
+  expect_error([] { config_from_json(json{{"lossy", 1}}); }, "'lossy' is not a known setting");
+  expect_error([] { config_from_json(json{{"model", {{"height", "tall"}}}}); }, "'model.height' must be an integer");
+  expect_error([] { config_from_json(json{{"stereo", 1}}); }, "'stereo' must be true or false");
+  expect_error([] { config_from_json(json{{"model", {{"width", 100}}}}); }, "multiples of 64");
+  expect_error([] { config_from_json(json{{"stages", {{"hmp", {{"lr", -1}}}}}}); }, "'stages.hmp.lr' must be positive");
+  expect_error([] { config_from_json(json{{"data", {{"val_drives", "x"}}}}); }, "must be a list of strings");
+}
+
+TEST(Train, MissingDataFolderIsAClearError) {
+  TrainOptions o;
+  o.data_dir = "/nonexistent/epc/data";
+  o.out_dir = temp_dir("missing");
+  o.quiet = true;
+  expect_error([&] { train(test::ctx(), micro_config(), o); }, "/nonexistent/epc/data does not exist");
+  TrainConfig c = micro_config();
+  c.data.val_drives = {"2000_01_01/no_such_drive_sync"};
+  o.data_dir = synthetic_data();
+  expect_error([&] { train(test::ctx(), c, o); }, "'2000_01_01/no_such_drive_sync' is not under");
+}
+
+// Mean loss of the first and of the last log window of each stage, from metrics.jsonl.
+std::map<std::string, std::pair<double, double>> first_last_loss(const fs::path& run) {
+  std::map<std::string, std::pair<double, double>> out;
+  std::ifstream in(run / "metrics.jsonl");
+  std::string line;
+  while (std::getline(in, line)) {
+    const json j = json::parse(line);
+    if (j["event"] != "train") continue;
+    const std::string s = j["stage"];
+    const double loss = j["loss"];
+    if (!out.count(s)) out[s] = {loss, loss};
+    out[s].second = loss;
+  }
+  return out;
+}
+
+TEST(Train, ShortRunOfEveryStageLowersItsLoss) {
+  TrainConfig c = micro_config();
+  c.depth_motion.steps = 40;
+  c.flow.steps = 40;
+  c.flow.lr = 1e-3f;
+  c.hmp_stage.steps = 30;
+  c.hmp_stage.lr = 1e-3f;
+  c.schedule.log_every = 10;
+  c.schedule.validate_every = 40;
+  c.schedule.summary_png = true;
+  TrainOptions o;
+  o.data_dir = synthetic_data();
+  o.out_dir = temp_dir("short");
+  o.quiet = true;
+  const TrainResult r = train(test::ctx(), c, o);
+  EXPECT_TRUE(r.finished);
+  EXPECT_EQ(r.steps_done, 110);
+  const auto losses = first_last_loss(o.out_dir);
+  for (const char* stage : {"depth_motion", "flow", "hmp"}) {
+    SCOPED_TRACE(stage);
+    ASSERT_TRUE(losses.count(stage));
+    EXPECT_LT(losses.at(stage).second, losses.at(stage).first);
+  }
+  EXPECT_TRUE(fs::exists(o.out_dir / "model.safetensors"));
+  EXPECT_TRUE(fs::exists(o.out_dir / "summary_00000040.png"));
+  // A validation line with the depth metrics, and the baseline.
+  std::ifstream in(o.out_dir / "metrics.jsonl");
+  std::string line;
+  bool validation = false, baseline = false;
+  while (std::getline(in, line)) {
+    const json j = json::parse(line);
+    validation = validation || (j["event"] == "validation" && j["depth"]["images"].get<int>() > 0);
+    baseline = baseline || (j["event"] == "baseline" && j["train_mean"]["abs_rel"].get<double>() > 0);
+  }
+  EXPECT_TRUE(validation);
+  EXPECT_TRUE(baseline);
+}
+
+TEST(Train, ResumeIsBitwiseExactAcrossAStageBoundary) {
+  TrainConfig c = micro_config();
+  c.depth_motion.steps = 6;
+  c.flow.steps = 6;
+  c.hmp_stage.steps = 4;
+  c.schedule.checkpoint_every = 4;
+  c.schedule.keep_checkpoints = 2;
+  TrainOptions straight;
+  straight.data_dir = synthetic_data();
+  straight.out_dir = temp_dir("straight");
+  straight.quiet = true;
+  ASSERT_TRUE(train(test::ctx(), c, straight).finished);
+
+  TrainOptions split = straight;
+  split.out_dir = temp_dir("split");
+  split.max_steps = 9;  // inside the flow stage
+  const TrainResult first = train(test::ctx(), c, split);
+  EXPECT_FALSE(first.finished);
+  EXPECT_EQ(first.steps_done, 9);
+  expect_error([&] { train(test::ctx(), c, split); }, "pass --resume");
+  split.max_steps.reset();
+  split.resume = true;
+  const TrainResult second = train(test::ctx(), c, split);
+  EXPECT_TRUE(second.finished);
+  EXPECT_EQ(second.steps_done, 16);
+  EXPECT_LE(list_checkpoints(split.out_dir).size(), 2u);
+
+  const SafeTensors a = read_safetensors(straight.out_dir / "model.safetensors");
+  const SafeTensors b = read_safetensors(split.out_dir / "model.safetensors");
+  ASSERT_EQ(a.tensors.size(), b.tensors.size());
+  for (const auto& [name, t] : a.tensors) {
+    ASSERT_TRUE(b.tensors.count(name)) << name;
+    EXPECT_EQ(0, std::memcmp(t.data.data(), b.tensors.at(name).data.data(), t.data.size() * 4)) << name;
+  }
+  // A changed configuration cannot resume exactly.
+  TrainConfig other = c;
+  other.loss.beta = 0.25f;
+  expect_error([&] { train(test::ctx(), other, split); }, "configuration differs");
+}
+
+}  // namespace
+}  // namespace epc::train

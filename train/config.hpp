@@ -1,0 +1,71 @@
+#pragma once
+// Training configuration: every setting of epc-train with its default, read strictly from a
+// YAML file (train/yaml_subset.hpp): an unknown key or a value of the wrong type is an Error
+// naming the key. The meaning of every field: docs/training.md.
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "nets/model.hpp"
+
+namespace epc::train {
+
+struct StageConfig {
+  int64_t steps = 0;      // 0 = the stage is skipped
+  float lr = 2e-3f;       // Adam learning rate
+  int batch = 4;
+  float lr_decay = 1.0f;  // the learning rate at the stage's last step, as a fraction (linear decay)
+};
+
+// Loss weights (EPC sec. 3.2, 4.1: lambda_st 0.5, lambda_ms 0.25, lambda_vis 0.8, lambda_dne 0.2,
+// lambda_vs 1.0, beta 0.5) and the choices the paper leaves to its sources.
+struct LossConfig {
+  float vs = 1.0f, beta = 0.5f, dne = 0.2f, st = 0.5f, ms = 0.25f, vis = 0.8f;
+  float edge_alpha = 10.0f;   // kappa = exp(-alpha max(E(p), E(n)))
+  float dne_depth = 1.0f, dne_normal = 1.0f, dne_edge = 0.1f;  // inside L_dne
+  float disparity_smoothness = 0.0f;  // optional edge-aware smoothness of the mean-normalised disparity
+  int scales = 4;                     // view-synthesis scales
+  // false: each scale's loss at its own resolution (images resized, intrinsics scaled: SfMLearner,
+  // monodepth); true: depths upsampled to the input size (monodepth2; ~3x the loss cost).
+  bool upsample_scales = false;
+  float flow_smoothness = 0.05f;      // flow stage: edge-aware 1st-order smoothness of F / 20
+};
+
+struct DataConfig {
+  std::string format = "kitti_raw";    // kitti_raw (KITTI raw layout; epc-synth writes it)
+  std::string split;                   // split file relative to --data; empty: every drive
+  std::vector<std::string> val_drives; // "<date>/<drive>_sync" held out for validation
+  int val_frames = 16;                 // validation frames (evenly spaced over the held-out drives)
+  bool augment = true;
+  int threads = 2;
+};
+
+struct ScheduleConfig {
+  int64_t log_every = 10;
+  int64_t checkpoint_every = 200;
+  int keep_checkpoints = 3;
+  int64_t validate_every = 200;
+  bool summary_png = true;
+};
+
+struct TrainConfig {
+  std::string name = "epc";
+  uint64_t seed = 1;
+  nets::ModelConfig model;
+  bool stereo = true;  // the right image as an extra source with the known pose (eq. 6)
+  bool hmp = true;     // the third stage (HMP fine-tuning)
+  DataConfig data;
+  StageConfig depth_motion{300, 2e-3f, 4, 1.0f}, flow{300, 1e-4f, 4, 1.0f}, hmp_stage{200, 2e-4f, 4, 1.0f};
+  LossConfig loss;
+  ScheduleConfig schedule;
+};
+
+nlohmann::json to_json(const TrainConfig& c);
+// Strict: unknown keys and wrong types are Errors naming the key (and `source`).
+TrainConfig config_from_json(const nlohmann::json& j, const std::string& source = "config");
+TrainConfig read_config(const std::filesystem::path& yaml_file);
+
+}  // namespace epc::train
