@@ -56,6 +56,9 @@ struct StageGraph::Inputs {
   std::vector<Tensor> K_scale;
   std::vector<std::array<Tensor, 4>> images_scale;      // target, prev, next, stereo
   Tensor T_stereo, T_stereo_inv;                        // [N,4,4]: target -> stereo camera and back
+  // Flow and hmp stages: [I_t; I_t+1] and [I_t+1; I_t] stacked along N, so that both flow
+  // directions (and both depths) run as one batch; target and next are views of pair_ts.
+  Tensor pair_ts, pair_st;
 };
 
 namespace {
@@ -93,8 +96,16 @@ StageGraph::StageGraph(Context& ctx, nets::Model& model, const TrainConfig& conf
   const int64_t n = batch_, h = config.model.height, w = config.model.width;
   const Shape img{n, 3, h, w};
   Inputs& in = *in_;
-  in.target = g_.input(img, "target");
-  in.next = g_.input(img, "next");
+  if (stage == Stage::DepthMotion) {
+    in.target = g_.input(img, "target");
+    in.next = g_.input(img, "next");
+  } else {
+    const Shape pair{2 * n, 3, h, w};
+    in.pair_ts = g_.input(pair, "target_next");
+    in.pair_st = g_.input(pair, "next_target");
+    in.target = slice_batch(g_, in.pair_ts, 0, n);
+    in.next = slice_batch(g_, in.pair_ts, n, n);
+  }
   if (stage != Stage::Flow) in.prev = g_.input(img, "prev");
   if (stereo_) in.stereo = g_.input(img, "stereo");
   const bool plain = config.data.augment;
@@ -197,10 +208,9 @@ void StageGraph::record_depth_motion(const Inputs& in) {
 }
 
 void StageGraph::record_flow(const Inputs& in) {
-  const auto& flow = model_.flow();
   const float beta = config_.loss.beta;
-  const Tensor f_ts = flow.forward(g_, in.target, in.next).full;
-  const Tensor f_st = flow.forward(g_, in.next, in.target).full;
+  const Tensor flows = model_.flow().forward(g_, in.pair_ts, in.pair_st).full;  // [F_t->s; F_s->t]
+  const Tensor f_ts = slice_batch(g_, flows, 0, batch_), f_st = slice_batch(g_, flows, batch_, batch_);
   // Visibility of view t's pixels in s from the range map of F_s->t (Wang et al. 2018).
   const Tensor v_t = hmp::visibility(g_, f_st), v_s = hmp::visibility(g_, f_ts);
   const Tensor l_t = hmp::masked_mean(g_, hmp::photometric_map(g_, in.target_plain, flow_warp(g_, in.next_plain, f_ts), beta), v_t);
@@ -215,12 +225,22 @@ void StageGraph::record_flow(const Inputs& in) {
 void StageGraph::record_hmp(const Inputs& in) {
   const LossConfig& l = config_.loss;
   const auto& model = model_;
-  const nets::DepthOutput dt = model.depth().forward(g_, in.target, true);
-  const nets::DepthOutput ds = model.depth().forward(g_, in.next, true);
+  const int64_t n = batch_;
+  // D_t and D_s in one batch of 2N, split per scale.
+  const nets::DepthOutput both = model.depth().forward(g_, in.pair_ts, true);
+  nets::DepthOutput dt, ds;
+  for (const Tensor& d : both.depth) {
+    dt.depth.push_back(slice_batch(g_, d, 0, n));
+    ds.depth.push_back(slice_batch(g_, d, n, n));
+  }
+  for (const Tensor& e : both.edges) {
+    dt.edges.push_back(slice_batch(g_, e, 0, n));
+    ds.edges.push_back(slice_batch(g_, e, n, n));
+  }
   const nets::MotionOutput m = model.motion().forward(g_, in.target, {in.prev, in.next}, true);
-  // The frozen FlowNet (its parameters require no gradient here).
-  const Tensor f_ts = model.flow().forward(g_, in.target, in.next).full;
-  const Tensor f_st = model.flow().forward(g_, in.next, in.target).full;
+  // The frozen FlowNet (its parameters require no gradient here), both directions at once.
+  const Tensor flows = model.flow().forward(g_, in.pair_ts, in.pair_st).full;
+  const Tensor f_ts = slice_batch(g_, flows, 0, n), f_st = slice_batch(g_, flows, n, n);
 
   const Tensor d_t = channel(g_, dt.depth[0], 0), d_s = channel(g_, ds.depth[0], 0);
   const Tensor T_ts = hmp::pose_vec2mat(g_, m.pose[1]);
@@ -246,8 +266,17 @@ void StageGraph::set_batch(const data::Batch& b) {
                 std::to_string(config_.model.width) + "x" + std::to_string(config_.model.height));
   Inputs& in = *in_;
   const bool plain = config_.data.augment;
-  g_.set_input(in.target, b.target);
-  g_.set_input(in.next, b.sources.at(1));
+  if (in.pair_ts.defined()) {
+    pair_host_.assign(b.target.begin(), b.target.end());
+    pair_host_.insert(pair_host_.end(), b.sources.at(1).begin(), b.sources.at(1).end());
+    g_.set_input(in.pair_ts, pair_host_);
+    pair_host_.assign(b.sources.at(1).begin(), b.sources.at(1).end());
+    pair_host_.insert(pair_host_.end(), b.target.begin(), b.target.end());
+    g_.set_input(in.pair_st, pair_host_);
+  } else {
+    g_.set_input(in.target, b.target);
+    g_.set_input(in.next, b.sources.at(1));
+  }
   if (plain) {
     g_.set_input(in.target_plain, b.target_plain);
     g_.set_input(in.next_plain, b.sources_plain.at(1));

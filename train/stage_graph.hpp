@@ -63,7 +63,7 @@ class StageGraph {
   std::unique_ptr<Inputs> in_;
   std::vector<std::pair<std::string, Tensor>> terms_;
   Tensor total_;
-  std::vector<float> stereo_pose_host_, stereo_pose_inv_host_, k_scale_host_;
+  std::vector<float> stereo_pose_host_, stereo_pose_inv_host_, k_scale_host_, pair_host_;
 };
 
 }  // namespace epc::train

@@ -88,4 +88,32 @@ Tensor slice_channels(Graph& g, const Tensor& x, int64_t first, int64_t count) {
   return y;
 }
 
+Tensor slice_batch(Graph& g, const Tensor& x, int64_t first, int64_t count) {
+  Graph::OpScope scope(g, "slice_batch");
+  detail::require_defined(x, "slice_batch", "input");
+  const Shape& s = x.shape();
+  if (first < 0 || count <= 0 || first + count > s[0])
+    throw Error("slice_batch: elements [" + std::to_string(first) + ", " + std::to_string(first + count) +
+                ") outside input '" + x.name() + "' " + s.str());
+  std::vector<int64_t> dims = s.dims();
+  const int64_t per = s.numel() / s[0];
+  if ((first * per) % 4 != 0)
+    throw Error("slice_batch: element " + std::to_string(first) + " of '" + x.name() + "' " + s.str() +
+                " does not start 16-byte aligned (" + std::to_string(per) + " floats per element)");
+  dims[0] = count;
+  const Shape out(dims);
+  g.ctx().kernels().get("unary_bwd", 4, {uint32_t(Unary::Affine)});
+  g.ctx().kernels().get("fill", 1);
+  Tensor y = Tensor::view(x, first * per, out, "slice_batch(" + x.name() + ")");
+  if (g.needs_grad({x})) {
+    g.record_backward("slice_batch", {y}, [=](Graph& gg) {
+      GradTarget dx = gg.grad_target(x);
+      if (!dx.accumulate && count != s[0]) fill(gg, dx.grad, 0.0f);  // the elements outside the slice get zero
+      const Tensor part = Tensor::view(dx.grad, first * per, out, "slice_batch_grad");
+      detail::copy_or_add(gg, "slice_batch_bwd", gg.grad(y), part, dx.accumulate || count != s[0]);
+    });
+  }
+  return y;
+}
+
 }  // namespace epc::ops

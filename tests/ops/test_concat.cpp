@@ -74,6 +74,33 @@ TEST(Concat, SameTensorTwiceAccumulates) {
   test::expect_close(r.grads[0], expect, 1e-7, 1e-7, "x twice");
 }
 
+TEST(Concat, SliceBatchIsAViewWithARegionGradient) {
+  const Shape s{4, 2, 3, 2};  // 12 floats per element: every start is 16-byte aligned
+  HostTensor x = test::random_tensor(s, 104);
+  HostTensor dy = test::random_tensor(Shape{2, 2, 3, 2}, 105);
+  auto r = test::run_op({x}, [](Graph& g, const std::vector<Tensor>& t) { return ops::slice_batch(g, t[0], 1, 2); },
+                        &dy.data);
+  auto ref_fn = [&](const std::vector<std::vector<double>>& in) {
+    return std::vector<double>(in[0].begin() + 12, in[0].begin() + 36);
+  };
+  test::expect_close(r.output, ref_fn({test::to_double(x.data)}), 0, 0, "slice_batch");
+  test::expect_close(r.grads[0], test::finite_difference(ref_fn, {x}, 0, dy.data), 1e-9, 1e-6, "slice_batch grad");
+  // Both halves used: the gradients of the two slices land in their own regions, none lost.
+  HostTensor dy2 = test::random_tensor(Shape{2, 2, 3, 2}, 106);
+  auto both = test::run_op(
+      {x},
+      [](Graph& g, const std::vector<Tensor>& t) {
+        return ops::add(g, ops::slice_batch(g, t[0], 0, 2), ops::scale(g, ops::slice_batch(g, t[0], 2, 2), 3.0f));
+      },
+      &dy2.data);
+  std::vector<double> expect(48);
+  for (size_t i = 0; i < 24; ++i) {
+    expect[i] = dy2.data[i];
+    expect[24 + i] = 3.0 * double(dy2.data[i]);
+  }
+  test::expect_close(both.grads[0], expect, 1e-6, 1e-6, "two slices");
+}
+
 TEST(Concat, BadInputs) {
   Graph g(test::ctx());
   Tensor a = g.input(Shape{2, 3, 4, 4}, "a"), b = g.input(Shape{2, 3, 4, 5}, "b");
@@ -82,6 +109,9 @@ TEST(Concat, BadInputs) {
   EXPECT_THROW(ops::concat_channels(g, {}), Error);
   EXPECT_THROW(ops::slice_channels(g, a, 2, 2), Error);
   EXPECT_THROW(ops::slice_channels(g, a, -1, 1), Error);
+  EXPECT_THROW(ops::slice_batch(g, a, 1, 2), Error);
+  Tensor odd = g.input(Shape{2, 1, 1, 3}, "odd");
+  EXPECT_THROW(ops::slice_batch(g, odd, 1, 1), Error);  // 3 floats per element: misaligned
   EXPECT_EQ(g.rec().command_count(), before);
 }
 
