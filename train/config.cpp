@@ -73,7 +73,7 @@ void read_stage(Section s, StageConfig& c) {
   s.read("batch", c.batch);
   s.read("lr_decay", c.lr_decay);
   if (c.steps < 0) s.fail(s.name("steps"), "must not be negative");
-  if (!(c.lr > 0)) s.fail(s.name("lr"), "must be positive");
+  if (!(c.lr > 0 && c.lr < 1.0f)) s.fail(s.name("lr"), "must be in (0, 1)");
   if (c.batch < 1) s.fail(s.name("batch"), "must be at least 1");
   if (!(c.lr_decay > 0 && c.lr_decay <= 1)) s.fail(s.name("lr_decay"), "must be in (0, 1]");
 }

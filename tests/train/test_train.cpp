@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <functional>
+#include <limits>
 #include <map>
 #include <filesystem>
 #include <fstream>
@@ -113,7 +114,7 @@ TEST(TrainConfig, UnknownKeysAndWrongTypesAreErrorsNamingTheKey) {
   expect_error([] { config_from_json(json{{"model", {{"height", "tall"}}}}); }, "'model.height' must be an integer");
   expect_error([] { config_from_json(json{{"stereo", 1}}); }, "'stereo' must be true or false");
   expect_error([] { config_from_json(json{{"model", {{"width", 100}}}}); }, "multiples of 64");
-  expect_error([] { config_from_json(json{{"stages", {{"hmp", {{"lr", -1}}}}}}); }, "'stages.hmp.lr' must be positive");
+  expect_error([] { config_from_json(json{{"stages", {{"hmp", {{"lr", -1}}}}}}); }, "'stages.hmp.lr' must be in (0, 1)");
   expect_error([] { config_from_json(json{{"data", {{"val_drives", "x"}}}}); }, "must be a list of strings");
 }
 
@@ -181,6 +182,36 @@ TEST(Train, ShortRunOfEveryStageLowersItsLoss) {
   }
   EXPECT_TRUE(validation);
   EXPECT_TRUE(baseline);
+}
+
+TEST(Train, NonFiniteLossStopsNamingTheTermAndKeepsTheLastGoodCheckpoint) {
+  // An absurd learning rate (no config file could set it: the config checks forbid it): the
+  // first update moves every weight by ~FLT_MAX, so the next forward pass overflows.
+  TrainConfig c = micro_config();
+  c.depth_motion.steps = 6;
+  c.depth_motion.lr = std::numeric_limits<float>::max();
+  c.flow.steps = c.hmp_stage.steps = 0;
+  c.schedule.checkpoint_every = 1;
+  c.schedule.keep_checkpoints = 10;
+  TrainOptions o;
+  o.data_dir = synthetic_data();
+  o.out_dir = temp_dir("nonfinite");
+  o.quiet = true;
+  std::string message;
+  try {
+    train(test::ctx(), c, o);
+  } catch (const Error& e) {
+    message = e.what();
+  }
+  ASSERT_NE(message.find("non-finite loss term '"), std::string::npos) << message;
+  EXPECT_NE(message.find("at stage depth_motion step"), std::string::npos) << message;
+  const auto files = list_checkpoints(o.out_dir);
+  ASSERT_FALSE(files.empty());
+  EXPECT_NE(message.find(files.back().string()), std::string::npos) << message;
+  // The failing step was not saved: the last checkpoint is one step before it.
+  const auto step_at = message.find(" step ") + 6;
+  EXPECT_EQ(std::stoll(message.substr(step_at)), int64_t(files.size()) + 1) << message;
+  EXPECT_FALSE(fs::exists(o.out_dir / "model.safetensors"));
 }
 
 TEST(Train, ResumeIsBitwiseExactAcrossAStageBoundary) {
