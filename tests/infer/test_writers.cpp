@@ -1,0 +1,135 @@
+// Output writers and host resampling: KITTI encodings, the disparity formula, PLY, poses.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "data/kitti_io.hpp"
+#include "infer/frame_outputs.hpp"
+#include "infer/maps.hpp"
+#include "infer/trajectory.hpp"
+#include "infer/writers.hpp"
+#include "tests/infer/infer_test_util.hpp"
+
+namespace epc::infer {
+namespace {
+
+using test::TempDir;
+
+TEST(Resize, ConstantStaysConstantAndFlowScales) {
+  Map flow(4, 2, 2);
+  for (size_t i = 0; i < flow.plane(); ++i) {
+    flow.data[i] = 1.5f;
+    flow.data[flow.plane() + i] = -2.0f;
+  }
+  const Map big = resize_flow(flow, 12, 5);
+  ASSERT_EQ(big.width, 12);
+  ASSERT_EQ(big.height, 5);
+  for (size_t i = 0; i < big.plane(); ++i) {
+    EXPECT_FLOAT_EQ(big.data[i], 1.5f * 3.0f);
+    EXPECT_FLOAT_EQ(big.data[big.plane() + i], -2.0f * 2.5f);
+  }
+}
+
+TEST(Resize, BilinearPixelCentres) {
+  Map m(2, 1, 1);
+  m.data = {0.0f, 1.0f};
+  const Map r = resize_bilinear(m, 4, 1);  // sources -0.25, 0.25, 0.75, 1.25 -> clamped
+  EXPECT_FLOAT_EQ(r.data[0], 0.0f);
+  EXPECT_FLOAT_EQ(r.data[1], 0.25f);
+  EXPECT_FLOAT_EQ(r.data[2], 0.75f);
+  EXPECT_FLOAT_EQ(r.data[3], 1.0f);
+}
+
+TEST(Resize, ValidOnlyIgnoresInvalidTaps) {
+  Map m(2, 1, 1);
+  m.data = {0.0f, 10.0f};  // left pixel invalid
+  const Map r = resize_valid(m, 4, 1);
+  EXPECT_FLOAT_EQ(r.data[0], 0.0f);   // only the invalid tap
+  EXPECT_FLOAT_EQ(r.data[1], 0.0f);   // 75 % invalid weight
+  EXPECT_FLOAT_EQ(r.data[2], 10.0f);  // 75 % valid: renormalised, not blended with 0
+  EXPECT_FLOAT_EQ(r.data[3], 10.0f);
+}
+
+TEST(Writers, KittiScalarClampsAndInvalidates) {
+  TempDir dir("writers_scalar");
+  Map m(4, 1, 1);
+  m.data = {12.5f, 1000.0f, -1.0f, std::nanf("")};
+  write_kitti_scalar(dir / "d.png", m);
+  const data::ScalarMap r = data::read_kitti_scalar_png(dir / "d.png");
+  EXPECT_FLOAT_EQ(r.values[0], 12.5f);
+  EXPECT_FLOAT_EQ(r.values[1], kMaxKittiValue);
+  EXPECT_EQ(r.values[2], 0.0f);
+  EXPECT_EQ(r.values[3], 0.0f);
+}
+
+// The disparity formula on a mock frame of constant depth: disp = fx * B / depth.
+TEST(Writers, ConstantDepthGivesFxBaselineOverDepth) {
+  TempDir dir("writers_disp");
+  const int W = 200, H = 60;
+  data::ImageRGB image = test::synthetic_frame(W, H, 0);
+  Map depth(64, 64, 1);
+  std::fill(depth.data.begin(), depth.data.end(), 8.0f);
+  FrameData fd;
+  fd.original = &image;
+  fd.camera.k = {180.0, 170.0, 99.5, 29.5};
+  fd.camera.baseline = 0.54;
+  fd.depth = &depth;
+  const auto outs = write_frame_outputs(dir.path(), "frame", fd, {});
+  EXPECT_EQ(outs, (std::vector<std::string>{"depth/frame.png", "depth_color/frame.png", "disp/frame.png"}));
+  const data::ScalarMap d = data::read_kitti_scalar_png(dir / "depth/frame.png");
+  const data::ScalarMap disp = data::read_kitti_scalar_png(dir / "disp/frame.png");
+  ASSERT_EQ(disp.width, W);
+  ASSERT_EQ(disp.height, H);
+  for (size_t i = 0; i < d.values.size(); ++i) {
+    ASSERT_FLOAT_EQ(d.values[i], 8.0f);
+    ASSERT_NEAR(disp.values[i], 180.0 * 0.54 / 8.0, 1.0 / 512);
+  }
+}
+
+TEST(Writers, PlyHeaderAndVertexCount) {
+  TempDir dir("writers_ply");
+  Map depth(3, 2, 1);
+  depth.data = {1, 2, 0, 4, -1, 6};  // two invalid
+  data::ImageRGB colour = test::synthetic_frame(3, 2, 0);
+  EXPECT_EQ(write_ply(dir / "c.ply", depth, colour, {2, 2, 1, 0.5}), 4u);
+  std::ifstream in(dir / "c.ply", std::ios::binary);
+  std::string line, header;
+  int vertices = -1;
+  while (std::getline(in, line)) {
+    header += line + "\n";
+    if (line.rfind("element vertex ", 0) == 0) vertices = std::stoi(line.substr(15));
+    if (line == "end_header") break;
+  }
+  EXPECT_EQ(header.rfind("ply\nformat binary_little_endian 1.0\n", 0), 0u);
+  EXPECT_EQ(vertices, 4);
+  std::vector<char> body((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_EQ(body.size(), 4u * 15u);
+  float xyz[3];
+  std::memcpy(xyz, body.data() + 15, sizeof xyz);  // second vertex: pixel (1, 0), depth 2
+  EXPECT_FLOAT_EQ(xyz[0], 0.0f);
+  EXPECT_FLOAT_EQ(xyz[1], (0 - 0.5f) / 2 * 2);
+  EXPECT_FLOAT_EQ(xyz[2], 2.0f);
+}
+
+TEST(Trajectory, ChainsInverseRelativeMotion) {
+  // The camera moves 1 m forward per frame: X_t+1 = X_t - (0, 0, 1).
+  Mat4 forward = identity4();
+  forward[11] = -1.0;
+  Trajectory t;
+  EXPECT_EQ(t.pose(), identity4());
+  t.advance(forward);
+  t.advance(forward);
+  EXPECT_DOUBLE_EQ(t.pose()[11], 2.0);  // camera 2 sits at z = 2 in the world (frame 0)
+  // A rotation and its inverse compose to the identity.
+  Mat4 r = identity4();
+  const double c = std::cos(0.3), s = std::sin(0.3);
+  r[0] = c, r[2] = s, r[8] = -s, r[10] = c, r[3] = 0.5, r[7] = -0.2;
+  const Mat4 id = mul4(r, invert_rigid(r));
+  for (size_t i = 0; i < 16; ++i) EXPECT_NEAR(id[i], identity4()[i], 1e-12);
+}
+
+}  // namespace
+}  // namespace epc::infer
