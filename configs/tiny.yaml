@@ -20,19 +20,19 @@ data:
   threads: 2
 stages:
   depth_motion:
-    steps: 600
+    steps: 400
     lr: 2.0e-3
     batch: 4
   flow:
-    steps: 400
+    steps: 200
     lr: 1.0e-3
     batch: 4
   hmp:
-    steps: 200
+    steps: 100
     lr: 2.0e-4
     batch: 4
 schedule:
   log_every: 10
-  checkpoint_every: 200
+  checkpoint_every: 100
   keep_checkpoints: 3
   validate_every: 100
