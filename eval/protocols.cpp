@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "data/maps.hpp"
 #include "data/calibration.hpp"
 #include "data/datasets.hpp"
 #include "data/png_codec.hpp"
@@ -85,23 +86,9 @@ std::string kitti_raw_key(const std::string& drive, long long frame) {
 }
 
 std::vector<float> resize_bilinear(const std::vector<float>& src, int sw, int sh, int w, int h) {
-  std::vector<float> out(size_t(w) * size_t(h));
-  const double sx = double(sw) / w, sy = double(sh) / h;
-  for (int y = 0; y < h; ++y) {
-    const double fy = std::clamp((y + 0.5) * sy - 0.5, 0.0, double(sh - 1));
-    const int y0 = int(fy), y1 = std::min(y0 + 1, sh - 1);
-    const double wy = fy - y0;
-    for (int x = 0; x < w; ++x) {
-      const double fx = std::clamp((x + 0.5) * sx - 0.5, 0.0, double(sw - 1));
-      const int x0 = int(fx), x1 = std::min(x0 + 1, sw - 1);
-      const double wx = fx - x0;
-      auto at = [&](int yy, int xx) { return double(src[size_t(yy) * size_t(sw) + size_t(xx)]); };
-      const double top = at(y0, x0) * (1 - wx) + at(y0, x1) * wx;
-      const double bottom = at(y1, x0) * (1 - wx) + at(y1, x1) * wx;
-      out[size_t(y) * size_t(w) + size_t(x)] = float(top * (1 - wy) + bottom * wy);
-    }
-  }
-  return out;
+  data::Map m(sw, sh);
+  m.data = src;
+  return data::resize_bilinear(m, w, h).data;
 }
 
 namespace {

@@ -1,7 +1,7 @@
 #include "infer/frame_outputs.hpp"
 
 #include "engine/error.hpp"
-#include "infer/colormaps.hpp"
+#include "data/colormaps.hpp"
 #include "infer/writers.hpp"
 
 namespace fs = std::filesystem;
@@ -21,23 +21,23 @@ std::vector<std::string> write_frame_outputs(const fs::path& out, const std::str
     return out / rel;
   };
 
-  const Map depth = resize_bilinear(*frame.depth, W, H);
+  const data::Map depth = resize_bilinear(*frame.depth, W, H);
   write_kitti_scalar(path("depth"), depth);
-  write_rgb(path("depth_color"), colorize_depth(depth));
+  write_rgb(path("depth_color"), data::colorize_depth(depth));
   write_kitti_scalar(path("disp"), disparity_from_depth(depth, k.fx, baseline));
   if (options.ply) write_ply(path("cloud", ".ply"), depth, *frame.original, k);
   if (!frame.pair) return written;
 
   const PairResult& p = *frame.pair;
-  const Map flow = resize_flow(p.flow, W, H);
+  const data::Map flow = data::resize_flow(p.flow, W, H);
   write_kitti_flow(path("flow"), flow);
-  write_rgb(path("flow_color"), colorize_flow(flow));
+  write_rgb(path("flow_color"), data::colorize_flow(flow));
   // Disparity of t+1 at p + F: the warped depth is 0 where p + F left frame t+1, so the
   // resampling keeps those pixels invalid instead of blending them into small depths.
-  write_kitti_scalar(path("disp_next"), disparity_from_depth(resize_valid(p.depth_next_warped, W, H), k.fx, baseline));
+  write_kitti_scalar(path("disp_next"), disparity_from_depth(data::resize_valid(p.depth_next_warped, W, H), k.fx, baseline));
   if (!p.mask.data.empty()) write_grey8(path("mask"), resize_bilinear(p.mask, W, H));
-  const Map motion = resize_bilinear(p.object_motion, W, H);
-  write_rgb(path("motion3d"), colorize_motion(motion, options.motion_range));
+  const data::Map motion = resize_bilinear(p.object_motion, W, H);
+  write_rgb(path("motion3d"), data::colorize_motion(motion, options.motion_range));
   write_kitti_scalar(path("residual"), channel_norm(motion));
   write_grey16_unit(path("rigid_error"), resize_bilinear(p.rigid_error, W, H));
   return written;

@@ -8,7 +8,7 @@
 #include "data/kitti_io.hpp"
 #include "infer/graphs.hpp"
 #include "infer/inputs.hpp"
-#include "infer/maps.hpp"
+#include "data/maps.hpp"
 
 namespace epc::infer {
 
@@ -20,7 +20,7 @@ struct OutputOptions {
 struct FrameData {
   const data::ImageRGB* original = nullptr;  // the input frame at its own size
   Camera camera;                             // in the original image's pixels
-  const Map* depth = nullptr;                // network-size depth [1,h,w]
+  const data::Map* depth = nullptr;                // network-size depth [1,h,w]
   const PairResult* pair = nullptr;          // null for a frame without a successor
 };
 

@@ -31,8 +31,8 @@ void pack(std::vector<float>& dst, size_t slot_floats, int batch, size_t items, 
   }
 }
 
-Map plane_of(const std::vector<float>& all, size_t item, int channels, int width, int height) {
-  Map m(width, height, channels);
+data::Map plane_of(const std::vector<float>& all, size_t item, int channels, int width, int height) {
+  data::Map m(width, height, channels);
   const size_t n = m.data.size();
   std::memcpy(m.data.data(), all.data() + item * n, n * sizeof(float));
   return m;
@@ -70,7 +70,7 @@ DepthGraph::DepthGraph(Context& ctx, nets::Model& model, int batch)
   staging_.resize(size_t(image_.numel()));
 }
 
-std::vector<Map> DepthGraph::run(const std::vector<const NetImage*>& images) {
+std::vector<data::Map> DepthGraph::run(const std::vector<const NetImage*>& images) {
   check_batch(images.size(), batch_, "depth graph");
   const size_t slot = size_t(3) * size_t(width_) * size_t(height_);
   pack(staging_, slot, batch_, images.size(), 0, [&](size_t i) -> const std::vector<float>& { return *images[i]; });
@@ -78,7 +78,7 @@ std::vector<Map> DepthGraph::run(const std::vector<const NetImage*>& images) {
   graph_.run();
   ++replays_;
   const std::vector<float> depth = graph_.read(depth_);
-  std::vector<Map> out;
+  std::vector<data::Map> out;
   for (size_t i = 0; i < images.size(); ++i) out.push_back(plane_of(depth, i, 1, width_, height_));
   return out;
 }
@@ -168,7 +168,7 @@ std::vector<PairResult> PairGraph::run(const std::vector<PairFrame>& frames) {
     r.object_motion = plane_of(object, i, 3, width_, height_);
     r.depth_next_warped = plane_of(warped, i, 1, width_, height_);
     if (has_mask_) r.mask = plane_of(mask, i, 1, width_, height_);
-    r.rigid_error = Map(width_, height_, 1);
+    r.rigid_error = data::Map(width_, height_, 1);
     const float* e = error.data() + i * image;
     for (size_t p = 0; p < plane; ++p) r.rigid_error.data[p] = (e[p] + e[plane + p] + e[2 * plane + p]) / 3.0f;
   }

@@ -14,7 +14,7 @@
 #include "data/calibration.hpp"
 #include "engine/graph.hpp"
 #include "engine/parameters.hpp"
-#include "infer/maps.hpp"
+#include "data/maps.hpp"
 #include "infer/trajectory.hpp"
 #include "nets/model.hpp"
 
@@ -45,7 +45,7 @@ class DepthGraph {
   DepthGraph(Context& ctx, nets::Model& model, int batch);
   int batch() const { return batch_; }
   // 1..batch images -> their depths [1,H,W] (metres).
-  std::vector<Map> run(const std::vector<const NetImage*>& images);
+  std::vector<data::Map> run(const std::vector<const NetImage*>& images);
   size_t replays() const { return replays_; }
 
  private:
@@ -61,18 +61,18 @@ struct PairFrame {
   const NetImage* image_t = nullptr;
   const NetImage* image_next = nullptr;
   const NetImage* image_prev = nullptr;  // MotionNet's t-1 source (used when the model has 2 sources)
-  const Map* depth_t = nullptr;
-  const Map* depth_next = nullptr;
+  const data::Map* depth_t = nullptr;
+  const data::Map* depth_next = nullptr;
   data::Intrinsics k;  // at the network size
 };
 
 struct PairResult {
   Mat4 transform{};        // T_t->t+1 (X_t+1 = R X_t + t)
-  Map flow;                // F_t->t+1 [2,H,W], pixels
-  Map mask;                // S of source t+1 [1,H,W]; empty without the mask decoder
-  Map object_motion;       // M_d [3,H,W], metres
-  Map depth_next_warped;   // D_t+1(p + F_t->t+1(p)) [1,H,W]; 0 where p + F leaves the image
-  Map rigid_error;         // mean over channels of |I_t - I_t+1 warped by D_t and T| [1,H,W]
+  data::Map flow;                // F_t->t+1 [2,H,W], pixels
+  data::Map mask;                // S of source t+1 [1,H,W]; empty without the mask decoder
+  data::Map object_motion;       // M_d [3,H,W], metres
+  data::Map depth_next_warped;   // D_t+1(p + F_t->t+1(p)) [1,H,W]; 0 where p + F leaves the image
+  data::Map rigid_error;         // mean over channels of |I_t - I_t+1 warped by D_t and T| [1,H,W]
 };
 
 class PairGraph {

@@ -48,7 +48,7 @@ struct WriteJob {
   size_t order = 0;  // among the emitted frames
   FrameRecord record;
   std::shared_ptr<const LoadedFrame> frame;
-  Map depth;
+  data::Map depth;
   std::optional<PairResult> pair;
 };
 
@@ -203,7 +203,7 @@ RunSummary Pipeline::run(const Inputs& inputs) {
   };
 
   std::map<size_t, std::shared_ptr<const LoadedFrame>> frames;
-  std::map<size_t, Map> depth;
+  std::map<size_t, data::Map> depth;
   std::map<size_t, PairResult> pairs;
   std::map<size_t, double> device_ms;
   std::vector<size_t> depth_todo, pair_todo;
@@ -219,7 +219,7 @@ RunSummary Pipeline::run(const Inputs& inputs) {
     std::vector<const NetImage*> images;
     for (size_t i : depth_todo) images.push_back(&frames.at(i)->net);
     const auto t0 = Clock::now();
-    std::vector<Map> maps = depth_graph_->run(images);
+    std::vector<data::Map> maps = depth_graph_->run(images);
     const double ms = ms_since(t0);
     depth_ms += ms;
     for (size_t k = 0; k < depth_todo.size(); ++k) {

@@ -25,7 +25,7 @@ void make_parent(const fs::path& file) {
   if (ec) throw Error(file.parent_path().string() + ": cannot create folder: " + ec.message());
 }
 
-void require_channels(const fs::path& file, const Map& map, int channels) {
+void require_channels(const fs::path& file, const data::Map& map, int channels) {
   if (map.channels != channels || map.data.size() != map.plane() * size_t(channels) || map.width <= 0 ||
       map.height <= 0)
     throw Error(file.string() + ": expected a " + std::to_string(channels) + "-channel map, got " +
@@ -37,7 +37,7 @@ float unit(float v) { return std::isfinite(v) ? std::clamp(v, 0.0f, 1.0f) : 0.0f
 
 }  // namespace
 
-void write_kitti_scalar(const fs::path& file, const Map& map) {
+void write_kitti_scalar(const fs::path& file, const data::Map& map) {
   require_channels(file, map, 1);
   data::ScalarMap m;
   m.width = map.width;
@@ -51,7 +51,7 @@ void write_kitti_scalar(const fs::path& file, const Map& map) {
   data::write_kitti_scalar_png(file, m);
 }
 
-void write_kitti_flow(const fs::path& file, const Map& flow) {
+void write_kitti_flow(const fs::path& file, const data::Map& flow) {
   require_channels(file, flow, 2);
   data::FlowMap f;
   f.width = flow.width;
@@ -73,7 +73,7 @@ void write_kitti_flow(const fs::path& file, const Map& flow) {
   data::write_kitti_flow_png(file, f);
 }
 
-void write_grey8(const fs::path& file, const Map& map) {
+void write_grey8(const fs::path& file, const data::Map& map) {
   require_channels(file, map, 1);
   std::vector<uint8_t> px(map.data.size());
   for (size_t i = 0; i < px.size(); ++i) px[i] = uint8_t(std::lround(255.0f * unit(map.data[i])));
@@ -81,7 +81,7 @@ void write_grey8(const fs::path& file, const Map& map) {
   data::png_encode(file, map.width, map.height, 1, 8, px.data(), nullptr);
 }
 
-void write_grey16_unit(const fs::path& file, const Map& map) {
+void write_grey16_unit(const fs::path& file, const data::Map& map) {
   require_channels(file, map, 1);
   std::vector<uint16_t> px(map.data.size());
   for (size_t i = 0; i < px.size(); ++i) px[i] = uint16_t(std::lround(65535.0f * unit(map.data[i])));
@@ -94,8 +94,8 @@ void write_rgb(const fs::path& file, const data::ImageRGB& image) {
   data::write_png_rgb(file, image);
 }
 
-Map disparity_from_depth(const Map& depth, double fx, double baseline) {
-  Map out(depth.width, depth.height, 1);
+data::Map disparity_from_depth(const data::Map& depth, double fx, double baseline) {
+  data::Map out(depth.width, depth.height, 1);
   const double fb = fx * baseline;
   for (size_t i = 0; i < out.data.size(); ++i) {
     const float d = depth.data[i];
@@ -104,8 +104,8 @@ Map disparity_from_depth(const Map& depth, double fx, double baseline) {
   return out;
 }
 
-Map channel_norm(const Map& map) {
-  Map out(map.width, map.height, 1);
+data::Map channel_norm(const data::Map& map) {
+  data::Map out(map.width, map.height, 1);
   const size_t n = map.plane();
   for (size_t i = 0; i < n; ++i) {
     double s = 0;
@@ -118,7 +118,7 @@ Map channel_norm(const Map& map) {
   return out;
 }
 
-size_t write_ply(const fs::path& file, const Map& depth, const data::ImageRGB& colour, const data::Intrinsics& k) {
+size_t write_ply(const fs::path& file, const data::Map& depth, const data::ImageRGB& colour, const data::Intrinsics& k) {
   require_channels(file, depth, 1);
   if (colour.width != depth.width || colour.height != depth.height)
     throw Error(file.string() + ": colour image " + std::to_string(colour.width) + "x" + std::to_string(colour.height) +

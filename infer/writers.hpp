@@ -7,7 +7,7 @@
 
 #include "data/calibration.hpp"
 #include "data/kitti_io.hpp"
-#include "infer/maps.hpp"
+#include "data/maps.hpp"
 
 namespace epc::infer {
 
@@ -16,24 +16,24 @@ constexpr float kMaxKittiValue = 65535.0f / 256.0f;
 
 // uint16 value * 256 (KITTI depth, disparity and |M_d|): values clamped to kMaxKittiValue,
 // non-positive and non-finite values written as 0 (invalid).
-void write_kitti_scalar(const std::filesystem::path& file, const Map& map);
+void write_kitti_scalar(const std::filesystem::path& file, const data::Map& map);
 // KITTI flow PNG of a [2,H,W] flow, every pixel valid.
-void write_kitti_flow(const std::filesystem::path& file, const Map& flow);
+void write_kitti_flow(const std::filesystem::path& file, const data::Map& flow);
 // 8-bit grey round(255 * v), v clamped to [0, 1] (the moving-object mask).
-void write_grey8(const std::filesystem::path& file, const Map& map);
+void write_grey8(const std::filesystem::path& file, const data::Map& map);
 // 16-bit grey round(65535 * v), v clamped to [0, 1] (the rigid photometric error).
-void write_grey16_unit(const std::filesystem::path& file, const Map& map);
+void write_grey16_unit(const std::filesystem::path& file, const data::Map& map);
 void write_rgb(const std::filesystem::path& file, const data::ImageRGB& image);
 
 // disparity = fx * baseline / depth (0 where depth <= 0).
-Map disparity_from_depth(const Map& depth, double fx, double baseline);
+data::Map disparity_from_depth(const data::Map& depth, double fx, double baseline);
 // Per-pixel Euclidean length over the channels: [C,H,W] -> [1,H,W].
-Map channel_norm(const Map& map);
+data::Map channel_norm(const data::Map& map);
 
 // Binary little-endian PLY: one vertex (x, y, z float32 in the camera frame, metres; red,
 // green, blue uint8) per pixel with a positive finite depth, X = (x - cx) / fx * d,
 // Y = (y - cy) / fy * d, Z = d. depth and colour have the same size. Returns the vertex count.
-size_t write_ply(const std::filesystem::path& file, const Map& depth, const data::ImageRGB& colour,
+size_t write_ply(const std::filesystem::path& file, const data::Map& depth, const data::ImageRGB& colour,
                  const data::Intrinsics& k);
 
 }  // namespace epc::infer

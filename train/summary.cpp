@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include "data/colormaps.hpp"
 #include "data/kitti_io.hpp"
+#include "data/maps.hpp"
 #include "engine/ops/concat.hpp"
 #include "engine/ops/elementwise.hpp"
 #include "hmp/geometry.hpp"
@@ -13,26 +15,9 @@
 namespace epc::train {
 namespace {
 
-using RGB = std::array<uint8_t, 3>;
+using data::RGB8;
 
 uint8_t to_byte(double v) { return uint8_t(std::clamp(v, 0.0, 1.0) * 255.0 + 0.5); }
-
-// Turbo colour map (Mikhailov 2019), its published polynomial approximation; t in [0, 1].
-RGB turbo(double t) {
-  t = std::clamp(t, 0.0, 1.0);
-  const double r = 0.13572138 + t * (4.61539260 + t * (-42.66032258 + t * (132.13108234 + t * (-152.94239396 + t * 59.28637943))));
-  const double g = 0.09140261 + t * (2.19418839 + t * (4.84296658 + t * (-14.18503333 + t * (4.27729857 + t * 2.82956604))));
-  const double b = 0.10667330 + t * (12.64194608 + t * (-60.58204836 + t * (110.36276771 + t * (-89.90310912 + t * 27.34824973))));
-  return {to_byte(r), to_byte(g), to_byte(b)};
-}
-
-RGB hsv(double h, double s, double v) {
-  h = std::fmod(std::fmod(h, 1.0) + 1.0, 1.0) * 6.0;
-  const int i = int(h);
-  const double f = h - i, p = v * (1 - s), q = v * (1 - s * f), u = v * (1 - s * (1 - f));
-  const double rgb[6][3] = {{v, u, p}, {q, v, p}, {p, v, u}, {p, q, v}, {u, p, v}, {v, p, q}};
-  return {to_byte(rgb[i % 6][0]), to_byte(rgb[i % 6][1]), to_byte(rgb[i % 6][2])};
-}
 
 // 99th percentile of finite values (robust normalisation of a panel).
 double robust_max(const std::vector<float>& v) {
@@ -101,44 +86,37 @@ void SummaryWriter::write(const std::filesystem::path& png) {
   out.width = 2 * w;
   out.height = 4 * h;
   out.rgb.assign(size_t(out.width) * size_t(out.height) * 3, 0);
-  auto put = [&](int col, int row, size_t i, RGB c) {
+  auto put = [&](int col, int row, size_t i, RGB8 c) {
     const size_t x = size_t(col * w) + i % size_t(w), y = size_t(row * h) + i / size_t(w);
     uint8_t* px = &out.rgb[(y * size_t(out.width) + x) * 3];
     px[0] = c[0];
     px[1] = c[1];
     px[2] = c[2];
   };
-  auto scalar_panel = [&](int col, int row, const Tensor& t, bool inverse, bool unit) {
+  auto paste = [&](int col, int row, const data::ImageRGB& im) {
+    for (size_t i = 0; i < hw; ++i) put(col, row, i, {im.rgb[3 * i], im.rgb[3 * i + 1], im.rgb[3 * i + 2]});
+  };
+  auto map = [&](const Tensor& t, int channels) {
+    data::Map r(w, h, channels);
+    r.data = m.g.read(t);
+    return r;
+  };
+  // Values in [0, 1] (unit) or normalised by their 99th percentile, on magma.
+  auto scalar_panel = [&](int col, int row, const Tensor& t, bool unit) {
     if (!t.defined()) return;
-    std::vector<float> v = m.g.read(t);
-    if (inverse)
-      for (float& x : v) x = x > 0 ? 1.0f / x : 0.0f;
+    const std::vector<float> v = m.g.read(t);
     const double top = unit ? 1.0 : robust_max(v);
-    for (size_t i = 0; i < hw; ++i) put(col, row, i, turbo(std::isfinite(v[i]) ? double(v[i]) / top : 0.0));
+    for (size_t i = 0; i < hw; ++i) put(col, row, i, data::magma(std::isfinite(v[i]) ? float(v[i] / top) : 0.0f));
   };
   for (size_t i = 0; i < hw; ++i)
     put(0, 0, i, {to_byte(m.target.data[i]), to_byte(m.target.data[hw + i]), to_byte(m.target.data[2 * hw + i])});
-  scalar_panel(1, 0, m.depth, true, false);
-  scalar_panel(0, 1, m.edges, false, true);
-  {
-    const std::vector<float> f = m.g.read(m.flow);
-    std::vector<float> mag(hw);
-    for (size_t i = 0; i < hw; ++i) mag[i] = std::hypot(f[i], f[hw + i]);
-    const double top = robust_max(mag);
-    for (size_t i = 0; i < hw; ++i)
-      put(1, 1, i, hsv(std::atan2(-double(f[hw + i]), -double(f[i])) / (2 * M_PI) + 0.5,
-                       std::min(1.0, double(mag[i]) / top), 1.0));
-  }
-  scalar_panel(0, 2, m.vis, false, true);
-  scalar_panel(1, 2, m.mask, false, true);
-  {
-    const std::vector<float> md = m.g.read(m.motion);
-    std::vector<float> mag(hw);
-    for (size_t i = 0; i < hw; ++i) mag[i] = float(std::sqrt(double(md[i]) * md[i] + double(md[hw + i]) * md[hw + i] + double(md[2 * hw + i]) * md[2 * hw + i]));
-    const double top = robust_max(mag);
-    for (size_t i = 0; i < hw; ++i) put(0, 3, i, turbo(std::isfinite(mag[i]) ? mag[i] / top : 0.0));
-  }
-  scalar_panel(1, 3, m.error, false, false);
+  paste(1, 0, data::colorize_depth(map(m.depth, 1)));
+  scalar_panel(0, 1, m.edges, true);
+  paste(1, 1, data::colorize_flow(map(m.flow, 2)));
+  scalar_panel(0, 2, m.vis, true);
+  scalar_panel(1, 2, m.mask, true);
+  paste(0, 3, data::colorize_motion(map(m.motion, 3), 1.0f));
+  scalar_panel(1, 3, m.error, false);
   data::write_png_rgb(png, out);
 }
 

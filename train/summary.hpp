@@ -1,10 +1,12 @@
 #pragma once
 // The visual summary written at each validation: one PNG, 2 columns x 4 rows of panels at
 // the network's size, so that a person can see training work:
-//   input I_t            | depth D_t (inverse depth, colour-mapped)
-//   edges E_t            | optical flow F_t->t+1 (hue = direction, saturation = magnitude)
+//   input I_t            | depth D_t (inverse depth on magma, as monodepth2 shows it)
+//   edges E_t            | optical flow F_t->t+1 (Middlebury colour wheel)
 //   visibility V         | moving-object mask S
-//   |M_d| (3D motion)    | photometric error of the rigid reconstruction of I_t from I_t+1
+//   3-D motion V S M_d   | photometric error of the rigid reconstruction of I_t from I_t+1
+//   (RGB = XYZ, 1 m = full colour)
+// Colour maps: data/colormaps.hpp.
 #include <filesystem>
 #include <memory>
 

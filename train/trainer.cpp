@@ -13,6 +13,7 @@
 #include "data/datasets.hpp"
 #include "data/image_ops.hpp"
 #include "data/loader.hpp"
+#include "data/maps.hpp"
 #include "engine/error.hpp"
 #include "engine/ops/concat.hpp"
 #include "eval/depth_metrics.hpp"
@@ -96,25 +97,6 @@ fs::path gt_depth_path(const data::KittiRawDataset& ds, size_t index) {
          "groundtruth" / (item.right ? "image_03" : "image_02") / frame;
 }
 
-// Bilinear resize of one channel (align_corners = false), for predictions vs ground truth.
-std::vector<float> resize_plane(const std::vector<float>& src, int sw, int sh, int dw, int dh) {
-  std::vector<float> out(size_t(dw) * size_t(dh));
-  for (int y = 0; y < dh; ++y) {
-    const double fy = std::clamp((y + 0.5) * sh / dh - 0.5, 0.0, double(sh - 1));
-    const int y0 = int(fy), y1 = std::min(y0 + 1, sh - 1);
-    const double wy = fy - y0;
-    for (int x = 0; x < dw; ++x) {
-      const double fx = std::clamp((x + 0.5) * sw / dw - 0.5, 0.0, double(sw - 1));
-      const int x0 = int(fx), x1 = std::min(x0 + 1, sw - 1);
-      const double wx = fx - x0;
-      auto at = [&](int yy, int xx) { return double(src[size_t(yy) * size_t(sw) + size_t(xx)]); };
-      out[size_t(y) * size_t(dw) + size_t(x)] =
-          float((1 - wy) * ((1 - wx) * at(y0, x0) + wx * at(y0, x1)) + wy * ((1 - wx) * at(y1, x0) + wx * at(y1, x1)));
-    }
-  }
-  return out;
-}
-
 json metrics_json(const eval::DepthMetrics& m) {
   return {{"abs_rel", m.abs_rel}, {"sq_rel", m.sq_rel}, {"rmse", m.rmse}, {"rmse_log", m.rmse_log},
           {"a1", m.a1},           {"a2", m.a2},         {"a3", m.a3},     {"images", m.images}};
@@ -192,9 +174,10 @@ class Validator {
     for (const Frame& f : frames_) {
       graph_->set_input(input_, f.image.data);
       graph_->run();
-      const std::vector<float> d = graph_->read(depth_);
-      const auto p = resize_plane(d, int(config_.model.width), int(config_.model.height), f.gt.width, f.gt.height);
-      acc.add(p.data(), f.gt.values.data(), f.gt.width, f.gt.height);
+      data::Map d(int(config_.model.width), int(config_.model.height));
+      d.data = graph_->read(depth_);
+      const data::Map p = data::resize_bilinear(d, f.gt.width, f.gt.height);
+      acc.add(p.data.data(), f.gt.values.data(), f.gt.width, f.gt.height);
     }
     json j = metrics_json(acc.result());
     j["median_scaling"] = options().median_scaling;

@@ -30,6 +30,15 @@ const ConvCase kCases[] = {
     {"3x3_64-64/4x128x416", 4, 64, 128, 416, 64, 3, Conv2dParams::square(1, 1)},
     {"3x3_32-32/4x128x416", 4, 32, 128, 416, 32, 3, Conv2dParams::square(1, 1)},
     {"7x7s2_3-32/4x128x416", 4, 3, 128, 416, 32, 7, Conv2dParams::square(2, 3)},
+    // Small channel counts of the tiny (width 0.25) networks, 256x128 training crops.
+    {"3x3_8-8/4x128x256", 4, 8, 128, 256, 8, 3, Conv2dParams::square(1, 1)},
+    {"3x3_16-16/4x64x128", 4, 16, 64, 128, 16, 3, Conv2dParams::square(1, 1)},
+    {"3x3_32-2/4x128x256", 4, 32, 128, 256, 2, 3, Conv2dParams::square(1, 1)},  // prediction head
+    {"3x3_81-32/4x32x64", 4, 81, 32, 64, 32, 3, Conv2dParams::square(1, 1)},    // PWC estimator, 1/4 res
+    {"7x7s2_3-8/4x128x256", 4, 3, 128, 256, 8, 7, Conv2dParams::square(2, 3)},
+    // conv_transpose2d k4 s2 16->8 (output 4x8x128x256) as the conv2d it is the transpose
+    // of: its forward is this conv's bwd_data pass, its input gradient this conv's forward.
+    {"4x4s2_8-16/4x128x256", 4, 8, 128, 256, 16, 4, Conv2dParams::square(2, 1)},
 };
 
 double cpu_seconds() {

@@ -239,7 +239,7 @@ TEST_F(PipelineTest, DepthWithoutEdgeDecoderIsTheModelsDepth) {
     images[0][i] = float((i * 7919) % 256) / 255.0f;
     images[1][i] = float((i * 104729 + 13) % 256) / 255.0f;
   }
-  const std::vector<Map> depth = graph.run({&images[0], &images[1]});
+  const std::vector<data::Map> depth = graph.run({&images[0], &images[1]});
   Graph g(epc::test::ctx());
   const Tensor x = g.input({2, 3, 64, 128}, "x");
   const Tensor full = model.depth().forward(g, x, false).depth[0];  // with the edge decoder

@@ -8,7 +8,7 @@
 
 #include "data/kitti_io.hpp"
 #include "infer/frame_outputs.hpp"
-#include "infer/maps.hpp"
+#include "data/maps.hpp"
 #include "infer/trajectory.hpp"
 #include "infer/writers.hpp"
 #include "tests/infer/infer_test_util.hpp"
@@ -19,12 +19,12 @@ namespace {
 using test::TempDir;
 
 TEST(Resize, ConstantStaysConstantAndFlowScales) {
-  Map flow(4, 2, 2);
+  data::Map flow(4, 2, 2);
   for (size_t i = 0; i < flow.plane(); ++i) {
     flow.data[i] = 1.5f;
     flow.data[flow.plane() + i] = -2.0f;
   }
-  const Map big = resize_flow(flow, 12, 5);
+  const data::Map big = data::resize_flow(flow, 12, 5);
   ASSERT_EQ(big.width, 12);
   ASSERT_EQ(big.height, 5);
   for (size_t i = 0; i < big.plane(); ++i) {
@@ -34,9 +34,9 @@ TEST(Resize, ConstantStaysConstantAndFlowScales) {
 }
 
 TEST(Resize, BilinearPixelCentres) {
-  Map m(2, 1, 1);
+  data::Map m(2, 1, 1);
   m.data = {0.0f, 1.0f};
-  const Map r = resize_bilinear(m, 4, 1);  // sources -0.25, 0.25, 0.75, 1.25 -> clamped
+  const data::Map r = resize_bilinear(m, 4, 1);  // sources -0.25, 0.25, 0.75, 1.25 -> clamped
   EXPECT_FLOAT_EQ(r.data[0], 0.0f);
   EXPECT_FLOAT_EQ(r.data[1], 0.25f);
   EXPECT_FLOAT_EQ(r.data[2], 0.75f);
@@ -44,9 +44,9 @@ TEST(Resize, BilinearPixelCentres) {
 }
 
 TEST(Resize, ValidOnlyIgnoresInvalidTaps) {
-  Map m(2, 1, 1);
+  data::Map m(2, 1, 1);
   m.data = {0.0f, 10.0f};  // left pixel invalid
-  const Map r = resize_valid(m, 4, 1);
+  const data::Map r = data::resize_valid(m, 4, 1);
   EXPECT_FLOAT_EQ(r.data[0], 0.0f);   // only the invalid tap
   EXPECT_FLOAT_EQ(r.data[1], 0.0f);   // 75 % invalid weight
   EXPECT_FLOAT_EQ(r.data[2], 10.0f);  // 75 % valid: renormalised, not blended with 0
@@ -55,7 +55,7 @@ TEST(Resize, ValidOnlyIgnoresInvalidTaps) {
 
 TEST(Writers, KittiScalarClampsAndInvalidates) {
   TempDir dir("writers_scalar");
-  Map m(4, 1, 1);
+  data::Map m(4, 1, 1);
   m.data = {12.5f, 1000.0f, -1.0f, std::nanf("")};
   write_kitti_scalar(dir / "d.png", m);
   const data::ScalarMap r = data::read_kitti_scalar_png(dir / "d.png");
@@ -70,7 +70,7 @@ TEST(Writers, ConstantDepthGivesFxBaselineOverDepth) {
   TempDir dir("writers_disp");
   const int W = 200, H = 60;
   data::ImageRGB image = test::synthetic_frame(W, H, 0);
-  Map depth(64, 64, 1);
+  data::Map depth(64, 64, 1);
   std::fill(depth.data.begin(), depth.data.end(), 8.0f);
   FrameData fd;
   fd.original = &image;
@@ -91,7 +91,7 @@ TEST(Writers, ConstantDepthGivesFxBaselineOverDepth) {
 
 TEST(Writers, PlyHeaderAndVertexCount) {
   TempDir dir("writers_ply");
-  Map depth(3, 2, 1);
+  data::Map depth(3, 2, 1);
   depth.data = {1, 2, 0, 4, -1, 6};  // two invalid
   data::ImageRGB colour = test::synthetic_frame(3, 2, 0);
   EXPECT_EQ(write_ply(dir / "c.ply", depth, colour, {2, 2, 1, 0.5}), 4u);

@@ -5,7 +5,7 @@
 #include <cstddef>
 #include <vector>
 
-namespace epc::infer {
+namespace epc::data {
 
 struct Map {
   int width = 0, height = 0, channels = 1;
@@ -28,4 +28,4 @@ Map resize_valid(const Map& map, int width, int height);
 // Optical flow [2,H,W] to another size: bilinear, u scaled by width / W, v by height / H.
 Map resize_flow(const Map& flow, int width, int height);
 
-}  // namespace epc::infer
+}  // namespace epc::data

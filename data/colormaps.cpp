@@ -1,4 +1,4 @@
-#include "infer/colormaps.hpp"
+#include "data/colormaps.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +7,7 @@
 
 #include "engine/error.hpp"
 
-namespace epc::infer {
+namespace epc::data {
 namespace {
 
 uint8_t unit_to_byte(double v) { return uint8_t(std::lround(std::clamp(v, 0.0, 1.0) * 255.0)); }
@@ -37,8 +37,8 @@ void check_map(const Map& m, int channels, const char* what) {
     throw Error(std::string(what) + ": expected a [" + std::to_string(channels) + ",H,W] map");
 }
 
-data::ImageRGB blank(const Map& m) {
-  data::ImageRGB img;
+ImageRGB blank(const Map& m) {
+  ImageRGB img;
   img.width = m.width;
   img.height = m.height;
   img.rgb.assign(m.plane() * 3, 0);
@@ -66,7 +66,7 @@ RGB8 magma(float t) {
   return out;
 }
 
-data::ImageRGB colorize_depth(const Map& depth) {
+ImageRGB colorize_depth(const Map& depth) {
   check_map(depth, 1, "colorize_depth");
   std::vector<float> inv(depth.data.size());
   for (size_t i = 0; i < inv.size(); ++i) {
@@ -79,7 +79,7 @@ data::ImageRGB colorize_depth(const Map& depth) {
   const float vmax = sorted[p95];
   const float vmin = *std::min_element(inv.begin(), inv.end());
   const float span = vmax > vmin ? vmax - vmin : 1.0f;
-  data::ImageRGB img = blank(depth);
+  ImageRGB img = blank(depth);
   for (size_t i = 0; i < inv.size(); ++i) {
     const RGB8 c = magma((inv[i] - vmin) / span);
     std::copy(c.begin(), c.end(), img.rgb.begin() + long(3 * i));
@@ -106,7 +106,7 @@ RGB8 flow_wheel_color(float u, float v) {
   return out;
 }
 
-data::ImageRGB colorize_flow(const Map& flow, float max_radius) {
+ImageRGB colorize_flow(const Map& flow, float max_radius) {
   check_map(flow, 2, "colorize_flow");
   const size_t n = flow.plane();
   const float* u = flow.data.data();
@@ -116,7 +116,7 @@ data::ImageRGB colorize_flow(const Map& flow, float max_radius) {
       if (std::isfinite(u[i]) && std::isfinite(v[i])) max_radius = std::max(max_radius, std::hypot(u[i], v[i]));
   }
   const float norm = 1.0f / (max_radius + 1e-5f);  // flow_vis' epsilon: a zero field stays white
-  data::ImageRGB img = blank(flow);
+  ImageRGB img = blank(flow);
   for (size_t i = 0; i < n; ++i) {
     const RGB8 c = flow_wheel_color(u[i] * norm, v[i] * norm);
     std::copy(c.begin(), c.end(), img.rgb.begin() + long(3 * i));
@@ -124,11 +124,11 @@ data::ImageRGB colorize_flow(const Map& flow, float max_radius) {
   return img;
 }
 
-data::ImageRGB colorize_motion(const Map& motion, float range) {
+ImageRGB colorize_motion(const Map& motion, float range) {
   check_map(motion, 3, "colorize_motion");
   if (!(range > 0)) throw Error("colorize_motion: range must be positive");
   const size_t n = motion.plane();
-  data::ImageRGB img = blank(motion);
+  ImageRGB img = blank(motion);
   for (size_t i = 0; i < n; ++i)
     for (size_t c = 0; c < 3; ++c) {
       const float m = motion.data[c * n + i];
@@ -138,4 +138,4 @@ data::ImageRGB colorize_motion(const Map& motion, float range) {
   return img;
 }
 
-}  // namespace epc::infer
+}  // namespace epc::data

@@ -6,9 +6,9 @@
 #include <cstdint>
 
 #include "data/kitti_io.hpp"
-#include "infer/maps.hpp"
+#include "data/maps.hpp"
 
-namespace epc::infer {
+namespace epc::data {
 
 using RGB8 = std::array<uint8_t, 3>;
 
@@ -17,7 +17,7 @@ RGB8 magma(float t);
 
 // Depth [1,H,W] (metres, > 0) shown as its inverse on magma, from the minimum to the 95th
 // percentile of the inverse depth (monodepth2's `test_simple.py` normalisation).
-data::ImageRGB colorize_depth(const Map& depth);
+ImageRGB colorize_depth(const Map& depth);
 
 // The Middlebury wheel: 55 hues (RY 15, YG 6, GC 4, CB 11, BM 13, MR 6) by the direction of
 // (u, v), saturation by its length; (u, v) are normalised so that length 1 is the wheel's rim
@@ -26,10 +26,10 @@ RGB8 flow_wheel_color(float u, float v);
 
 // Flow [2,H,W] on the wheel, normalised by max_radius (pixels); 0 = the largest length in
 // the map (as the Middlebury and flow_vis code do).
-data::ImageRGB colorize_flow(const Map& flow, float max_radius = 0.0f);
+ImageRGB colorize_flow(const Map& flow, float max_radius = 0.0f);
 
 // 3-D motion [3,H,W] (metres): channel c -> 128 + 127 * clamp(M_c / range, -1, 1), so no
 // motion is mid grey, X (right) red, Y (down) green, Z (forward) blue.
-data::ImageRGB colorize_motion(const Map& motion, float range);
+ImageRGB colorize_motion(const Map& motion, float range);
 
-}  // namespace epc::infer
+}  // namespace epc::data

@@ -1,11 +1,11 @@
-#include "infer/maps.hpp"
+#include "data/maps.hpp"
 
 #include <algorithm>
 #include <cmath>
 
 #include "engine/error.hpp"
 
-namespace epc::infer {
+namespace epc::data {
 namespace {
 
 // The two source taps and the weight of the second for every destination index of one axis.
@@ -87,4 +87,4 @@ Map resize_flow(const Map& flow, int width, int height) {
   return out;
 }
 
-}  // namespace epc::infer
+}  // namespace epc::data
