@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "data/file_util.hpp"
 #include "data/text_parse.hpp"
 #include "engine/error.hpp"
 
@@ -19,18 +20,10 @@ namespace fs = std::filesystem;
 namespace epc::data {
 namespace {
 
-bool file_exists(const fs::path& p) {
-  std::error_code ec;
-  return fs::is_regular_file(p, ec);
-}
 
-bool dir_exists(const fs::path& p) {
-  std::error_code ec;
-  return fs::is_directory(p, ec);
-}
 
 void require_dir(const fs::path& p, const std::string& what) {
-  if (!dir_exists(p)) throw Error(p.string() + ": " + what + " folder not found");
+  if (!is_dir(p)) throw Error(p.string() + ": " + what + " folder not found");
 }
 
 std::vector<fs::path> list_dir(const fs::path& dir, bool want_dirs) {
@@ -224,7 +217,7 @@ KittiRawDataset::KittiRawDataset(KittiRawOptions options) : options_(std::move(o
     for (const fs::path& date_dir : list_dir(options_.root, true)) {
       for (const fs::path& drive_dir : list_dir(date_dir, true)) {
         const fs::path left_dir = drive_dir / "image_02" / "data";
-        if (!dir_exists(left_dir)) continue;
+        if (!is_dir(left_dir)) continue;
         const std::string drive = date_dir.filename().string() + "/" + drive_dir.filename().string();
         if (!wanted.empty() && !wanted.count(drive)) continue;
         seen.insert(drive);
@@ -305,7 +298,7 @@ KittiRawDataset::KittiRawDataset(KittiRawOptions options) : options_(std::move(o
       if (it.frame + o >= 0) need.push_back(image_path(it.drive, it.frame + o, it.right));
     if (options_.stereo) need.push_back(image_path(it.drive, it.frame, !it.right));
     for (const fs::path& p : need)
-      if (missing.empty() && !file_exists(p)) missing = what + ": file not found: " + p.string() + needs;
+      if (missing.empty() && !is_file(p)) missing = what + ": file not found: " + p.string() + needs;
     if (!missing.empty()) {
       bad(skip, skipped_, missing);
       continue;
@@ -353,7 +346,7 @@ Sample KittiRawDataset::load(size_t index, bool swap) const {
   if (options_.load_depth_gt) {
     const fs::path d = options_.root / it.drive / "proj_depth" / "velodyne_raw" / (right ? "image_03" : "image_02") /
                        (pad(it.frame, 10) + ".png");
-    if (file_exists(d)) s.gt.depth = read_kitti_scalar_png(d);
+    if (is_file(d)) s.gt.depth = read_kitti_scalar_png(d);
   }
   return s;
 }
@@ -381,17 +374,17 @@ Kitti2015Dataset::Kitti2015Dataset(Kitti2015Options options) : options_(std::mov
     shared_calib = 0;
   }
   const fs::path calib_dir = options_.root / "calib_cam_to_cam";
-  const bool per_frame_calib = dir_exists(calib_dir);
+  const bool per_frame_calib = is_dir(calib_dir);
 
   for (const fs::path& f : list_dir(options_.root / "image_2", false)) {
     const std::string name = f.filename().string();
     if (name.size() != 13 || name.substr(6) != "_10.png" || !all_digits(name.substr(0, 6))) continue;
     Frame fr;
     fr.id = name.substr(0, 6);
-    fr.next = file_exists(options_.root / "image_2" / (fr.id + "_11.png"));
-    fr.stereo = file_exists(options_.root / "image_3" / (fr.id + "_10.png"));
-    fr.stereo_next = file_exists(options_.root / "image_3" / (fr.id + "_11.png"));
-    for (const std::string& k : kinds) fr.gt.push_back(file_exists(options_.root / k / (fr.id + "_10.png")));
+    fr.next = is_file(options_.root / "image_2" / (fr.id + "_11.png"));
+    fr.stereo = is_file(options_.root / "image_3" / (fr.id + "_10.png"));
+    fr.stereo_next = is_file(options_.root / "image_3" / (fr.id + "_11.png"));
+    for (const std::string& k : kinds) fr.gt.push_back(is_file(options_.root / k / (fr.id + "_10.png")));
     std::string missing;
     if (options_.need_next && !fr.next) missing = (options_.root / "image_2" / (fr.id + "_11.png")).string();
     if (missing.empty() && options_.need_stereo && !fr.stereo)
@@ -408,7 +401,7 @@ Kitti2015Dataset::Kitti2015Dataset(Kitti2015Options options) : options_(std::mov
       continue;
     }
     fr.calib = shared_calib;
-    if (per_frame_calib && file_exists(calib_dir / (fr.id + ".txt"))) {
+    if (per_frame_calib && is_file(calib_dir / (fr.id + ".txt"))) {
       try {
         calibs_.push_back(read_calib_cam_to_cam(calib_dir / (fr.id + ".txt")));
         fr.calib = int(calibs_.size() - 1);
@@ -509,7 +502,7 @@ Sample Kitti2015Dataset::load(size_t index, bool swap) const {
 // ================================ Cityscapes ================================
 
 CityscapesCamera read_cityscapes_camera(const fs::path& file) {
-  if (!file_exists(file)) throw Error(file.string() + ": file not found");
+  if (!is_file(file)) throw Error(file.string() + ": file not found");
   std::ifstream in(file);
   if (!in) throw Error(file.string() + ": cannot open for reading");
   nlohmann::json j;
@@ -581,7 +574,7 @@ CityscapesDataset::CityscapesDataset(CityscapesOptions options) : options_(std::
       }
       // Camera files of this sequence (Cityscapes ships one per annotated frame).
       std::map<long long, fs::path> cams;
-      if (dir_exists(cam_dir))
+      if (is_dir(cam_dir))
         for (const fs::path& f : list_dir(cam_dir, false)) {
           const std::string n = f.filename().string();
           const std::string pre = city + "_" + seq + "_", suf = "_camera.json";
@@ -630,7 +623,7 @@ CityscapesDataset::CityscapesDataset(CityscapesOptions options) : options_(std::
           continue;
         }
         it.camera = ci->second;
-        if (options_.stereo && !file_exists(frame_path(it, t, true))) {
+        if (options_.stereo && !is_file(frame_path(it, t, true))) {
           bad(skip, skipped_, frame_path(it, t, true).string() + ": file not found (the stereo image of " +
                                   frame_path(it, t, false).filename().string() + ")");
           continue;

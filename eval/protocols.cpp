@@ -10,9 +10,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "data/maps.hpp"
 #include "data/calibration.hpp"
 #include "data/datasets.hpp"
+#include "data/file_util.hpp"
+#include "data/maps.hpp"
 #include "data/png_codec.hpp"
 #include "data/velodyne.hpp"
 #include "engine/error.hpp"
@@ -22,16 +23,11 @@ namespace epc::eval {
 
 namespace {
 
+using data::is_dir;
+using data::is_file;
+
 std::string size_text(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
 
-bool is_file(const fs::path& p) {
-  std::error_code ec;
-  return fs::is_regular_file(p, ec);
-}
-bool is_dir(const fs::path& p) {
-  std::error_code ec;
-  return fs::is_directory(p, ec);
-}
 
 std::vector<fs::path> sorted_entries(const fs::path& dir, bool directories) {
   std::vector<fs::path> out;

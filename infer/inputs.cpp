@@ -9,6 +9,7 @@
 #include <system_error>
 
 #include "data/datasets.hpp"
+#include "data/file_util.hpp"
 #include "data/image_ops.hpp"
 #include "data/video/video_dataset.hpp"
 #include "engine/error.hpp"
@@ -18,20 +19,15 @@ namespace fs = std::filesystem;
 namespace epc::infer {
 namespace {
 
+using data::is_dir;
+using data::is_file;
+
 std::string lower(std::string s) {
   for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
   return s;
 }
 
-bool is_file(const fs::path& p) {
-  std::error_code ec;
-  return fs::is_regular_file(p, ec);
-}
 
-bool is_dir(const fs::path& p) {
-  std::error_code ec;
-  return fs::is_directory(p, ec);
-}
 
 std::vector<fs::path> subdirs(const fs::path& dir) {
   std::vector<fs::path> out;
