@@ -80,7 +80,7 @@ Tensor weighted(Graph& g, const Tensor& x, float w) { return w == 1.0f ? x : sca
 }  // namespace
 
 StageGraph::StageGraph(Context& ctx, nets::Model& model, const TrainConfig& config, Stage stage, Adam& adam,
-                       bool profile)
+                       bool profile, bool stack_pairs)
     : ctx_(ctx), model_(model), config_(config), stage_(stage), g_(ctx, GraphOptions{profile}),
       in_(std::make_unique<Inputs>()) {
   const StageConfig& sc = stage == Stage::DepthMotion ? config.depth_motion
@@ -96,7 +96,7 @@ StageGraph::StageGraph(Context& ctx, nets::Model& model, const TrainConfig& conf
   const int64_t n = batch_, h = config.model.height, w = config.model.width;
   const Shape img{n, 3, h, w};
   Inputs& in = *in_;
-  if (stage == Stage::DepthMotion) {
+  if (stage == Stage::DepthMotion || !stack_pairs) {
     in.target = g_.input(img, "target");
     in.next = g_.input(img, "next");
   } else {
@@ -207,10 +207,16 @@ void StageGraph::record_depth_motion(const Inputs& in) {
              config_.loss.disparity_smoothness);
 }
 
+std::pair<Tensor, Tensor> StageGraph::both_flows(const Inputs& in) {
+  const auto& flow = model_.flow();
+  if (!in.pair_ts.defined()) return {flow.forward(g_, in.target, in.next).full, flow.forward(g_, in.next, in.target).full};
+  const Tensor flows = flow.forward(g_, in.pair_ts, in.pair_st).full;  // [F_t->s; F_s->t]
+  return {slice_batch(g_, flows, 0, batch_), slice_batch(g_, flows, batch_, batch_)};
+}
+
 void StageGraph::record_flow(const Inputs& in) {
   const float beta = config_.loss.beta;
-  const Tensor flows = model_.flow().forward(g_, in.pair_ts, in.pair_st).full;  // [F_t->s; F_s->t]
-  const Tensor f_ts = slice_batch(g_, flows, 0, batch_), f_st = slice_batch(g_, flows, batch_, batch_);
+  const auto [f_ts, f_st] = both_flows(in);
   // Visibility of view t's pixels in s from the range map of F_s->t (Wang et al. 2018).
   const Tensor v_t = hmp::visibility(g_, f_st), v_s = hmp::visibility(g_, f_ts);
   const Tensor l_t = hmp::masked_mean(g_, hmp::photometric_map(g_, in.target_plain, flow_warp(g_, in.next_plain, f_ts), beta), v_t);
@@ -226,21 +232,25 @@ void StageGraph::record_hmp(const Inputs& in) {
   const LossConfig& l = config_.loss;
   const auto& model = model_;
   const int64_t n = batch_;
-  // D_t and D_s in one batch of 2N, split per scale.
-  const nets::DepthOutput both = model.depth().forward(g_, in.pair_ts, true);
+  // D_t and D_s: in one batch of 2N split per scale, or two passes.
   nets::DepthOutput dt, ds;
-  for (const Tensor& d : both.depth) {
-    dt.depth.push_back(slice_batch(g_, d, 0, n));
-    ds.depth.push_back(slice_batch(g_, d, n, n));
-  }
-  for (const Tensor& e : both.edges) {
-    dt.edges.push_back(slice_batch(g_, e, 0, n));
-    ds.edges.push_back(slice_batch(g_, e, n, n));
+  if (in.pair_ts.defined()) {
+    const nets::DepthOutput both = model.depth().forward(g_, in.pair_ts, true);
+    for (const Tensor& d : both.depth) {
+      dt.depth.push_back(slice_batch(g_, d, 0, n));
+      ds.depth.push_back(slice_batch(g_, d, n, n));
+    }
+    for (const Tensor& e : both.edges) {
+      dt.edges.push_back(slice_batch(g_, e, 0, n));
+      ds.edges.push_back(slice_batch(g_, e, n, n));
+    }
+  } else {
+    dt = model.depth().forward(g_, in.target, true);
+    ds = model.depth().forward(g_, in.next, true);
   }
   const nets::MotionOutput m = model.motion().forward(g_, in.target, {in.prev, in.next}, true);
-  // The frozen FlowNet (its parameters require no gradient here), both directions at once.
-  const Tensor flows = model.flow().forward(g_, in.pair_ts, in.pair_st).full;
-  const Tensor f_ts = slice_batch(g_, flows, 0, n), f_st = slice_batch(g_, flows, n, n);
+  // The frozen FlowNet (its parameters require no gradient here).
+  const auto [f_ts, f_st] = both_flows(in);
 
   const Tensor d_t = channel(g_, dt.depth[0], 0), d_s = channel(g_, ds.depth[0], 0);
   const Tensor T_ts = hmp::pose_vec2mat(g_, m.pose[1]);

@@ -30,8 +30,11 @@ class StageGraph {
  public:
   // Records the step. `adam` updates the stage's parameter set (geometry for DepthMotion and
   // Hmp, flow for Flow); the other set is read only.
+  // stack_pairs: run the two flow directions (and D_t, D_s) as one batch of 2N, which halves
+  // the dispatches; the trainer falls back to two passes when a stacked tensor would exceed
+  // the device's buffer limit (the paper's flow batch of 8 at 832x256 on lavapipe).
   StageGraph(Context& ctx, nets::Model& model, const TrainConfig& config, Stage stage, Adam& adam,
-             bool profile = false);
+             bool profile = false, bool stack_pairs = true);
   ~StageGraph();
 
   void set_batch(const data::Batch& batch);
@@ -50,6 +53,7 @@ class StageGraph {
   // Sum over sources of the masked photometric loss, averaged over scales; returns the term.
   Tensor view_synthesis(const Inputs& in, const std::vector<Tensor>& depth_scales,
                         const std::vector<Tensor>& poses);
+  std::pair<Tensor, Tensor> both_flows(const Inputs& in);  // F_t->s, F_s->t
   Tensor dne(const Tensor& depth, const Tensor& edges, const Tensor& K, const std::string& tag);
   void add_term(const std::string& name, const Tensor& value, float weight);
 

@@ -16,7 +16,12 @@
 #include "engine/checkpoint.hpp"
 #include "engine/error.hpp"
 #include "tests/support/test_env.hpp"
+#include "data/datasets.hpp"
+#include "data/loader.hpp"
+#include "engine/optim.hpp"
+#include "nets/model.hpp"
 #include "train/config.hpp"
+#include "train/stage_graph.hpp"
 #include "train/trainer.hpp"
 #include "train/yaml_subset.hpp"
 
@@ -212,6 +217,36 @@ TEST(Train, NonFiniteLossStopsNamingTheTermAndKeepsTheLastGoodCheckpoint) {
   const auto step_at = message.find(" step ") + 6;
   EXPECT_EQ(std::stoll(message.substr(step_at)), int64_t(files.size()) + 1) << message;
   EXPECT_FALSE(fs::exists(o.out_dir / "model.safetensors"));
+}
+
+TEST(StageGraph, FlowStageStackedAndSeparatePassesAgree) {
+  // The fallback for devices with small buffer limits (two passes instead of one 2N batch)
+  // computes the same losses: PWC-Net has no batch statistics.
+  const TrainConfig c = micro_config();
+  nets::Model model(test::ctx(), c.model);
+  model.init(3);
+  Adam adam(model.flow_params(), {1e-4f});
+  auto ds = std::make_shared<data::KittiRawDataset>([] {
+    data::KittiRawOptions o;
+    o.root = synthetic_data();
+    return o;
+  }());
+  data::Loader loader(ds, loader_options(c, Stage::Flow));
+  data::Batch batch;
+  ASSERT_TRUE(loader.next(batch));
+  std::vector<std::vector<std::pair<std::string, float>>> terms;
+  for (bool stacked : {true, false}) {
+    StageGraph g(test::ctx(), model, c, Stage::Flow, adam, false, stacked);
+    g.set_batch(batch);
+    g.run();  // also applies one Adam step: compare the losses, which come before it
+    terms.push_back(g.terms());
+    model.init(3);  // same weights for the second graph
+  }
+  ASSERT_EQ(terms[0].size(), terms[1].size());
+  for (size_t i = 0; i < terms[0].size(); ++i) {
+    EXPECT_EQ(terms[0][i].first, terms[1][i].first);
+    EXPECT_NEAR(terms[0][i].second, terms[1][i].second, 1e-5 * std::abs(terms[0][i].second) + 1e-7) << terms[0][i].first;
+  }
 }
 
 TEST(Train, ResumeIsBitwiseExactAcrossAStageBoundary) {
