@@ -257,12 +257,16 @@ void StageGraph::record_hmp(const Inputs& in) {
   const hmp::MotionParse p = hmp::parse_motion(g_, d_t, d_s, f_ts, f_st, T_ts, in.K);
   const Tensor S = channel(g_, m.mask[0], 1);  // mask of the moving objects w.r.t. source t+1
   const Tensor one_minus_S = affine(g_, S, -1.0f, 1.0f);
+  // The 3-D terms in units of the mean target depth: in metres a depth network lowers them by
+  // shrinking the whole scene (docs/hmp.md, "scale").
+  const Tensor unit = reshape(g_, reciprocal(g_, mean(g_, d_t)), Shape{1, 1, 1, 1});
+  const Tensor background = mul(g_, p.background, unit), scene = mul(g_, p.scene_flow, unit);
   // L_st: V (1 - S) |M_b - M^_b|, M^_b = V (1 - S) M (eq. 3).
   const Tensor st_weight = mul(g_, p.visibility, one_minus_S);
-  add_term("st", mean(g_, mul(g_, abs(g_, sub(g_, p.background, p.scene_flow)), st_weight)), l.st);
+  add_term("st", mean(g_, mul(g_, abs(g_, sub(g_, background, scene)), st_weight)), l.st);
   // L_ms on M_d = V S (M - M_b) (eq. 1's object motion), kappa from the edges of I_t.
   const Tensor kappa = hmp::edge_affinity(g_, dt.edges[0], l.edge_alpha);
-  add_term("ms", mean(g_, hmp::motion_smoothness(g_, p.object, kappa, mul(g_, p.visibility, S))), l.ms);
+  add_term("ms", mean(g_, hmp::motion_smoothness(g_, mul(g_, p.object, unit), kappa, mul(g_, p.visibility, S))), l.ms);
   add_term("vis", mean(g_, hmp::neg_log_one_minus(g_, S)), l.vis);
   add_term("vs", view_synthesis(in, dt.depth, m.pose), l.vs);
   add_term("dne", add(g_, dne(d_t, dt.edges[0], in.K, ""), dne(d_s, ds.edges[0], in.K, "_s")), l.dne);
