@@ -38,7 +38,7 @@ MotionNet::MotionNet(ParameterSet& ps, const MotionNetConfig& config, const std:
     up_.emplace_back(s / "up", up_in, c, true, Act::Relu);
     const int64_t in = c + (level >= 2 ? ch_[size_t(level - 2)] : 0) + (level <= 3 ? config.sources : 0);
     iconv_.emplace_back(s / "iconv", in, c, 3, 1, 1, true, Act::Relu);
-    if (level <= 4) head_.emplace_back(s / "out", c, config.sources, 3, 1, 1, false, Act::Sigmoid);
+    if (level <= 4) head_.emplace_back(s / "out", c, config.sources, 3, 1, 1, false, Act::None);
     up_in = c;
   }
 }
@@ -75,7 +75,8 @@ MotionOutput MotionNet::forward(Graph& g, const Tensor& target, const std::vecto
     if (level >= 2) parts.push_back(skips[size_t(level - 2)]);
     if (level <= 3) parts.push_back(ops::resize_bilinear(g, masks.back(), h, w));
     x = iconv_[size_t(i)](g, ops::concat_channels(g, parts), training, trace);
-    if (level <= 4) masks.push_back(head_[size_t(4 - level)](g, x, training, trace));
+    if (level <= 4)
+      masks.push_back(ops::sigmoid(g, ops::affine(g, head_[size_t(4 - level)](g, x, training, trace), 1.0f, kMaskPriorLogit)));
   }
   out.mask.assign(masks.rbegin(), masks.rend());
   return out;

@@ -24,6 +24,12 @@ struct MotionOutput {
   std::vector<Tensor> mask;  // 4 scales, scale 0 = input resolution: [N, sources, h, w]
 };
 
+// The mask is sigmoid(logit + kMaskPriorLogit): an untrained head (logits near 0) starts at
+// S ~ 0.05, "almost everything is static", the prior L_vis encodes. Without the offset S starts
+// near 0.5-0.8 and 100 HMP steps left half the pixels marked as moving (measured on synthetic
+// data: mean S 0.51, moving-object pixel accuracy 0.07).
+constexpr float kMaskPriorLogit = -3.0f;
+
 class MotionNet {
  public:
   static constexpr int kScales = 4;
