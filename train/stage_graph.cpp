@@ -31,8 +31,12 @@ const char* stage_name(Stage s) {
   return "?";
 }
 
+const StageConfig& stage_config(const TrainConfig& c, Stage s) {
+  return s == Stage::DepthMotion ? c.depth_motion : s == Stage::Flow ? c.flow : c.hmp_stage;
+}
+
 data::LoaderOptions loader_options(const TrainConfig& c, Stage s) {
-  const StageConfig& sc = s == Stage::DepthMotion ? c.depth_motion : s == Stage::Flow ? c.flow : c.hmp_stage;
+  const StageConfig& sc = stage_config(c, s);
   data::LoaderOptions o;
   o.batch_size = sc.batch;
   o.width = int(c.model.width);
@@ -81,16 +85,13 @@ Tensor weighted(Graph& g, const Tensor& x, float w) { return w == 1.0f ? x : sca
 
 StageGraph::StageGraph(Context& ctx, nets::Model& model, const TrainConfig& config, Stage stage, Adam& adam,
                        bool profile, bool stack_pairs)
-    : ctx_(ctx), model_(model), config_(config), stage_(stage), g_(ctx, GraphOptions{profile}),
+    : model_(model), config_(config), stage_(stage), g_(ctx, GraphOptions{profile}),
       in_(std::make_unique<Inputs>()) {
-  const StageConfig& sc = stage == Stage::DepthMotion ? config.depth_motion
-                          : stage == Stage::Flow      ? config.flow
-                                                      : config.hmp_stage;
-  batch_ = sc.batch;
+  batch_ = stage_config(config, stage).batch;
   stereo_ = config.stereo && stage != Stage::Flow;
   // Only the stage's own set learns; the other is a constant of this graph.
-  for (const Tensor& p : model.geometry_params().params()) const_cast<Tensor&>(p).set_requires_grad(stage != Stage::Flow);
-  for (const Tensor& p : model.flow_params().params()) const_cast<Tensor&>(p).set_requires_grad(stage == Stage::Flow);
+  for (Tensor p : model.geometry_params().params()) p.set_requires_grad(stage != Stage::Flow);  // shared handles
+  for (Tensor p : model.flow_params().params()) p.set_requires_grad(stage == Stage::Flow);
   g_.use_parameters(stage == Stage::Flow ? model.flow_params() : model.geometry_params());
 
   const int64_t n = batch_, h = config.model.height, w = config.model.width;
@@ -196,9 +197,8 @@ Tensor StageGraph::dne(const Tensor& depth, const Tensor& edges, const Tensor& K
 }
 
 void StageGraph::record_depth_motion(const Inputs& in) {
-  const auto& model = model_;
-  const nets::DepthOutput d = model.depth().forward(g_, in.target, true);
-  const nets::MotionOutput m = model.motion().forward(g_, in.target, {in.prev, in.next}, true);
+  const nets::DepthOutput d = model_.depth().forward(g_, in.target, true);
+  const nets::MotionOutput m = model_.motion().forward(g_, in.target, {in.prev, in.next}, true);
   add_term("vs", view_synthesis(in, d.depth, m.pose), config_.loss.vs);
   const Tensor dt0 = channel(g_, d.depth[0], 0);
   add_term("dne", dne(dt0, d.edges[0], in.K, ""), config_.loss.dne);
@@ -230,12 +230,11 @@ void StageGraph::record_flow(const Inputs& in) {
 
 void StageGraph::record_hmp(const Inputs& in) {
   const LossConfig& l = config_.loss;
-  const auto& model = model_;
   const int64_t n = batch_;
   // D_t and D_s: in one batch of 2N split per scale, or two passes.
   nets::DepthOutput dt, ds;
   if (in.pair_ts.defined()) {
-    const nets::DepthOutput both = model.depth().forward(g_, in.pair_ts, true);
+    const nets::DepthOutput both = model_.depth().forward(g_, in.pair_ts, true);
     for (const Tensor& d : both.depth) {
       dt.depth.push_back(slice_batch(g_, d, 0, n));
       ds.depth.push_back(slice_batch(g_, d, n, n));
@@ -245,10 +244,10 @@ void StageGraph::record_hmp(const Inputs& in) {
       ds.edges.push_back(slice_batch(g_, e, n, n));
     }
   } else {
-    dt = model.depth().forward(g_, in.target, true);
-    ds = model.depth().forward(g_, in.next, true);
+    dt = model_.depth().forward(g_, in.target, true);
+    ds = model_.depth().forward(g_, in.next, true);
   }
-  const nets::MotionOutput m = model.motion().forward(g_, in.target, {in.prev, in.next}, true);
+  const nets::MotionOutput m = model_.motion().forward(g_, in.target, {in.prev, in.next}, true);
   // The frozen FlowNet (its parameters require no gradient here).
   const auto [f_ts, f_st] = both_flows(in);
 

@@ -23,6 +23,9 @@ namespace epc::train {
 enum class Stage { DepthMotion = 0, Flow = 1, Hmp = 2 };
 const char* stage_name(Stage s);  // "depth_motion", "flow", "hmp"
 
+// The stage's schedule (steps, lr, batch) in the config.
+const StageConfig& stage_config(const TrainConfig& c, Stage s);
+
 // What the loader must provide for a stage.
 data::LoaderOptions loader_options(const TrainConfig& c, Stage s);
 
@@ -57,7 +60,6 @@ class StageGraph {
   Tensor dne(const Tensor& depth, const Tensor& edges, const Tensor& K, const std::string& tag);
   void add_term(const std::string& name, const Tensor& value, float weight);
 
-  Context& ctx_;
   nets::Model& model_;
   const TrainConfig& config_;
   Stage stage_;

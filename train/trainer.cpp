@@ -29,10 +29,6 @@ using Clock = std::chrono::steady_clock;
 
 constexpr Stage kStages[] = {Stage::DepthMotion, Stage::Flow, Stage::Hmp};
 
-const StageConfig& stage_config(const TrainConfig& c, Stage s) {
-  return s == Stage::DepthMotion ? c.depth_motion : s == Stage::Flow ? c.flow : c.hmp_stage;
-}
-
 int64_t stage_steps(const TrainConfig& c, Stage s) {
   if (s == Stage::Hmp && !c.hmp) return 0;
   return stage_config(c, s).steps;
@@ -107,7 +103,7 @@ json metrics_json(const eval::DepthMetrics& m) {
 // models trained without stereo), and the train-mean baseline on the same frames.
 class Validator {
  public:
-  Validator(Context& ctx, nets::Model& model, const TrainConfig& c, const Datasets& ds) : ctx_(ctx), config_(c) {
+  Validator(Context& ctx, nets::Model& model, const TrainConfig& c, const Datasets& ds) : config_(c) {
     if (!ds.val || ds.val->size() == 0) return;
     const size_t n = ds.val->size(), k = std::min<size_t>(n, size_t(std::max(1, c.data.val_frames)));
     for (size_t i = 0; i < k; ++i) {
@@ -195,7 +191,6 @@ class Validator {
     o.median_scaling = !config_.stereo;  // a monocular model has no metric scale
     return o;
   }
-  Context& ctx_;
   const TrainConfig& config_;
   std::vector<Frame> frames_;
   json baseline_;
