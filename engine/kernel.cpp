@@ -117,22 +117,28 @@ KernelCache::~KernelCache() {
   vkDestroyPipelineCache(d, cache_, nullptr);
 }
 
-VkDescriptorSetLayout KernelCache::set_layout(uint32_t bindings) {
-  if (auto it = set_layouts_.find(bindings); it != set_layouts_.end()) return it->second;
+VkDescriptorSetLayout KernelCache::set_layout(uint32_t bindings, uint64_t types) {
+  const auto key = std::make_pair(bindings, types);
+  if (auto it = set_layouts_.find(key); it != set_layouts_.end()) return it->second;
   std::vector<VkDescriptorSetLayoutBinding> b(bindings);
   for (uint32_t i = 0; i < bindings; ++i)
-    b[i] = {i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
+    b[i] = {i,
+            (types >> i) & 1u          ? VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER
+            : (types >> (32 + i)) & 1u ? VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER
+                                       : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
+            1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
   VkDescriptorSetLayoutCreateInfo ci{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
   ci.bindingCount = bindings;
   ci.pBindings = b.data();
   VkDescriptorSetLayout l;
   vk_check(vkCreateDescriptorSetLayout(ctx_.device(), &ci, nullptr, &l), "vkCreateDescriptorSetLayout");
-  return set_layouts_[bindings] = l;
+  return set_layouts_[key] = l;
 }
 
-VkPipelineLayout KernelCache::pipeline_layout(uint32_t bindings) {
-  if (auto it = layouts_.find(bindings); it != layouts_.end()) return it->second;
-  VkDescriptorSetLayout sl = set_layout(bindings);
+VkPipelineLayout KernelCache::pipeline_layout(uint32_t bindings, uint64_t types) {
+  const auto key = std::make_pair(bindings, types);
+  if (auto it = layouts_.find(key); it != layouts_.end()) return it->second;
+  VkDescriptorSetLayout sl = set_layout(bindings, types);
   VkPushConstantRange pc{VK_SHADER_STAGE_COMPUTE_BIT, 0, kMaxPushConstantBytes};
   VkPipelineLayoutCreateInfo ci{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
   ci.setLayoutCount = 1;
@@ -141,12 +147,18 @@ VkPipelineLayout KernelCache::pipeline_layout(uint32_t bindings) {
   ci.pPushConstantRanges = &pc;
   VkPipelineLayout l;
   vk_check(vkCreatePipelineLayout(ctx_.device(), &ci, nullptr, &l), "vkCreatePipelineLayout");
-  return layouts_[bindings] = l;
+  return layouts_[key] = l;
 }
 
-const Kernel& KernelCache::get(const std::string& shader, uint32_t bindings, const std::vector<uint32_t>& spec) {
+const Kernel& KernelCache::get(const std::string& shader, uint32_t bindings, const std::vector<uint32_t>& spec,
+                               uint32_t texel_bindings, uint32_t image_bindings) {
   std::lock_guard lock(mutex_);
-  auto key = std::make_pair(shader, spec);
+  if (bindings < 32 && ((texel_bindings | image_bindings) >> bindings) != 0)
+    throw Error("kernel '" + shader + "': a texel binding mask names a binding beyond its " + std::to_string(bindings));
+  if (texel_bindings & image_bindings)
+    throw Error("kernel '" + shader + "': a binding cannot be both a uniform and a storage texel buffer");
+  const uint64_t types = uint64_t(texel_bindings) | uint64_t(image_bindings) << 32;
+  auto key = std::make_tuple(shader, spec, types);
   if (auto it = kernels_.find(key); it != kernels_.end()) {
     if (it->second->bindings != bindings)
       throw Error("kernel '" + shader + "' requested with " + std::to_string(bindings) + " bindings, built with " +
@@ -177,13 +189,15 @@ const Kernel& KernelCache::get(const std::string& shader, uint32_t bindings, con
   ci.stage.module = module;
   ci.stage.pName = "main";
   ci.stage.pSpecializationInfo = spec.empty() ? nullptr : &si;
-  ci.layout = pipeline_layout(bindings);
+  ci.layout = pipeline_layout(bindings, types);
   auto k = std::make_unique<Kernel>();
   k->shader = shader;
   k->spec = spec;
   k->bindings = bindings;
+  k->texel_bindings = texel_bindings;
+  k->image_bindings = image_bindings;
   k->layout = ci.layout;
-  k->set_layout = set_layout(bindings);
+  k->set_layout = set_layout(bindings, types);
   {
     std::ostringstream what;
     what << "building shader '" << shader << "' with spec constants [";

@@ -13,6 +13,12 @@ namespace {
 constexpr VkDeviceSize kMinBlock = 64ull << 20;  // grows by doubling up to kMaxBlock
 constexpr VkDeviceSize kMaxBlock = 512ull << 20;
 
+// Tensors are bound as storage buffers or as (uniform or storage) texel buffers (see
+// TexelFormat in recorder.hpp).
+constexpr VkBufferUsageFlags kBufferUsage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT |
+                                            VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT |
+                                            VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+
 VkDeviceSize align_up(VkDeviceSize v, VkDeviceSize a) { return (v + a - 1) / a * a; }
 
 std::optional<uint32_t> find_type(VkPhysicalDevice pd, uint32_t allowed, VkMemoryPropertyFlags want) {
@@ -31,7 +37,8 @@ Allocation::~Allocation() {
 
 Allocator::Allocator(Context& ctx) : ctx_(ctx) {
   const auto& lim = ctx.limits();
-  alignment_ = std::max<VkDeviceSize>({lim.minStorageBufferOffsetAlignment, 16, lim.nonCoherentAtomSize});
+  alignment_ = std::max<VkDeviceSize>(
+      {lim.minStorageBufferOffsetAlignment, lim.minTexelBufferOffsetAlignment, 16, lim.nonCoherentAtomSize});
   VkPhysicalDeviceMaintenance3Properties m3{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MAINTENANCE_3_PROPERTIES};
   VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
   p2.pNext = &m3;
@@ -41,7 +48,7 @@ Allocator::Allocator(Context& ctx) : ctx_(ctx) {
   // The memory types a storage buffer may live in, learnt from a probe buffer.
   VkBufferCreateInfo bci{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
   bci.size = 256;
-  bci.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+  bci.usage = kBufferUsage;
   VkBuffer probe;
   vk_check(vkCreateBuffer(ctx.device(), &bci, nullptr, &probe), "vkCreateBuffer");
   VkMemoryRequirements req;
@@ -84,7 +91,7 @@ size_t Allocator::add_block(Pool& p, VkDeviceSize min_size, const std::string& w
   b.size = size;
   VkBufferCreateInfo bci{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
   bci.size = size;
-  bci.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+  bci.usage = kBufferUsage;
   vk_check(vkCreateBuffer(ctx_.device(), &bci, nullptr, &b.buffer), "vkCreateBuffer");
   VkMemoryRequirements req;
   vkGetBufferMemoryRequirements(ctx_.device(), b.buffer, &req);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <map>
 
@@ -20,7 +21,23 @@ bool overlaps(VkBuffer b, VkDeviceSize lo, VkDeviceSize hi, VkBuffer b2, VkDevic
   return b == b2 && lo < hi2 && lo2 < hi;
 }
 
+VkFormat vk_format(TexelFormat f) {
+  return f == TexelFormat::RGBA32F ? VK_FORMAT_R32G32B32A32_SFLOAT : VK_FORMAT_R32_SFLOAT;
+}
+VkDeviceSize texel_bytes(TexelFormat f) { return f == TexelFormat::RGBA32F ? 16 : 4; }
+
 }  // namespace
+
+bool texel_buffer_fits(const Context& ctx, const Tensor& t, TexelFormat format) {
+  if (format == TexelFormat::None || !t.defined()) return false;
+  const auto& lim = ctx.limits();
+  const VkDeviceSize tb = texel_bytes(format);
+  VkDeviceSize max_texels = lim.maxTexelBufferElements;
+  if (const char* s = std::getenv("EPC_MAX_TEXEL_ELEMENTS"); s && *s)  // tests: the fallbacks at small sizes
+    max_texels = std::min<VkDeviceSize>(max_texels, std::strtoull(s, nullptr, 10));
+  return t.offset() % lim.minTexelBufferOffsetAlignment == 0 && t.bytes() % tb == 0 && t.bytes() > 0 &&
+         t.bytes() / tb <= max_texels;
+}
 
 Recorder::Recorder(Context& ctx, RecorderOptions options) : ctx_(ctx), options_(options) {
   if (options_.profile && !ctx.timestamps_supported())
@@ -42,6 +59,7 @@ Recorder::~Recorder() {
   vkFreeCommandBuffers(ctx_.device(), ctx_.command_pool(), 1, &cmd_);
   vkDestroyFence(ctx_.device(), fence_, nullptr);
   for (auto p : pools_) vkDestroyDescriptorPool(ctx_.device(), p, nullptr);
+  for (auto& [key, v] : views_) vkDestroyBufferView(ctx_.device(), v, nullptr);
   for (auto q : query_pools_) vkDestroyQueryPool(ctx_.device(), q, nullptr);
 }
 
@@ -82,11 +100,13 @@ void Recorder::track(const std::vector<Use>& uses) {
 VkDescriptorSet Recorder::allocate_set(VkDescriptorSetLayout layout, uint32_t bindings) {
   if (bindings > kMaxBindings) throw Error("a kernel may bind at most " + std::to_string(kMaxBindings) + " buffers");
   if (sets_left_in_pool_ == 0) {
-    VkDescriptorPoolSize size{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, kSetsPerPool * kMaxBindings};
+    const VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, kSetsPerPool * kMaxBindings},
+                                          {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, kSetsPerPool * kMaxBindings},
+                                          {VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, kSetsPerPool * kMaxBindings}};
     VkDescriptorPoolCreateInfo ci{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
     ci.maxSets = kSetsPerPool;
-    ci.poolSizeCount = 1;
-    ci.pPoolSizes = &size;
+    ci.poolSizeCount = 3;
+    ci.pPoolSizes = sizes;
     VkDescriptorPool pool;
     vk_check(vkCreateDescriptorPool(ctx_.device(), &ci, nullptr, &pool), "vkCreateDescriptorPool");
     pools_.push_back(pool);
@@ -100,6 +120,19 @@ VkDescriptorSet Recorder::allocate_set(VkDescriptorSetLayout layout, uint32_t bi
   vk_check(vkAllocateDescriptorSets(ctx_.device(), &ai, &set), "vkAllocateDescriptorSets");
   --sets_left_in_pool_;
   return set;
+}
+
+VkBufferView Recorder::buffer_view(const Tensor& t, TexelFormat format) {
+  const auto key = std::make_tuple(t.buffer(), t.offset(), t.bytes(), int(format));
+  if (auto it = views_.find(key); it != views_.end()) return it->second;
+  VkBufferViewCreateInfo ci{VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO};
+  ci.buffer = t.buffer();
+  ci.format = vk_format(format);
+  ci.offset = t.offset();
+  ci.range = t.bytes();
+  VkBufferView v;
+  vk_check(vkCreateBufferView(ctx_.device(), &ci, nullptr, &v), "vkCreateBufferView");
+  return views_[key] = v;
 }
 
 void Recorder::timestamp(bool before, const std::string& op, OpCost cost) {
@@ -136,14 +169,30 @@ void Recorder::dispatch(const std::string& op, const Kernel& kernel, const std::
                   " outside 1.." + std::to_string(lim.maxComputeWorkGroupCount[i]));
   std::vector<Use> uses;
   std::vector<VkDescriptorBufferInfo> infos(bindings.size());
+  std::vector<VkBufferView> views(bindings.size(), VK_NULL_HANDLE);
   for (size_t i = 0; i < bindings.size(); ++i) {
     const Tensor& t = bindings[i].tensor;
     if (!t.defined()) throw Error(op + ": binding " + std::to_string(i) + " is an undefined tensor");
     const VkDeviceSize off = t.offset();
-    if (off % lim.minStorageBufferOffsetAlignment != 0)
+    const bool uniform_texel = (kernel.texel_bindings >> i) & 1u, storage_texel = (kernel.image_bindings >> i) & 1u;
+    const TexelFormat tf = bindings[i].texel;
+    if ((uniform_texel || storage_texel) != (tf != TexelFormat::None))
+      throw Error(op + ": binding " + std::to_string(i) + " ('" + t.name() + "') of kernel '" + kernel.shader + "' is " +
+                  (tf == TexelFormat::None ? "a texel buffer but was given no texel format"
+                                           : "a storage buffer but was given a texel format"));
+    if (tf != TexelFormat::None) {
+      if (uniform_texel && bindings[i].access != Access::Read)
+        throw Error(op + ": binding " + std::to_string(i) + " ('" + t.name() + "') is a uniform texel buffer: read-only");
+      if (!texel_buffer_fits(ctx_, t, tf))
+        throw Error(op + ": tensor '" + t.name() + "' (" + std::to_string(t.bytes()) + " bytes at byte " + std::to_string(off) +
+                    ") cannot be bound as a texel buffer (alignment " + std::to_string(lim.minTexelBufferOffsetAlignment) +
+                    ", at most maxTexelBufferElements = " + std::to_string(lim.maxTexelBufferElements) + " texels)");
+    } else if (off % lim.minStorageBufferOffsetAlignment != 0) {
       throw Error(op + ": tensor '" + t.name() + "' starts at byte " + std::to_string(off) +
                   ", not a multiple of minStorageBufferOffsetAlignment");
+    }
     infos[i] = {t.buffer(), off, t.bytes()};
+    if (tf != TexelFormat::None) views[i] = buffer_view(t, tf);  // cached; owned by the recording
     if (bindings[i].access != Access::Write) uses.push_back({{t.buffer(), off, off + t.bytes()}, false});
     if (bindings[i].access != Access::Read) uses.push_back({{t.buffer(), off, off + t.bytes()}, true});
   }
@@ -155,8 +204,14 @@ void Recorder::dispatch(const std::string& op, const Kernel& kernel, const std::
     writes[i].dstSet = set;
     writes[i].dstBinding = uint32_t(i);
     writes[i].descriptorCount = 1;
-    writes[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-    writes[i].pBufferInfo = &infos[i];
+    if (bindings[i].texel != TexelFormat::None) {
+      writes[i].descriptorType = (kernel.image_bindings >> i) & 1u ? VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER
+                                                                  : VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
+      writes[i].pTexelBufferView = &views[i];
+    } else {
+      writes[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+      writes[i].pBufferInfo = &infos[i];
+    }
   }
   vkUpdateDescriptorSets(ctx_.device(), uint32_t(writes.size()), writes.data(), 0, nullptr);
   track(uses);

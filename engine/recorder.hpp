@@ -6,6 +6,8 @@
 // often as wanted; with profiling on, each dispatch is bracketed by timestamp queries.
 #include <array>
 #include <cstdint>
+#include <map>
+#include <tuple>
 #include <string>
 #include <vector>
 
@@ -20,10 +22,26 @@ struct Kernel;
 
 enum class Access { Read, Write, ReadWrite };
 
+// How a binding reaches the shader: a storage buffer (the default), or a texel buffer of
+// 32-bit floats (R32_SFLOAT: texel i is float i of the tensor) or of vec4s
+// (R32G32B32A32_SFLOAT: texel i is floats 4i .. 4i+3). A read-only texel binding is a uniform
+// texel buffer (`uniform samplerBuffer`, texelFetch; the kernel's texel_bindings mask), a
+// written one a storage texel buffer (`imageBuffer`, imageStore; the image_bindings mask).
+// The recorder creates (and owns) the VkBufferView over the tensor's range.
+enum class TexelFormat { None, R32F, RGBA32F };
+
 struct Binding {
   Tensor tensor;
   Access access = Access::Read;
+  TexelFormat texel = TexelFormat::None;
 };
+
+// Whether `t` can be bound as a texel buffer of `format` on this device: its byte offset is a
+// multiple of minTexelBufferOffsetAlignment, its size a whole number of texels, and the texel
+// count at most maxTexelBufferElements (the spec guarantees only 65536; EPC_MAX_TEXEL_ELEMENTS
+// lowers it, for tests of the fallbacks). Ops that use texel buffers keep a storage-buffer path
+// for the tensors that fail this.
+bool texel_buffer_fits(const Context& ctx, const Tensor& t, TexelFormat format);
 
 // What one dispatch computes and moves, for the profiler's GFLOP/s and GB/s.
 struct OpCost {
@@ -105,7 +123,11 @@ class Recorder {
   size_t dispatches_ = 0, barriers_ = 0, commands_ = 0;
   bool finished_ = false, in_flight_ = false;
   std::string poison_reason_;
-  std::vector<Tensor> keep_alive_;  // every tensor a command touches lives as long as the recording
+  std::vector<Tensor> keep_alive_;
+  // Buffer views of texel bindings, one per (buffer, offset, range, format), destroyed with
+  // the recording.
+  std::map<std::tuple<VkBuffer, VkDeviceSize, VkDeviceSize, int>, VkBufferView> views_;
+  VkBufferView buffer_view(const Tensor& t, TexelFormat format);  // every tensor a command touches lives as long as the recording
 
   struct Timed {
     std::string op;

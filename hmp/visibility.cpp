@@ -4,7 +4,9 @@
 
 #include "engine/context.hpp"
 #include "engine/kernel.hpp"
+#include "engine/ops/concat.hpp"
 #include "engine/ops/elementwise.hpp"
+#include "engine/ops/warp.hpp"
 #include "engine/ops/op_common.hpp"
 #include "hmp/geometry.hpp"
 
@@ -39,6 +41,25 @@ Tensor visibility(Graph& g, const Tensor& flow) {
   g.rec().dispatch("visibility_range", convert, {{acc, Access::Read}, {v, Access::Write}}, cp, groups,
                    {pixels * 3, pixels * 12.0});
   return v;
+}
+
+Tensor flow_consistency(Graph& g, const Tensor& flow_t_to_s, const Tensor& flow_s_to_t, float alpha1, float alpha2) {
+  const char* op = "flow_consistency";
+  if (!(alpha2 > 0)) throw Error(std::string(op) + ": alpha2 must be positive");
+  detail::check_image(op, "flow_t_to_s", flow_t_to_s, 2);
+  detail::check_image(op, "flow_s_to_t", flow_s_to_t, 2);
+  detail::check_same_nhw(op, "flow_t_to_s", flow_t_to_s, "flow_s_to_t", flow_s_to_t);
+  const Tensor fwd = ops::stop_gradient(g, flow_t_to_s);
+  const Tensor back = ops::flow_warp(g, ops::stop_gradient(g, flow_s_to_t), fwd);
+  auto squared_norm = [&](const Tensor& f) {
+    const Tensor sq = ops::square(g, f);
+    return ops::add(g, ops::slice_channels(g, sq, 0, 1), ops::slice_channels(g, sq, 1, 1));
+  };
+  const Tensor error = squared_norm(ops::add(g, fwd, back));
+  const Tensor bound = ops::affine(g, ops::add(g, squared_norm(fwd), squared_norm(back)), alpha1, alpha2);
+  // A step: bound >= alpha2 > 0, so a positive margin is at least an ulp of alpha2 and times
+  // 2^100 clamps to 1 (overflow to inf included); a zero or negative margin gives 0.
+  return ops::clamp(g, ops::scale(g, ops::sub(g, bound, error), 0x1p100f), 0.0f, 1.0f);
 }
 
 }  // namespace epc::hmp

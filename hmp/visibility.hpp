@@ -21,4 +21,11 @@ constexpr uint32_t kVisibilityScale = 1u << 16;
 // Non-finite flow vectors splat nothing; taps outside the image are dropped.
 Tensor visibility(Graph& g, const Tensor& flow_s_to_t);
 
+// Forward-backward consistency of a flow pair (Meister et al. 2018, "UnFlow"): C(p) = 1 where
+// |F_t->s(p) + F_s->t(p + F_t->s(p))|^2 < alpha1 (|F_t->s(p)|^2 + |F_s->t(p + F_t->s(p))|^2) + alpha2,
+// else 0 ([N,1,H,W] in view t; the backward flow is sampled bilinearly, zero outside the
+// image). A mask of pixels whose correspondence the two flows agree on; no gradient. alpha2 > 0.
+Tensor flow_consistency(Graph& g, const Tensor& flow_t_to_s, const Tensor& flow_s_to_t, float alpha1 = 0.01f,
+                        float alpha2 = 0.5f);
+
 }  // namespace epc::hmp

@@ -142,6 +142,7 @@ TrainConfig config_from_json(const json& j, const std::string& source) {
     l.read("scales", lc.scales);
     l.read("upsample_scales", lc.upsample_scales);
     l.read("flow_smoothness", lc.flow_smoothness);
+    l.read("explain_moving", lc.explain_moving);
     if (lc.scales < 1 || lc.scales > 4) l.fail("loss.scales", "must be 1..4");
   }
   {
@@ -178,7 +179,7 @@ json to_json(const TrainConfig& c) {
            {{"vs", l.vs}, {"beta", l.beta}, {"dne", l.dne}, {"st", l.st}, {"ms", l.ms}, {"vis", l.vis},
             {"edge_alpha", l.edge_alpha}, {"dne_depth", l.dne_depth}, {"dne_normal", l.dne_normal},
             {"dne_edge", l.dne_edge}, {"disparity_smoothness", l.disparity_smoothness}, {"scales", l.scales}, {"upsample_scales", l.upsample_scales},
-            {"flow_smoothness", l.flow_smoothness}}},
+            {"flow_smoothness", l.flow_smoothness}, {"explain_moving", l.explain_moving}}},
           {"schedule",
            {{"log_every", c.schedule.log_every}, {"checkpoint_every", c.schedule.checkpoint_every},
             {"keep_checkpoints", c.schedule.keep_checkpoints}, {"validate_every", c.schedule.validate_every},

@@ -32,6 +32,9 @@ struct LossConfig {
   // monodepth); true: depths upsampled to the input size (monodepth2; ~3x the loss cost).
   bool upsample_scales = false;
   float flow_smoothness = 0.05f;      // flow stage: edge-aware 1st-order smoothness of F / 20
+  // hmp stage: pixels the mask S marks as moving are explained by the flow instead of the rigid
+  // motion in the temporal view synthesis (docs/training.md, "moving pixels").
+  bool explain_moving = true;
 };
 
 struct DataConfig {

@@ -69,7 +69,7 @@ namespace {
 
 Tensor channel(Graph& g, const Tensor& x, int c) { return slice_channels(g, x, c, 1); }
 
-Tensor upsample_to(Graph& g, const Tensor& x, int64_t h, int64_t w) {
+Tensor resize_to(Graph& g, const Tensor& x, int64_t h, int64_t w) {
   return x.shape()[2] == h && x.shape()[3] == w ? x : resize_bilinear(g, x, h, w);
 }
 
@@ -152,19 +152,20 @@ void StageGraph::add_term(const std::string& name, const Tensor& value, float we
 }
 
 Tensor StageGraph::view_synthesis(const Inputs& in, const std::vector<Tensor>& depth_scales,
-                                  const std::vector<Tensor>& poses) {
+                                  const std::vector<Tensor>& poses, const Moving& moving) {
   const int64_t h = config_.model.height, w = config_.model.width;
   const float beta = config_.loss.beta;
   const bool upsample = config_.loss.upsample_scales;
   std::vector<Tensor> T;
   for (const Tensor& p : poses) T.push_back(hmp::pose_vec2mat(g_, p));
   Tensor sum;
-  auto accumulate = [&](const Tensor& target, const Tensor& source, const Tensor& depth, const Tensor& transform,
-                        const Tensor& K) {
-    Tensor valid;
-    const Tensor synth = hmp::inverse_warp(g_, source, depth, transform, K, &valid);
-    const Tensor l = hmp::masked_mean(g_, hmp::photometric_map(g_, target, synth, beta), valid);
+  auto add_loss = [&](const Tensor& error, const Tensor& valid) {
+    const Tensor l = hmp::masked_mean(g_, error, valid);
     sum = sum.defined() ? add(g_, sum, l) : l;
+  };
+  auto rigid_error = [&](const Tensor& target, const Tensor& source, const Tensor& depth, const Tensor& transform,
+                         const Tensor& K, Tensor* valid) {
+    return hmp::photometric_map(g_, target, hmp::inverse_warp(g_, source, depth, transform, K, valid), beta);
   };
   const int scales = std::min<int>(config_.loss.scales, int(depth_scales.size()));
   for (int s = 0; s < scales; ++s) {
@@ -172,14 +173,36 @@ Tensor StageGraph::view_synthesis(const Inputs& in, const std::vector<Tensor>& d
     const size_t at = upsample ? 0 : size_t(s);
     const auto& im = in.images_scale[at];  // target, prev, next, stereo at the loss resolution
     const Tensor& K = in.K_scale[at];
-    auto resolution = [&](const Tensor& x) { return upsample ? upsample_to(g_, x, h, w) : x; };
+    auto resolution = [&](const Tensor& x) { return upsample ? resize_to(g_, x, h, w) : x; };
     const Tensor dt = resolution(channel(g_, d, 0));
-    for (size_t j = 0; j < T.size(); ++j) accumulate(im[0], im[1 + j], dt, T[j], K);
+    for (size_t j = 0; j < T.size(); ++j) {
+      Tensor valid;
+      Tensor error = rigid_error(im[0], im[1 + j], dt, T[j], K, &valid);
+      if (moving.mask.defined()) {
+        // Moving pixels (docs/training.md): source t+1 is explained per pixel by the rigid motion
+        // with weight 1 - S and by the flow with weight S, so S rises where the flow explains I_t
+        // better than (D_t, T) and a moving object's depth is not pulled toward a rigid
+        // explanation; source t-1 has no flow and drops the pixels S marks (S held constant).
+        const int64_t hs = im[0].shape()[2], ws = im[0].shape()[3];
+        const Tensor S = resize_to(g_, moving.mask, hs, ws);
+        if (j == 1) {
+          const Tensor f = scale(g_, resize_to(g_, moving.flow, hs, ws), float(ws) / float(w));
+          const Tensor flow_error = hmp::photometric_map(g_, im[0], flow_warp(g_, im[2], f), beta);
+          error = add(g_, mul(g_, affine(g_, S, -1.0f, 1.0f), error), mul(g_, S, flow_error));
+        } else {
+          error = mul(g_, affine(g_, stop_gradient(g_, S), -1.0f, 1.0f), error);
+        }
+      }
+      add_loss(error, valid);
+    }
     if (stereo_) {
-      accumulate(im[0], im[3], dt, in.T_stereo, K);
+      Tensor valid;
+      Tensor error = rigid_error(im[0], im[3], dt, in.T_stereo, K, &valid);
+      add_loss(error, valid);
       // The other direction of the stereo pair: the right view's depth (channel 1) synthesises
       // the right image from the target with the known inverse pose.
-      accumulate(im[3], im[0], resolution(channel(g_, d, 1)), in.T_stereo_inv, K);
+      error = rigid_error(im[3], im[0], resolution(channel(g_, d, 1)), in.T_stereo_inv, K, &valid);
+      add_loss(error, valid);
     }
   }
   return scale(g_, sum, 1.0f / float(scales));
@@ -260,14 +283,20 @@ void StageGraph::record_hmp(const Inputs& in) {
   // shrinking the whole scene (docs/hmp.md, "scale").
   const Tensor unit = reshape(g_, reciprocal(g_, mean(g_, d_t)), Shape{1, 1, 1, 1});
   const Tensor background = mul(g_, p.background, unit), scene = mul(g_, p.scene_flow, unit);
-  // L_st: V (1 - S) |M_b - M^_b|, M^_b = V (1 - S) M (eq. 3).
-  const Tensor st_weight = mul(g_, p.visibility, one_minus_S);
+  // L_st: V (1 - S) |M_b - M^_b|, M^_b = V (1 - S) M (eq. 3), the mean over x, y, z and pixels
+  // (x3, the per-pixel L1 norm, was measured worse on moving objects: docs/training.md).
+  // Only where the flows agree (forward-backward consistent, docs/training.md): a weak flow's
+  // wrong correspondences would pull the depths instead.
+  const Tensor reliable = mul(g_, p.visibility, hmp::flow_consistency(g_, f_ts, f_st));
+  const Tensor st_weight = mul(g_, reliable, one_minus_S);
   add_term("st", mean(g_, mul(g_, abs(g_, sub(g_, background, scene)), st_weight)), l.st);
   // L_ms on M_d = V S (M - M_b) (eq. 1's object motion), kappa from the edges of I_t.
   const Tensor kappa = hmp::edge_affinity(g_, dt.edges[0], l.edge_alpha);
-  add_term("ms", mean(g_, hmp::motion_smoothness(g_, mul(g_, p.object, unit), kappa, mul(g_, p.visibility, S))), l.ms);
+  add_term("ms", mean(g_, hmp::motion_smoothness(g_, mul(g_, p.object, unit), kappa, mul(g_, reliable, S))), l.ms);
   add_term("vis", mean(g_, hmp::neg_log_one_minus(g_, S)), l.vis);
-  add_term("vs", view_synthesis(in, dt.depth, m.pose), l.vs);
+  Moving moving;
+  if (l.explain_moving) moving = {S, f_ts};
+  add_term("vs", view_synthesis(in, dt.depth, m.pose, moving), l.vs);
   add_term("dne", add(g_, dne(d_t, dt.edges[0], in.K, ""), dne(d_s, ds.edges[0], in.K, "_s")), l.dne);
   terms_.emplace_back("mask_mean", mean(g_, S));
 }

@@ -53,9 +53,14 @@ class StageGraph {
   void record_depth_motion(const Inputs& in);
   void record_flow(const Inputs& in);
   void record_hmp(const Inputs& in);
+  // The hmp stage's moving-pixel explanation of the source t+1: mask S_t and flow F_t->t+1
+  // (full resolution); undefined tensors: every pixel rigid.
+  struct Moving {
+    Tensor mask, flow;
+  };
   // Sum over sources of the masked photometric loss, averaged over scales; returns the term.
   Tensor view_synthesis(const Inputs& in, const std::vector<Tensor>& depth_scales,
-                        const std::vector<Tensor>& poses);
+                        const std::vector<Tensor>& poses, const Moving& moving = {});
   std::pair<Tensor, Tensor> both_flows(const Inputs& in);  // F_t->s, F_s->t
   Tensor dne(const Tensor& depth, const Tensor& edges, const Tensor& K, const std::string& tag);
   void add_term(const std::string& name, const Tensor& value, float weight);

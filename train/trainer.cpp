@@ -317,6 +317,9 @@ TrainResult train(Context& ctx, const TrainConfig& config, const TrainOptions& o
   } else if (!list_checkpoints(options.out_dir).empty()) {
     throw Error("run folder " + options.out_dir.string() +
                 " already holds checkpoints: pass --resume to continue it, or choose another --out");
+  } else if (!options.init.empty()) {
+    if (!fs::is_regular_file(options.init)) throw Error("--init: no file " + options.init.string());
+    model.load(options.init);
   }
 
   std::ofstream log(options.out_dir / "metrics.jsonl", options.resume ? std::ios::app : std::ios::trunc);

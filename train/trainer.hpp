@@ -17,6 +17,10 @@ namespace epc::train {
 struct TrainOptions {
   std::filesystem::path data_dir, out_dir;
   bool resume = false;
+  // Start from these weights (a model.safetensors or a checkpoint; optimizer state not taken)
+  // instead of the seeded initialisation; with a stage's steps at 0 that stage is skipped, e.g.
+  // an hmp fine-tuning of a model trained elsewhere. Ignored by --resume (the checkpoint wins).
+  std::filesystem::path init;
   // Stop after this many steps in all (counted over the stages from the start of training;
   // a later --resume continues). Unset: the whole schedule.
   std::optional<int64_t> max_steps;

@@ -9,6 +9,7 @@
 #include <random>
 
 #include "apps/bench/bench_common.hpp"
+#include "engine/kernel.hpp"
 #include "engine/ops/correlation.hpp"
 #include "engine/ops/elementwise.hpp"
 #include "engine/ops/pool.hpp"
@@ -68,22 +69,61 @@ void report_backward(benchmark::State& state, Graph& g, const std::string& prefi
       std::fprintf(stderr, "  %-40s %3zu calls %8.3f ms\n", row.op.c_str(), row.calls, row.ms);
 }
 
+// Forward cases: with EPC_FLOW_PROFILE set, the graph is profiled and the per-dispatch times
+// of the last replay are printed.
+GraphOptions forward_options() { return GraphOptions{std::getenv("EPC_FLOW_PROFILE") != nullptr}; }
+void report_forward(Graph& g) {
+  if (!std::getenv("EPC_FLOW_PROFILE")) return;
+  g.run();
+  for (const auto& row : g.profile())
+    std::fprintf(stderr, "  %-40s %3zu calls %8.3f ms\n", row.op.c_str(), row.calls, row.ms);
+}
+
 Tensor seeded_loss(Graph& g, const Tensor& y) {
   Tensor w = g.alloc(y.shape(), "dy");
   fill_random(g.ctx(), w, 99);
   return ops::sum(g, ops::mul(g, y, w));
 }
 
+// --- load-path probe (shaders/grid_sample_probe.comp) --------------------------------------
+// 4x32x128x416 floats in, the same out; MODE as in the shader. GB/s counts one read and one
+// write per float, whatever the taps.
+void BM_Probe(benchmark::State& state, uint32_t mode) {
+  Graph g(ctx());
+  const Shape s{4, 32, 128, 416};
+  Tensor x = g.alloc(s, "x"), y = g.alloc(s, "y");
+  fill_random(ctx(), x, 1);
+  Tensor z = g.alloc(s, "z");
+  const Kernel& k = ctx().kernels().get("grid_sample_probe", 5, {mode}, 0b00110, 0b10000);
+  const uint32_t n = uint32_t(x.numel());
+  g.rec().dispatch("probe", k,
+                   {{x, Access::Read}, {x, Access::Read, TexelFormat::R32F}, {x, Access::Read, TexelFormat::RGBA32F},
+                    {y, Access::Write}, {z, Access::Write, TexelFormat::RGBA32F}},
+                   n, {uint32_t((n / 16 + 63) / 64), 1, 1});
+  run_timed(state, g, mode == 9u ? double(n) / 16.0 * 256.0 * 16.0 * 2.0 : 0.0, double(x.bytes() + y.bytes()));
+}
+BENCHMARK_CAPTURE(BM_Probe, copy_ssbo, 0u)->Name("probe/copy_ssbo_vec4")->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Probe, copy_texel, 1u)->Name("probe/copy_texel_rgba32f")->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Probe, gather_ssbo, 2u)->Name("probe/gather4_ssbo")->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Probe, gather_texel, 3u)->Name("probe/gather4_texel_r32f")->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Probe, gather_ssbo_m, 4u)->Name("probe/gather4_ssbo_masked")->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Probe, gather_texel_m, 5u)->Name("probe/gather4_texel_r32f_masked")->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Probe, copy_texel_image, 6u)->Name("probe/copy_texel_imagestore")->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Probe, store_ssbo, 7u)->Name("probe/store_ssbo_vec4")->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Probe, fma_peak, 9u)->Name("probe/fma_peak_registers")->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Probe, store_image, 8u)->Name("probe/store_imagestore")->UseManualTime()->Unit(benchmark::kMillisecond);
+
 // --- correlation -------------------------------------------------------------------------
 const Shape kCorr{4, 96, 32, 104};
 
 void BM_Correlation(benchmark::State& state) {
-  Graph g(ctx());
+  Graph g(ctx(), forward_options());
   Tensor a = g.alloc(kCorr, "a"), b = g.alloc(kCorr, "b");
   fill_random(ctx(), a, 1);
   fill_random(ctx(), b, 2);
   Tensor y = ops::correlation(g, a, b, 4);
   run_timed(state, g, 2.0 * double(y.numel()) * double(kCorr[1]), double(a.bytes() + b.bytes() + y.bytes()));
+  report_forward(g);
 }
 BENCHMARK(BM_Correlation)->Name("corr_d4/4x96x32x104")->UseManualTime()->Unit(benchmark::kMillisecond);
 
@@ -108,12 +148,13 @@ BENCHMARK(BM_CorrelationTrain)->Name("corr_d4_fwd+bwd/4x96x32x104")->UseManualTi
 const Shape kImage{4, 32, 128, 416};
 
 void BM_FlowWarp(benchmark::State& state) {
-  Graph g(ctx());
+  Graph g(ctx(), forward_options());
   Tensor im = g.alloc(kImage, "image"), flow = g.alloc(Shape{4, 2, 128, 416}, "flow");
   fill_random(ctx(), im, 1);
   fill_flow(ctx(), flow);
   Tensor y = ops::flow_warp(g, im, flow);
   run_timed(state, g, 8.0 * double(y.numel()), double(im.bytes() + flow.bytes() + y.bytes()));
+  report_forward(g);
 }
 BENCHMARK(BM_FlowWarp)->Name("flow_warp/4x32x128x416")->UseManualTime()->Unit(benchmark::kMillisecond);
 

@@ -1,5 +1,5 @@
 // epc-train: the EPC training procedure (docs/training.md).
-//   epc-train --config configs/tiny.yaml --data DIR --out RUN_DIR [--resume] [--device N] [--steps N]
+//   epc-train --config configs/tiny.yaml --data DIR --out RUN_DIR [--resume] [--init FILE] [--device N] [--steps N]
 #include <cstdio>
 #include <string>
 
@@ -12,7 +12,7 @@
 
 int main(int argc, char** argv) {
   CLI::App app{"epc-train: unsupervised depth, motion and flow training (Every Pixel Counts)"};
-  std::string config_file, data_dir, out_dir;
+  std::string config_file, data_dir, out_dir, init;
   int device = -1;
   bool resume = false, quiet = false, print_config = false, profile = false;
   int64_t steps = -1;
@@ -20,6 +20,8 @@ int main(int argc, char** argv) {
   app.add_option("--data", data_dir, "training data: a KITTI raw root (epc-synth writes one)");
   app.add_option("--out", out_dir, "run folder: checkpoints, metrics.jsonl, summaries");
   app.add_flag("--resume", resume, "continue from the run folder's last checkpoint (bitwise exact)");
+  app.add_option("--init", init, "start from these weights (model or checkpoint) instead of the seeded init")
+      ->check(CLI::ExistingFile);
   app.add_option("--device", device, "Vulkan device index (default: the best one; EPC_DEVICE)");
   app.add_option("--steps", steps, "stop after this many steps in all (over the stages; resume continues)");
   app.add_flag("--quiet", quiet, "no progress output");
@@ -41,6 +43,7 @@ int main(int argc, char** argv) {
     o.data_dir = data_dir;
     o.out_dir = out_dir;
     o.resume = resume;
+    o.init = init;
     o.quiet = quiet;
     o.profile = profile;
     if (steps >= 0) o.max_steps = steps;

@@ -38,6 +38,15 @@ CorrTile tile_for(int /*d*/) {
   return t;
 }
 
+// Forward loads through uniform texel buffers (correlation_texel.comp) where the device takes
+// the tensors as texel buffers, else (or with EPC_CORR_SSBO=1: A/B and tests) through storage
+// buffers (correlation.comp). Same results bit for bit.
+bool use_texel(const Context& ctx, const Tensor& a, const Tensor& b, bool vec4) {
+  if (const char* s = std::getenv("EPC_CORR_SSBO"); s && *s && *s != '0') return false;
+  return texel_buffer_fits(ctx, a, TexelFormat::R32F) &&
+         texel_buffer_fits(ctx, b, vec4 ? TexelFormat::RGBA32F : TexelFormat::R32F);
+}
+
 }  // namespace
 
 Tensor correlation(Graph& g, const Tensor& a, const Tensor& b, int d) {
@@ -73,11 +82,21 @@ Tensor correlation(Graph& g, const Tensor& a, const Tensor& b, int d) {
   const std::vector<uint32_t> spec{kSG * 8, uint32_t(d), t.LR, t.LC, t.TY, t.TX, kSG, uint32_t(sa[3] % 4 == 0)};
   const auto groups = detail::grid(push.subgroups, kSG);
 
-  const Kernel& fwd = g.ctx().kernels().get("correlation", 3, spec);
   Tensor y = g.alloc(out, "correlation(" + a.name() + ", " + b.name() + ")");
   const double macs = double(out.numel()) * double(sa[1]);
-  g.rec().dispatch(op, fwd, {{a, Access::Read}, {b, Access::Read}, {y, Access::Write}}, push, groups,
-                   {2 * macs, double(a.bytes() + b.bytes() + y.bytes())});
+  const OpCost cost{2 * macs, double(a.bytes() + b.bytes() + y.bytes())};
+  const bool vec4 = sa[3] % 4 == 0;
+  if (use_texel(g.ctx(), a, b, vec4)) {
+    const Kernel& fwd = g.ctx().kernels().get("correlation_texel", 3, spec, 0b011);
+    g.rec().dispatch(op, fwd,
+                     {{a, Access::Read, TexelFormat::R32F},
+                      {b, Access::Read, vec4 ? TexelFormat::RGBA32F : TexelFormat::R32F},
+                      {y, Access::Write}},
+                     push, groups, cost);
+  } else {
+    const Kernel& fwd = g.ctx().kernels().get("correlation", 3, spec);
+    g.rec().dispatch(op, fwd, {{a, Access::Read}, {b, Access::Read}, {y, Access::Write}}, push, groups, cost);
+  }
   if (g.needs_grad({a, b})) {
     g.record_backward(op, {y}, [=](Graph& gg) {
       const Tensor dy = gg.grad(y);

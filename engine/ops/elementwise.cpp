@@ -164,4 +164,10 @@ Tensor reshape(Graph& g, const Tensor& x, const Shape& shape) {
   return y;
 }
 
+Tensor stop_gradient(Graph& g, const Tensor& x) {
+  Graph::OpScope scope(g, "stop_gradient");
+  detail::require_defined(x, "stop_gradient", "input");
+  return Tensor::view(x, 0, x.shape(), "stop_gradient(" + x.name() + ")");  // a view never requires grad
+}
+
 }  // namespace epc::ops

@@ -42,6 +42,9 @@ void fill(Graph& g, const Tensor& t, float value);
 // The result shape of broadcasting a with b, or an Error naming op and both shapes.
 Shape broadcast_shape(const Shape& a, const Shape& b, const char* op);
 
+// x itself as a constant: the same storage, no gradient flows back to x (tf.stop_gradient).
+Tensor stop_gradient(Graph& g, const Tensor& x);
+
 // A tensor of another shape with the same elements (no copy: a view of x's storage);
 // the gradient is copied back.
 Tensor reshape(Graph& g, const Tensor& x, const Shape& shape);

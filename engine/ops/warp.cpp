@@ -45,6 +45,41 @@ bool use_scatter(const Tensor& image, const Tensor& coords) {
   return s && *s && *s != '0';
 }
 
+// The tiled kernels read the image and the coordinates through RGBA32F uniform texel buffers
+// (grid_sample_tile_texel.comp) where the device takes both tensors as texel buffers, else (or
+// with EPC_WARP_SSBO=1: A/B and tests) through storage buffers (grid_sample_tile.comp).
+// Same results bit for bit.
+bool tile_texel(const Context& ctx, const Tensor& image, const Tensor& coords) {
+  if (const char* s = std::getenv("EPC_WARP_SSBO"); s && *s && *s != '0') return false;
+  return texel_buffer_fits(ctx, image, TexelFormat::RGBA32F) && texel_buffer_fits(ctx, coords, TexelFormat::RGBA32F);
+}
+// A sampling kernel and its first two bindings (image, coordinates).
+struct SampleKernel {
+  const Kernel* kernel;
+  Binding image, coords;
+};
+SampleKernel tile_kernel(Graph& g, const Tensor& image, const Tensor& coords, const std::vector<uint32_t>& spec) {
+  if (tile_texel(g.ctx(), image, coords))
+    return {&g.ctx().kernels().get("grid_sample_tile_texel", 5, spec, 0b00011),
+            {image, Access::Read, TexelFormat::RGBA32F},
+            {coords, Access::Read, TexelFormat::RGBA32F}};
+  return {&g.ctx().kernels().get("grid_sample_tile", 5, spec), {image, Access::Read}, {coords, Access::Read}};
+}
+
+// The general kernel likewise: grid_sample_texel.comp (image R32F, coordinates RGBA32F when
+// vec4, else R32F) or grid_sample.comp.
+SampleKernel general_kernel(Graph& g, const Tensor& image, const Tensor& coords, bool vec4,
+                          const std::vector<uint32_t>& spec) {
+  const TexelFormat cf = vec4 ? TexelFormat::RGBA32F : TexelFormat::R32F;
+  const char* s = std::getenv("EPC_WARP_SSBO");
+  if (!(s && *s && *s != '0') && texel_buffer_fits(g.ctx(), image, TexelFormat::R32F) &&
+      texel_buffer_fits(g.ctx(), coords, cf))
+    return {&g.ctx().kernels().get("grid_sample_texel", 5, spec, 0b00011),
+            {image, Access::Read, TexelFormat::R32F},
+            {coords, Access::Read, cf}};
+  return {&g.ctx().kernels().get("grid_sample", 5, spec), {image, Access::Read}, {coords, Access::Read}};
+}
+
 Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid, bool flow) {
   const char* op = flow ? "flow_warp" : "grid_sample";
   const char* what = flow ? "flow" : "coords";
@@ -93,23 +128,20 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
     u32(blocks + 1, op);
     Tensor list = g.alloc(Shape{blocks + 1}, std::string(op) + ".fallback_blocks");
     fill(g, list, 0.0f);  // the counter list[0] (and the slots) to 0
-    const Kernel& tk = g.ctx().kernels().get("grid_sample_tile", 5, {fl, va, t.L, t.RB, 0u});
-    g.rec().dispatch(op, tk,
-                     {{image, Access::Read}, {coords, Access::Read}, {y, Access::Write}, {valid ? v : y, Access::Write},
-                      {list, Access::ReadWrite}},
+    const SampleKernel tk = tile_kernel(g, image, coords, {fl, va, t.L, t.RB, 0u});
+    g.rec().dispatch(op, *tk.kernel,
+                     {tk.image, tk.coords, {y, Access::Write}, {valid ? v : y, Access::Write}, {list, Access::ReadWrite}},
                      push, detail::grid(blocks), cost);
     if (!std::getenv("EPC_WARP_NOFALLBACK")) {
-    const Kernel& rest = g.ctx().kernels().get("grid_sample", 5, {fl, 0, 1, 1, t.L, t.RB});
-    g.rec().dispatch(std::string(op) + "_fallback", rest,
-                     {{image, Access::Read}, {coords, Access::Read}, {y, Access::ReadWrite}, {valid ? v : y, Access::Read},
-                      {list, Access::Read}},
+    const SampleKernel rest = general_kernel(g, image, coords, true, {fl, 0, 1, 1, t.L, t.RB});
+    g.rec().dispatch(std::string(op) + "_fallback", *rest.kernel,
+                     {rest.image, rest.coords, {y, Access::ReadWrite}, {valid ? v : y, Access::Read}, {list, Access::Read}},
                      push, detail::grid(blocks), {0, 0});
     }
   } else {
-    const Kernel& fwd = g.ctx().kernels().get("grid_sample", 5, {fl, va, uint32_t(vec4), 0, 16, 2});
-    g.rec().dispatch(op, fwd,
-                     {{image, Access::Read}, {coords, Access::Read}, {y, Access::Write}, {valid ? v : y, Access::Write},
-                      {coords, Access::Read}},
+    const SampleKernel fwd = general_kernel(g, image, coords, vec4, {fl, va, uint32_t(vec4), 0, 16, 2});
+    g.rec().dispatch(op, *fwd.kernel,
+                     {fwd.image, fwd.coords, {y, Access::Write}, {valid ? v : y, Access::Write}, {coords, Access::Read}},
                      push, groups, cost);
   }
   if (valid) *valid = v;
@@ -131,10 +163,9 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
           const int64_t blocks = int64_t(push.bx) * push.by * push.N;
           Tensor list = gg.alloc(Shape{blocks + 1}, name + ".fallback_blocks");
           fill(gg, list, 0.0f);
-          const Kernel& kt = gg.ctx().kernels().get("grid_sample_tile", 5, {fl, 0u, t.L, t.RB, 1u});
-          gg.rec().dispatch(name, kt,
-                            {{image, Access::Read}, {coords, Access::Read}, {dy, Access::Read}, {dc.grad, dc_access},
-                             {list, Access::ReadWrite}},
+          const SampleKernel kt = tile_kernel(gg, image, coords, {fl, 0u, t.L, t.RB, 1u});
+          gg.rec().dispatch(name, *kt.kernel,
+                            {kt.image, kt.coords, {dy, Access::Read}, {dc.grad, dc_access}, {list, Access::ReadWrite}},
                             bp, detail::grid(blocks), ccost);
           const Kernel& kr = gg.ctx().kernels().get("grid_sample_bwd_coords", 5, {fl, 1u, 1u, t.L, t.RB});
           gg.rec().dispatch(name + "_fallback", kr,

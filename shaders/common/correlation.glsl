@@ -65,15 +65,24 @@ const uint NL = (NV + 7u) / 8u;                 // window vec4 loads per lane
     [[unroll]] for (uint e_ = 0u; e_ < 4u; ++e_)                                                  \
       wok[m_ * 4u + e_] = row_ && x_ + int(e_) >= 0 && x_ + int(e_) < int(pc.W);                  \
   }
-// Loads the window of channel plane `base` of buffer F (float view) / F4 (vec4 view).
+// Loads the window of channel plane `base` of buffer F (float view) / F4 (vec4 view): storage
+// buffers, or, with CORR_TEXEL defined, one uniform texel buffer passed as both (an RGBA32F
+// view when VEC4, else R32F).
+#ifdef CORR_TEXEL
+#define CORR_LD4(F4, i) texelFetch(F4, int(i))
+#define CORR_LD1(F, i) texelFetch(F, int(i)).x
+#else
+#define CORR_LD4(F4, i) F4[i]
+#define CORR_LD1(F, i) F[i]
+#endif
 #define CORR_WINDOW_LOAD(F, F4, base, woff, wok, win)                                               \
   [[unroll]] for (uint m_ = 0u; m_ < NL; ++m_) {                                                   \
     if (VEC4) {                                                                                   \
-      const vec4 v_ = F4[((base) + woff[m_]) / 4u];                                               \
+      const vec4 v_ = CORR_LD4(F4, ((base) + woff[m_]) / 4u);                                     \
       win[m_] = wok[m_ * 4u] ? v_ : vec4(0.0);                                                    \
     } else {                                                                                      \
       [[unroll]] for (uint e_ = 0u; e_ < 4u; ++e_) {                                              \
-        const float v_ = F[wok[m_ * 4u + e_] ? (base) + woff[m_] + e_ : (base)];                  \
+        const float v_ = CORR_LD1(F, wok[m_ * 4u + e_] ? (base) + woff[m_] + e_ : (base));        \
         win[m_][e_] = wok[m_ * 4u + e_] ? v_ : 0.0;                                               \
       }                                                                                           \
     }                                                                                             \

@@ -3,10 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 
 #include "engine/context.hpp"
 #include "engine/error.hpp"
 #include "engine/graph.hpp"
+#include "engine/kernel.hpp"
 #include "engine/ops/elementwise.hpp"
 #include "tests/support/test_env.hpp"
 
@@ -78,6 +80,75 @@ TEST(Recorder, FinishedRecordingsRejectNewWork) {
   g.run();
   EXPECT_THROW(ops::fill(g, a, 2.0f), Error);
   g.run();  // and still replays
+}
+
+
+// Texel-buffer bindings (shaders/grid_sample_probe.comp): the same tensor bound as a storage
+// buffer, an R32F and an RGBA32F uniform texel buffer; written through a storage buffer and
+// through an RGBA32F storage texel buffer (imageStore). Copies through either give the input
+// back exactly, with validation on.
+TEST(Recorder, TexelBufferBindingsReadAndWriteTensors) {
+  const int64_t n = 4096;
+  std::vector<float> x(n);
+  for (int64_t i = 0; i < n; ++i) x[size_t(i)] = 0.25f * float(i) - 7.0f;
+  for (uint32_t mode : {1u, 6u}) {
+    Graph g(test::ctx());
+    Tensor in = g.input(Shape{n}, "in");
+    Tensor y = g.alloc(Shape{n}, "y"), z = g.alloc(Shape{n}, "z");
+    ops::fill(g, y, 0.0f);
+    ops::fill(g, z, 0.0f);
+    const Kernel& k = test::ctx().kernels().get("grid_sample_probe", 5, {mode}, 0b00110, 0b10000);
+    EXPECT_EQ(k.texel_bindings, 0b00110u);
+    EXPECT_EQ(k.image_bindings, 0b10000u);
+    const uint32_t count = uint32_t(n);
+    g.rec().dispatch("probe", k,
+                     {{in, Access::Read}, {in, Access::Read, TexelFormat::R32F}, {in, Access::Read, TexelFormat::RGBA32F},
+                      {y, Access::Write}, {z, Access::Write, TexelFormat::RGBA32F}},
+                     count, {uint32_t(n / 16 / 64), 1, 1});
+    g.fetch(y);
+    g.fetch(z);
+    g.set_input(in, x);
+    g.run();
+    EXPECT_EQ(mode == 1u ? g.read(y) : g.read(z), x) << "mode " << mode;
+  }
+}
+
+TEST(Recorder, TexelBufferBindingsAreChecked) {
+  Graph g(test::ctx());
+  Tensor a = g.alloc(Shape{1024}, "a"), y = g.alloc(Shape{1024}, "y");
+  Tensor odd = Tensor::view(a, 1, Shape{1020}, "odd");  // 4 bytes in: not texel-aligned
+  const Kernel& k = test::ctx().kernels().get("grid_sample_probe", 5, {1u}, 0b00110, 0b10000);
+  const uint32_t count = 1024;
+  const size_t before = g.rec().command_count();
+  auto try_bind = [&](Binding b1, Binding b2, Binding b4) {
+    g.rec().dispatch("probe", k, {{a, Access::Read}, b1, b2, {y, Access::Write}, b4}, count, {1, 1, 1});
+  };
+  const Binding r32{a, Access::Read, TexelFormat::R32F}, rgba{a, Access::Read, TexelFormat::RGBA32F};
+  const Binding out{y, Access::Write, TexelFormat::RGBA32F};
+  EXPECT_THROW(try_bind({a, Access::Read}, rgba, out), Error);                     // texel binding without format
+  EXPECT_THROW(try_bind(r32, rgba, {y, Access::Write}), Error);                    // storage texel without format
+  EXPECT_THROW(try_bind({a, Access::ReadWrite, TexelFormat::R32F}, rgba, out), Error);  // uniform texel written
+  EXPECT_THROW(try_bind(r32, {odd, Access::Read, TexelFormat::RGBA32F}, out), Error);   // misaligned view
+  EXPECT_THROW(g.rec().dispatch("probe", k,
+                                {{a, Access::Read, TexelFormat::R32F}, r32, rgba, {y, Access::Write}, out}, count,
+                                {1, 1, 1}),
+               Error);  // storage buffer given a texel format
+  EXPECT_EQ(g.rec().command_count(), before);
+  EXPECT_FALSE(g.rec().poisoned());
+  EXPECT_THROW(test::ctx().kernels().get("grid_sample_probe", 5, {1u}, 0b100000), Error);  // beyond the bindings
+  EXPECT_THROW(test::ctx().kernels().get("grid_sample_probe", 5, {1u}, 0b1, 0b1), Error);  // both kinds
+
+  // texel_buffer_fits: alignment, whole texels, the element limit (and its test override).
+  EXPECT_TRUE(texel_buffer_fits(test::ctx(), a, TexelFormat::RGBA32F));
+  EXPECT_FALSE(texel_buffer_fits(test::ctx(), odd, TexelFormat::R32F));
+  EXPECT_FALSE(texel_buffer_fits(test::ctx(), Tensor::view(a, 0, Shape{6}, "six"), TexelFormat::RGBA32F));
+  EXPECT_TRUE(texel_buffer_fits(test::ctx(), Tensor::view(a, 0, Shape{6}, "six"), TexelFormat::R32F));
+  EXPECT_FALSE(texel_buffer_fits(test::ctx(), a, TexelFormat::None));
+  setenv("EPC_MAX_TEXEL_ELEMENTS", "256", 1);
+  EXPECT_TRUE(texel_buffer_fits(test::ctx(), a, TexelFormat::RGBA32F));   // 256 texels
+  EXPECT_FALSE(texel_buffer_fits(test::ctx(), a, TexelFormat::R32F));     // 1024 texels
+  unsetenv("EPC_MAX_TEXEL_ELEMENTS");
+  EXPECT_GE(test::ctx().limits().maxTexelBufferElements, 65536u);
 }
 
 }  // namespace

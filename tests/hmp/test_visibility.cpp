@@ -114,6 +114,43 @@ TEST(Visibility, ReplaysAreBitwiseIdenticalAndCarryNoGradient) {
   EXPECT_EQ(v.shape(), (Shape{2, 1, 31, 45}));
 }
 
+// C for a constant forward flow (u, 0) and backward flow (b, 0) on a 1x9 row per image.
+std::vector<float> run_consistency(float u, float b) {
+  const int64_t w = 9;
+  HostTensor fwd{Shape{2, 2, 1, w}, std::vector<float>(size_t(4 * w), 0.0f)};
+  HostTensor back = fwd;
+  for (int64_t n = 0; n < 2; ++n)
+    for (int64_t x = 0; x < w; ++x) {
+      fwd.data[size_t(n * 2 * w + x)] = u;
+      back.data[size_t(n * 2 * w + x)] = b;
+    }
+  return test::run_op({fwd, back}, [](Graph& g, const std::vector<Tensor>& in) {
+           return hmp::flow_consistency(g, in[0], in[1]);
+         }).output;
+}
+
+TEST(FlowConsistency, InverseFlowsAgreeInsideTheImageOnly) {
+  // F = +2, F_back = -2: consistent where x + 2 lies inside the row (x <= 6); beyond it the
+  // sampled backward flow is the zero padding: |2|^2 > 0.01 * 4 + 0.5.
+  const std::vector<float> c = run_consistency(2.0f, -2.0f);
+  for (size_t i = 0; i < c.size(); ++i) EXPECT_EQ(c[i], (i % 9) <= 6 ? 1.0f : 0.0f) << i;
+  // Within the tolerance (x + 1 inside the row: x <= 7).
+  const std::vector<float> near = run_consistency(1.0f, -1.5f);  // 0.25 < 0.01 * 3.25 + 0.5
+  for (size_t i = 0; i < near.size(); ++i) EXPECT_EQ(near[i], (i % 9) <= 7 ? 1.0f : 0.0f) << i;
+  // A backward flow of zero contradicts F = 2 everywhere.
+  for (float v : run_consistency(2.0f, 0.0f)) EXPECT_EQ(v, 0.0f);
+  const std::vector<float> beyond = run_consistency(1.0f, -1.8f);  // 0.64 > 0.01 * 4.24 + 0.5
+  for (float v : beyond) EXPECT_EQ(v, 0.0f);
+}
+
+TEST(FlowConsistency, BadInputsThrow) {
+  Graph g(test::ctx());
+  const Tensor f = g.input(Shape{1, 2, 4, 4}, "f"), other = g.input(Shape{1, 2, 4, 5}, "o"), three = g.input(Shape{1, 3, 4, 4}, "t");
+  EXPECT_THROW(hmp::flow_consistency(g, f, other), Error);
+  EXPECT_THROW(hmp::flow_consistency(g, f, three), Error);
+  EXPECT_THROW(hmp::flow_consistency(g, f, f, 0.01f, 0.0f), Error);
+}
+
 TEST(Visibility, BadInputsThrowAndRecordNothing) {
   Graph g(test::ctx());
   Tensor f3 = g.input(Shape{2, 3, 5, 7}, "flow3"), f1 = g.input(Shape{2, 5, 7}, "flow_rank3");

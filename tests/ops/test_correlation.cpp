@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 
 #include "engine/error.hpp"
 #include "engine/ops/correlation.hpp"
@@ -114,6 +116,26 @@ TEST(Correlation, ReplaysAreBitwiseIdentical) {
   HostTensor a = random_tensor(s, 9), b = random_tensor(s, 10);
   HostTensor dy = random_tensor(Shape{2, 81, 9, 13}, 11);
   test::expect_bitwise_replay({a, b}, corr_op(4), &dy.data, "correlation d=4");
+}
+
+// The texel-buffer forward (the default where the device takes a and b as texel buffers) and
+// the storage-buffer forward (the fallback: forced with EPC_CORR_SSBO=1, and taken by itself
+// when the inputs exceed maxTexelBufferElements, lowered here with EPC_MAX_TEXEL_ELEMENTS) run
+// the same arithmetic in the same order: the same bits, on both window load paths (W % 4 == 0
+// and not).
+TEST(Correlation, TexelAndStorageBufferPathsAgreeBitwise) {
+  for (const Shape& s : {Shape{2, 5, 9, 16}, Shape{2, 3, 7, 13}}) {
+    HostTensor a = random_tensor(s, 12), b = random_tensor(s, 13);
+    const auto ref = test::run_op({a, b}, corr_op(4)).output;
+    for (const auto& [var, val] : {std::pair{"EPC_CORR_SSBO", "1"}, std::pair{"EPC_MAX_TEXEL_ELEMENTS", "16"}}) {
+      setenv(var, val, 1);
+      const auto out = test::run_op({a, b}, corr_op(4)).output;
+      unsetenv(var);
+      ASSERT_EQ(out.size(), ref.size());
+      EXPECT_EQ(std::memcmp(out.data(), ref.data(), ref.size() * sizeof(float)), 0)
+          << "correlation " << s.str() << " with " << var;
+    }
+  }
 }
 
 void expect_error(const std::function<void()>& f, const std::vector<std::string>& parts) {

@@ -134,6 +134,22 @@ TEST(Elementwise, SameTensorOnBothSidesAccumulates) {
   test::expect_close(r.grads[0], expect, 1e-6, 1e-6, "d(x*x)/dx");
 }
 
+TEST(Elementwise, StopGradientPassesValuesButNoGradient) {
+  HostTensor x = random_tensor(Shape{2, 3, 5}, 33);
+  HostTensor dy = random_tensor(Shape{2, 3, 5}, 34);
+  // y = x * sg(x): forward x^2, gradient x dy (only the first factor's path).
+  auto r = test::run_op(
+      {x}, [](Graph& g, const std::vector<Tensor>& in) { return ops::mul(g, in[0], ops::stop_gradient(g, in[0])); },
+      &dy.data);
+  std::vector<double> value, grad;
+  for (size_t i = 0; i < x.data.size(); ++i) {
+    value.push_back(double(x.data[i]) * x.data[i]);
+    grad.push_back(double(x.data[i]) * dy.data[i]);
+  }
+  test::expect_close(r.output, value, 1e-7, 1e-6, "x * sg(x)");
+  test::expect_close(r.grads[0], grad, 1e-7, 1e-6, "d(x * sg(x))/dx");
+}
+
 TEST(Elementwise, ReplaysAreBitwiseIdentical) {
   HostTensor a = random_tensor(Shape{3, 4, 5, 6}, 41), b = random_tensor(Shape{3, 1, 5, 6}, 42);
   HostTensor dy = random_tensor(Shape{3, 4, 5, 6}, 43);

@@ -230,6 +230,44 @@ TEST(FlowWarp, TiledBackwardMatchesFiniteDifferences) {
   }
 }
 
+// The texel-buffer kernels (the default where the device takes the tensors as texel buffers)
+// and the storage-buffer kernels (the fallback: forced with EPC_WARP_SSBO=1, and taken by
+// itself when the tensors exceed maxTexelBufferElements, lowered here with
+// EPC_MAX_TEXEL_ELEMENTS) run the same arithmetic: forward, validity and both gradients agree
+// bit for bit, on the tiled path (with blocks that go to the general kernel) and on the general
+// path (W % 4 != 0), for flow_warp and grid_sample.
+void expect_same_bits(const std::vector<float>& a, const std::vector<float>& b, const std::string& what) {
+  ASSERT_EQ(a.size(), b.size()) << what;
+  EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(float)), 0) << what;
+}
+
+TEST(FlowWarp, TexelAndStorageBufferPathsAgreeBitwise) {
+  struct Case { SampleCase c; bool flow; };
+  const Case cases[] = {{{2, 3, 8, 16, 8, 16}, true}, {{2, 3, 7, 9, 7, 9}, true}, {{2, 3, 7, 9, 5, 11}, false},
+                        {{1, 2, 8, 12, 11, 24}, false}};
+  for (const auto& k : cases) {
+    const auto& c = k.c;
+    HostTensor image = random_tensor(Shape{c.N, c.C, c.H, c.W}, 130);
+    HostTensor coords = k.flow ? smooth_flow(c.N, c.H, c.W, 0.4f, true) : random_coords(c.N, c.Ho, c.Wo, c.H, c.W, 131);
+    HostTensor dy = random_tensor(Shape{c.N, c.C, c.Ho, c.Wo}, 132);
+    const std::string what = std::string(k.flow ? "flow_warp " : "grid_sample ") + image.shape.str();
+    auto fwd = run_with_valid(image, coords, k.flow);
+    auto bwd = test::run_op({image, coords}, k.flow ? warp_op() : grid_op(), &dy.data);
+    for (const auto& [var, val] : {std::pair{"EPC_WARP_SSBO", "1"}, std::pair{"EPC_MAX_TEXEL_ELEMENTS", "16"}}) {
+      setenv(var, val, 1);
+      auto f = run_with_valid(image, coords, k.flow);
+      auto b = test::run_op({image, coords}, k.flow ? warp_op() : grid_op(), &dy.data);
+      unsetenv(var);
+      const std::string w = what + " with " + var;
+      expect_same_bits(f.first, fwd.first, w + ": output");
+      expect_same_bits(f.second, fwd.second, w + ": valid");
+      expect_same_bits(b.output, bwd.output, w + ": output (backward graph)");
+      expect_same_bits(b.grads[0], bwd.grads[0], w + ": d image");
+      expect_same_bits(b.grads[1], bwd.grads[1], w + ": d coords");
+    }
+  }
+}
+
 TEST(GridSample, TiledPathMatchesReference) {
   // Smooth absolute coordinates (an affine map) on a W % 4 == 0 image, output larger than
   // the image and not a multiple of the block size.

@@ -135,6 +135,16 @@ TEST(Train, MissingDataFolderIsAClearError) {
   expect_error([&] { train(test::ctx(), c, o); }, "'2000_01_01/no_such_drive_sync' is not under");
 }
 
+void expect_same_weights(const fs::path& a_file, const fs::path& b_file) {
+  const SafeTensors a = read_safetensors(a_file);
+  const SafeTensors b = read_safetensors(b_file);
+  ASSERT_EQ(a.tensors.size(), b.tensors.size());
+  for (const auto& [name, t] : a.tensors) {
+    ASSERT_TRUE(b.tensors.count(name)) << name;
+    EXPECT_EQ(0, std::memcmp(t.data.data(), b.tensors.at(name).data.data(), t.data.size() * 4)) << name;
+  }
+}
+
 // Mean loss of the first and of the last log window of each stage, from metrics.jsonl.
 std::map<std::string, std::pair<double, double>> first_last_loss(const fs::path& run) {
   std::map<std::string, std::pair<double, double>> out;
@@ -276,17 +286,37 @@ TEST(Train, ResumeIsBitwiseExactAcrossAStageBoundary) {
   EXPECT_EQ(second.steps_done, 16);
   EXPECT_LE(list_checkpoints(split.out_dir).size(), 2u);
 
-  const SafeTensors a = read_safetensors(straight.out_dir / "model.safetensors");
-  const SafeTensors b = read_safetensors(split.out_dir / "model.safetensors");
-  ASSERT_EQ(a.tensors.size(), b.tensors.size());
-  for (const auto& [name, t] : a.tensors) {
-    ASSERT_TRUE(b.tensors.count(name)) << name;
-    EXPECT_EQ(0, std::memcmp(t.data.data(), b.tensors.at(name).data.data(), t.data.size() * 4)) << name;
-  }
+  expect_same_weights(straight.out_dir / "model.safetensors", split.out_dir / "model.safetensors");
   // A changed configuration cannot resume exactly.
   TrainConfig other = c;
   other.loss.beta = 0.25f;
   expect_error([&] { train(test::ctx(), other, split); }, "configuration differs");
+}
+
+TEST(Train, InitStartsFromGivenWeightsAndRejectsAnotherModel) {
+  TrainConfig c = micro_config();
+  c.depth_motion.steps = 3;
+  c.flow.steps = c.hmp_stage.steps = 0;
+  TrainOptions first;
+  first.data_dir = synthetic_data();
+  first.out_dir = temp_dir("init_source");
+  first.quiet = true;
+  ASSERT_TRUE(train(test::ctx(), c, first).finished);
+  // Every stage skipped: the run ends with exactly the weights it was given.
+  TrainConfig none = c;
+  none.depth_motion.steps = 0;
+  TrainOptions init = first;
+  init.out_dir = temp_dir("init");
+  init.init = first.out_dir / "model.safetensors";
+  ASSERT_TRUE(train(test::ctx(), none, init).finished);
+  expect_same_weights(first.out_dir / "model.safetensors", init.out_dir / "model.safetensors");
+  TrainConfig wider = none;
+  wider.model.depth_width = 0.5;
+  init.out_dir = temp_dir("init_wider");
+  expect_error([&] { train(test::ctx(), wider, init); }, "does not match the configured model");
+  init.init = "/nonexistent/model.safetensors";
+  init.out_dir = temp_dir("init_missing");
+  expect_error([&] { train(test::ctx(), none, init); }, "--init: no file /nonexistent/model.safetensors");
 }
 
 }  // namespace
