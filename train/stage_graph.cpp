@@ -175,24 +175,23 @@ Tensor StageGraph::view_synthesis(const Inputs& in, const std::vector<Tensor>& d
     const Tensor& K = in.K_scale[at];
     auto resolution = [&](const Tensor& x) { return upsample ? resize_to(g_, x, h, w) : x; };
     const Tensor dt = resolution(channel(g_, d, 0));
+    // Moving pixels (docs/training.md): source t+1 is explained per pixel by the rigid motion
+    // with weight 1 - S and by the flow with weight S, so S rises where the flow explains I_t
+    // better than (D_t, T) and a moving object's depth is not pulled toward a rigid
+    // explanation; source t-1 has no flow and drops the pixels S marks (S held constant).
+    Tensor S, flow_error;
+    if (moving.mask.defined()) {
+      const int64_t hs = im[0].shape()[2], ws = im[0].shape()[3];
+      S = resize_to(g_, moving.mask, hs, ws);
+      const Tensor f = scale(g_, resize_to(g_, moving.flow, hs, ws), float(ws) / float(w));
+      flow_error = hmp::photometric_map(g_, im[0], flow_warp(g_, im[2], f), beta);
+    }
     for (size_t j = 0; j < T.size(); ++j) {
       Tensor valid;
       Tensor error = rigid_error(im[0], im[1 + j], dt, T[j], K, &valid);
-      if (moving.mask.defined()) {
-        // Moving pixels (docs/training.md): source t+1 is explained per pixel by the rigid motion
-        // with weight 1 - S and by the flow with weight S, so S rises where the flow explains I_t
-        // better than (D_t, T) and a moving object's depth is not pulled toward a rigid
-        // explanation; source t-1 has no flow and drops the pixels S marks (S held constant).
-        const int64_t hs = im[0].shape()[2], ws = im[0].shape()[3];
-        const Tensor S = resize_to(g_, moving.mask, hs, ws);
-        if (j == 1) {
-          const Tensor f = scale(g_, resize_to(g_, moving.flow, hs, ws), float(ws) / float(w));
-          const Tensor flow_error = hmp::photometric_map(g_, im[0], flow_warp(g_, im[2], f), beta);
-          error = add(g_, mul(g_, affine(g_, S, -1.0f, 1.0f), error), mul(g_, S, flow_error));
-        } else {
-          error = mul(g_, affine(g_, stop_gradient(g_, S), -1.0f, 1.0f), error);
-        }
-      }
+      if (S.defined())
+        error = j == 1 ? add(g_, mul(g_, affine(g_, S, -1.0f, 1.0f), error), mul(g_, S, flow_error))
+                       : mul(g_, affine(g_, stop_gradient(g_, S), -1.0f, 1.0f), error);
       add_loss(error, valid);
     }
     if (stereo_) {

@@ -42,8 +42,7 @@ CorrTile tile_for(int /*d*/) {
 // the tensors as texel buffers, else (or with EPC_CORR_SSBO=1: A/B and tests) through storage
 // buffers (correlation.comp). Same results bit for bit.
 bool use_texel(const Context& ctx, const Tensor& a, const Tensor& b, bool vec4) {
-  if (const char* s = std::getenv("EPC_CORR_SSBO"); s && *s && *s != '0') return false;
-  return texel_buffer_fits(ctx, a, TexelFormat::R32F) &&
+  return !detail::env_flag("EPC_CORR_SSBO") && texel_buffer_fits(ctx, a, TexelFormat::R32F) &&
          texel_buffer_fits(ctx, b, vec4 ? TexelFormat::RGBA32F : TexelFormat::R32F);
 }
 

@@ -1,8 +1,8 @@
 #pragma once
 // Helpers shared by the op implementations (not part of the public op API).
 #include <algorithm>
-#include <algorithm>
 #include <array>
+#include <cstdlib>
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -19,6 +19,12 @@ inline uint32_t u32(int64_t v, const char* op) {
   if (v < 0 || v > int64_t(std::numeric_limits<uint32_t>::max()))
     throw Error(std::string(op) + ": size " + std::to_string(v) + " does not fit the kernels' 32-bit indices");
   return uint32_t(v);
+}
+
+// An A/B or test switch: the environment variable is set, non-empty and not "0".
+inline bool env_flag(const char* name) {
+  const char* s = std::getenv(name);
+  return s && *s && *s != '0';
 }
 
 inline uint32_t div_up(int64_t a, int64_t b) { return uint32_t((a + b - 1) / b); }

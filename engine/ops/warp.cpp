@@ -41,8 +41,7 @@ bool use_scatter(const Tensor& image, const Tensor& coords) {
   const int64_t taps = 4 * coords.shape()[0] * coords.shape()[2] * coords.shape()[3];
   if (2 * taps + 1 > int64_t(UINT32_MAX) || image.shape()[0] * image.shape()[2] * image.shape()[3] + 1 > int64_t(UINT32_MAX))
     return true;
-  const char* s = std::getenv("EPC_WARP_SCATTER");
-  return s && *s && *s != '0';
+  return detail::env_flag("EPC_WARP_SCATTER");
 }
 
 // The tiled kernels read the image and the coordinates through RGBA32F uniform texel buffers
@@ -50,8 +49,8 @@ bool use_scatter(const Tensor& image, const Tensor& coords) {
 // with EPC_WARP_SSBO=1: A/B and tests) through storage buffers (grid_sample_tile.comp).
 // Same results bit for bit.
 bool tile_texel(const Context& ctx, const Tensor& image, const Tensor& coords) {
-  if (const char* s = std::getenv("EPC_WARP_SSBO"); s && *s && *s != '0') return false;
-  return texel_buffer_fits(ctx, image, TexelFormat::RGBA32F) && texel_buffer_fits(ctx, coords, TexelFormat::RGBA32F);
+  return !detail::env_flag("EPC_WARP_SSBO") && texel_buffer_fits(ctx, image, TexelFormat::RGBA32F) &&
+         texel_buffer_fits(ctx, coords, TexelFormat::RGBA32F);
 }
 // A sampling kernel and its first two bindings (image, coordinates).
 struct SampleKernel {
@@ -71,8 +70,7 @@ SampleKernel tile_kernel(Graph& g, const Tensor& image, const Tensor& coords, co
 SampleKernel general_kernel(Graph& g, const Tensor& image, const Tensor& coords, bool vec4,
                           const std::vector<uint32_t>& spec) {
   const TexelFormat cf = vec4 ? TexelFormat::RGBA32F : TexelFormat::R32F;
-  const char* s = std::getenv("EPC_WARP_SSBO");
-  if (!(s && *s && *s != '0') && texel_buffer_fits(g.ctx(), image, TexelFormat::R32F) &&
+  if (!detail::env_flag("EPC_WARP_SSBO") && texel_buffer_fits(g.ctx(), image, TexelFormat::R32F) &&
       texel_buffer_fits(g.ctx(), coords, cf))
     return {&g.ctx().kernels().get("grid_sample_texel", 5, spec, 0b00011),
             {image, Access::Read, TexelFormat::R32F},
@@ -132,12 +130,10 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
     g.rec().dispatch(op, *tk.kernel,
                      {tk.image, tk.coords, {y, Access::Write}, {valid ? v : y, Access::Write}, {list, Access::ReadWrite}},
                      push, detail::grid(blocks), cost);
-    if (!std::getenv("EPC_WARP_NOFALLBACK")) {
     const SampleKernel rest = general_kernel(g, image, coords, true, {fl, 0, 1, 1, t.L, t.RB});
     g.rec().dispatch(std::string(op) + "_fallback", *rest.kernel,
                      {rest.image, rest.coords, {y, Access::ReadWrite}, {valid ? v : y, Access::Read}, {list, Access::Read}},
                      push, detail::grid(blocks), {0, 0});
-    }
   } else {
     const SampleKernel fwd = general_kernel(g, image, coords, vec4, {fl, va, uint32_t(vec4), 0, 16, 2});
     g.rec().dispatch(op, *fwd.kernel,

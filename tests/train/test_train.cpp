@@ -135,6 +135,15 @@ TEST(Train, MissingDataFolderIsAClearError) {
   expect_error([&] { train(test::ctx(), c, o); }, "'2000_01_01/no_such_drive_sync' is not under");
 }
 
+// Options of a quiet run on the synthetic set into a fresh folder.
+TrainOptions run_options(const std::string& name) {
+  TrainOptions o;
+  o.data_dir = synthetic_data();
+  o.out_dir = temp_dir(name);
+  o.quiet = true;
+  return o;
+}
+
 void expect_same_weights(const fs::path& a_file, const fs::path& b_file) {
   const SafeTensors a = read_safetensors(a_file);
   const SafeTensors b = read_safetensors(b_file);
@@ -171,10 +180,7 @@ TEST(Train, ShortRunOfEveryStageLowersItsLoss) {
   c.schedule.log_every = 10;
   c.schedule.validate_every = 40;
   c.schedule.summary_png = true;
-  TrainOptions o;
-  o.data_dir = synthetic_data();
-  o.out_dir = temp_dir("short");
-  o.quiet = true;
+  TrainOptions o = run_options("short");
   const TrainResult r = train(test::ctx(), c, o);
   EXPECT_TRUE(r.finished);
   EXPECT_EQ(r.steps_done, 110);
@@ -208,10 +214,7 @@ TEST(Train, NonFiniteLossStopsNamingTheTermAndKeepsTheLastGoodCheckpoint) {
   c.flow.steps = c.hmp_stage.steps = 0;
   c.schedule.checkpoint_every = 1;
   c.schedule.keep_checkpoints = 10;
-  TrainOptions o;
-  o.data_dir = synthetic_data();
-  o.out_dir = temp_dir("nonfinite");
-  o.quiet = true;
+  TrainOptions o = run_options("nonfinite");
   std::string message;
   try {
     train(test::ctx(), c, o);
@@ -266,10 +269,7 @@ TEST(Train, ResumeIsBitwiseExactAcrossAStageBoundary) {
   c.hmp_stage.steps = 4;
   c.schedule.checkpoint_every = 4;
   c.schedule.keep_checkpoints = 2;
-  TrainOptions straight;
-  straight.data_dir = synthetic_data();
-  straight.out_dir = temp_dir("straight");
-  straight.quiet = true;
+  TrainOptions straight = run_options("straight");
   ASSERT_TRUE(train(test::ctx(), c, straight).finished);
 
   TrainOptions split = straight;
@@ -297,10 +297,7 @@ TEST(Train, InitStartsFromGivenWeightsAndRejectsAnotherModel) {
   TrainConfig c = micro_config();
   c.depth_motion.steps = 3;
   c.flow.steps = c.hmp_stage.steps = 0;
-  TrainOptions first;
-  first.data_dir = synthetic_data();
-  first.out_dir = temp_dir("init_source");
-  first.quiet = true;
+  TrainOptions first = run_options("init_source");
   ASSERT_TRUE(train(test::ctx(), c, first).finished);
   // Every stage skipped: the run ends with exactly the weights it was given.
   TrainConfig none = c;
