@@ -24,7 +24,7 @@ stages:
     lr: 2.0e-3
     batch: 4
   flow:
-    steps: 200
+    steps: 400
     lr: 1.0e-3
     batch: 4
   hmp:
