@@ -87,4 +87,23 @@ const uint NL = (NV + 7u) / 8u;                 // window vec4 loads per lane
       }                                                                                           \
     }                                                                                             \
   }
+// Every product of one channel's window with a register: runs BODY for each window value bv
+// (row wr, column wc, handed over by subgroupShuffle) and each lane tile t = ty * TX + tx and
+// register (kr, kc) it lands on. The forward accumulates there, the backward sums gradients.
+#define CORR_FOR_WINDOW_TAPS(win, BODY)                                                             \
+  [[unroll]] for (uint wr = 0u; wr < WR; ++wr)                                                    \
+    [[unroll]] for (uint wc = XO; wc < XO + TC + 2u * D; ++wc) {                                  \
+      const uint v = wr * WV + wc / 4u;                                                           \
+      const float bv = subgroupShuffle(win[v / 8u][wc % 4u], v % 8u);                             \
+      [[unroll]] for (uint ty = 0u; ty < TY; ++ty) {                                              \
+        const int kr = int(wr) - int(ty * LR);                                                    \
+        if (kr < 0 || kr >= int(KR)) continue;                                                    \
+        [[unroll]] for (uint tx = 0u; tx < TX; ++tx) {                                            \
+          const int kc = int(wc) - int(XO) - int(tx * LC);                                        \
+          if (kc < 0 || kc >= int(KC)) continue;                                                  \
+          const uint t = ty * TX + tx;                                                            \
+          BODY                                                                                    \
+        }                                                                                         \
+      }                                                                                           \
+    }
 #endif

@@ -57,21 +57,7 @@ void main() {
     // One partial sum per lane tile and register row: independent FMA chains, added in order.
     float part[TY * TX * KR];
     [[unroll]] for (uint i = 0u; i < TY * TX * KR; ++i) part[i] = 0.0;
-    [[unroll]] for (uint wr = 0u; wr < WR; ++wr)
-      [[unroll]] for (uint wc = XO; wc < XO + TC + 2u * D; ++wc) {
-        const uint v = wr * WV + wc / 4u;
-        const float bv = subgroupShuffle(win[v / 8u][wc % 4u], v % 8u);
-        [[unroll]] for (uint ty = 0u; ty < TY; ++ty) {
-          const int kr = int(wr) - int(ty * LR);
-          if (kr < 0 || kr >= int(KR)) continue;
-          [[unroll]] for (uint tx = 0u; tx < TX; ++tx) {
-            const int kc = int(wc) - int(XO) - int(tx * LC);
-            if (kc < 0 || kc >= int(KC)) continue;
-            const uint t = ty * TX + tx;
-            part[t * KR + uint(kr)] += gw[(t * KR + uint(kr)) * KC + uint(kc)] * bv;
-          }
-        }
-      }
+    CORR_FOR_WINDOW_TAPS(win, part[t * KR + uint(kr)] += gw[(t * KR + uint(kr)) * KC + uint(kc)] * bv;)
     [[unroll]] for (uint t = 0u; t < TY * TX; ++t) {
       float s = 0.0;
       [[unroll]] for (uint kr = 0u; kr < KR; ++kr) s += part[t * KR + kr];

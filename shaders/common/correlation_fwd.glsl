@@ -39,20 +39,7 @@ void main() {
     }
     vec4 win[NL];
     CORR_WINDOW_LOAD(B_F, B_F4, base, woff, wok, win)
-    [[unroll]] for (uint wr = 0u; wr < WR; ++wr)
-      [[unroll]] for (uint wc = XO; wc < XO + TC + 2u * D; ++wc) {
-        const uint v = wr * WV + wc / 4u;
-        const float bv = subgroupShuffle(win[v / 8u][wc % 4u], v % 8u);
-        [[unroll]] for (uint ty = 0u; ty < TY; ++ty) {
-          const int kr = int(wr) - int(ty * LR);
-          if (kr < 0 || kr >= int(KR)) continue;
-          [[unroll]] for (uint tx = 0u; tx < TX; ++tx) {
-            const int kc = int(wc) - int(XO) - int(tx * LC);
-            if (kc < 0 || kc >= int(KC)) continue;
-            acc[((ty * TX + tx) * KR + uint(kr)) * KC + uint(kc)] += av[ty * TX + tx] * bv;
-          }
-        }
-      }
+    CORR_FOR_WINDOW_TAPS(win, acc[(t * KR + uint(kr)) * KC + uint(kc)] += av[t] * bv;)
   }
 
   [[unroll]] for (uint t = 0u; t < TY * TX; ++t) {
