@@ -44,37 +44,36 @@ bool use_scatter(const Tensor& image, const Tensor& coords) {
   return detail::env_flag("EPC_WARP_SCATTER");
 }
 
-// The tiled kernels read the image and the coordinates through RGBA32F uniform texel buffers
-// (grid_sample_tile_texel.comp) where the device takes both tensors as texel buffers, else (or
-// with EPC_WARP_SSBO=1: A/B and tests) through storage buffers (grid_sample_tile.comp).
-// Same results bit for bit.
-bool tile_texel(const Context& ctx, const Tensor& image, const Tensor& coords) {
-  return !detail::env_flag("EPC_WARP_SSBO") && texel_buffer_fits(ctx, image, TexelFormat::RGBA32F) &&
-         texel_buffer_fits(ctx, coords, TexelFormat::RGBA32F);
+// The sampling kernels read the image and the coordinates through uniform texel buffers where
+// the device takes both tensors in the given formats, else (or with EPC_WARP_SSBO=1: A/B and
+// tests) through storage buffers. Same results bit for bit.
+bool use_texel(const Context& ctx, const Tensor& image, TexelFormat image_format, const Tensor& coords,
+               TexelFormat coords_format) {
+  return !detail::env_flag("EPC_WARP_SSBO") && texel_buffer_fits(ctx, image, image_format) &&
+         texel_buffer_fits(ctx, coords, coords_format);
 }
 // A sampling kernel and its first two bindings (image, coordinates).
 struct SampleKernel {
   const Kernel* kernel;
   Binding image, coords;
 };
+// The tiled kernel: grid_sample_tile_texel.comp (both RGBA32F) or grid_sample_tile.comp.
 SampleKernel tile_kernel(Graph& g, const Tensor& image, const Tensor& coords, const std::vector<uint32_t>& spec) {
-  if (tile_texel(g.ctx(), image, coords))
-    return {&g.ctx().kernels().get("grid_sample_tile_texel", 5, spec, 0b00011),
-            {image, Access::Read, TexelFormat::RGBA32F},
-            {coords, Access::Read, TexelFormat::RGBA32F}};
+  const TexelFormat f = TexelFormat::RGBA32F;
+  if (use_texel(g.ctx(), image, f, coords, f))
+    return {&g.ctx().kernels().get("grid_sample_tile_texel", 5, spec, 0b00011), {image, Access::Read, f},
+            {coords, Access::Read, f}};
   return {&g.ctx().kernels().get("grid_sample_tile", 5, spec), {image, Access::Read}, {coords, Access::Read}};
 }
 
-// The general kernel likewise: grid_sample_texel.comp (image R32F, coordinates RGBA32F when
-// vec4, else R32F) or grid_sample.comp.
+// The general kernel: grid_sample_texel.comp (image R32F, coordinates RGBA32F when vec4, else
+// R32F) or grid_sample.comp.
 SampleKernel general_kernel(Graph& g, const Tensor& image, const Tensor& coords, bool vec4,
-                          const std::vector<uint32_t>& spec) {
-  const TexelFormat cf = vec4 ? TexelFormat::RGBA32F : TexelFormat::R32F;
-  if (!detail::env_flag("EPC_WARP_SSBO") && texel_buffer_fits(g.ctx(), image, TexelFormat::R32F) &&
-      texel_buffer_fits(g.ctx(), coords, cf))
-    return {&g.ctx().kernels().get("grid_sample_texel", 5, spec, 0b00011),
-            {image, Access::Read, TexelFormat::R32F},
-            {coords, Access::Read, cf}};
+                            const std::vector<uint32_t>& spec) {
+  const TexelFormat fi = TexelFormat::R32F, fc = vec4 ? TexelFormat::RGBA32F : TexelFormat::R32F;
+  if (use_texel(g.ctx(), image, fi, coords, fc))
+    return {&g.ctx().kernels().get("grid_sample_texel", 5, spec, 0b00011), {image, Access::Read, fi},
+            {coords, Access::Read, fc}};
   return {&g.ctx().kernels().get("grid_sample", 5, spec), {image, Access::Read}, {coords, Access::Read}};
 }
 
