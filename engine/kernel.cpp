@@ -158,6 +158,7 @@ const Kernel& KernelCache::get(const std::string& shader, uint32_t bindings, con
   if (texel_bindings & image_bindings)
     throw Error("kernel '" + shader + "': a binding cannot be both a uniform and a storage texel buffer");
   const uint64_t types = uint64_t(texel_bindings) | uint64_t(image_bindings) << 32;
+  ++requests_[shader];
   auto key = std::make_tuple(shader, spec, types);
   if (auto it = kernels_.find(key); it != kernels_.end()) {
     if (it->second->bindings != bindings)
@@ -220,6 +221,12 @@ const Kernel& KernelCache::get(const std::string& shader, uint32_t bindings, con
 size_t KernelCache::pipeline_count() const {
   std::lock_guard lock(mutex_);
   return kernels_.size();
+}
+
+size_t KernelCache::requests(const std::string& shader) const {
+  std::lock_guard lock(mutex_);
+  const auto it = requests_.find(shader);
+  return it == requests_.end() ? 0 : it->second;
 }
 
 }  // namespace epc

@@ -51,6 +51,8 @@ class KernelCache {
                     uint32_t texel_bindings = 0, uint32_t image_bindings = 0);
 
   size_t pipeline_count() const;
+  // How often get() was asked for this shader (any spec): shows which variant an op recorded.
+  size_t requests(const std::string& shader) const;
   const std::filesystem::path& cache_file() const { return cache_file_; }
   // Why the on-disk cache was not used at start-up, empty when it was (or did not exist).
   const std::string& cache_load_note() const { return cache_note_; }
@@ -73,6 +75,7 @@ class KernelCache {
   std::map<std::pair<uint32_t, uint64_t>, VkPipelineLayout> layouts_;
   std::map<std::tuple<std::string, std::vector<uint32_t>, uint64_t>, std::unique_ptr<Kernel>> kernels_;
   std::map<std::string, VkShaderModule> modules_;
+  std::map<std::string, size_t> requests_;
 };
 
 }  // namespace epc

@@ -8,6 +8,7 @@
 #include <cstring>
 
 #include "engine/error.hpp"
+#include "engine/kernel.hpp"
 #include "engine/ops/correlation.hpp"
 #include "tests/reference/correlation_ref.hpp"
 #include "tests/support/op_harness.hpp"
@@ -126,11 +127,16 @@ TEST(Correlation, ReplaysAreBitwiseIdentical) {
 TEST(Correlation, TexelAndStorageBufferPathsAgreeBitwise) {
   for (const Shape& s : {Shape{2, 5, 9, 16}, Shape{2, 3, 7, 13}}) {
     HostTensor a = random_tensor(s, 12), b = random_tensor(s, 13);
+    auto texel_requests = [] { return test::ctx().kernels().requests("correlation_texel"); };
+    const size_t before = texel_requests();
     const auto ref = test::run_op({a, b}, corr_op(4)).output;
+    ASSERT_GT(texel_requests(), before) << "the default path of " << s.str() << " is the texel kernel";
     for (const auto& [var, val] : {std::pair{"EPC_CORR_SSBO", "1"}, std::pair{"EPC_MAX_TEXEL_ELEMENTS", "16"}}) {
       setenv(var, val, 1);
+      const size_t texel_before = texel_requests();
       const auto out = test::run_op({a, b}, corr_op(4)).output;
       unsetenv(var);
+      EXPECT_EQ(texel_requests(), texel_before) << "with " << var << " no texel kernel is recorded";
       ASSERT_EQ(out.size(), ref.size());
       EXPECT_EQ(std::memcmp(out.data(), ref.data(), ref.size() * sizeof(float)), 0)
           << "correlation " << s.str() << " with " << var;

@@ -11,6 +11,7 @@
 #include <random>
 
 #include "engine/error.hpp"
+#include "engine/kernel.hpp"
 #include "engine/ops/warp.hpp"
 #include "tests/reference/warp_ref.hpp"
 #include "tests/support/op_harness.hpp"
@@ -251,14 +252,21 @@ TEST(FlowWarp, TexelAndStorageBufferPathsAgreeBitwise) {
     HostTensor coords = k.flow ? smooth_flow(c.N, c.H, c.W, 0.4f, true) : random_coords(c.N, c.Ho, c.Wo, c.H, c.W, 131);
     HostTensor dy = random_tensor(Shape{c.N, c.C, c.Ho, c.Wo}, 132);
     const std::string what = std::string(k.flow ? "flow_warp " : "grid_sample ") + image.shape.str();
+    auto texel_requests = [] {
+      return test::ctx().kernels().requests("grid_sample_tile_texel") + test::ctx().kernels().requests("grid_sample_texel");
+    };
+    const size_t before = texel_requests();
     auto fwd = run_with_valid(image, coords, k.flow);
     auto bwd = test::run_op({image, coords}, k.flow ? warp_op() : grid_op(), &dy.data);
+    ASSERT_GT(texel_requests(), before) << what << ": the default path uses the texel kernels";
     for (const auto& [var, val] : {std::pair{"EPC_WARP_SSBO", "1"}, std::pair{"EPC_MAX_TEXEL_ELEMENTS", "16"}}) {
       setenv(var, val, 1);
+      const size_t texel_before = texel_requests();
       auto f = run_with_valid(image, coords, k.flow);
       auto b = test::run_op({image, coords}, k.flow ? warp_op() : grid_op(), &dy.data);
       unsetenv(var);
       const std::string w = what + " with " + var;
+      EXPECT_EQ(texel_requests(), texel_before) << w << ": no texel kernel is recorded";
       expect_same_bits(f.first, fwd.first, w + ": output");
       expect_same_bits(f.second, fwd.second, w + ": valid");
       expect_same_bits(b.output, bwd.output, w + ": output (backward graph)");
