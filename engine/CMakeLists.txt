@@ -7,6 +7,7 @@ add_library(epc_engine STATIC
   memory.cpp
   tensor.cpp
   kernel.cpp
+  kernel_variant.cpp
   recorder.cpp
   graph.cpp
   parameters.cpp

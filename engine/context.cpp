@@ -121,6 +121,10 @@ ContextOptions ContextOptions::from_env() {
   }
   if (const char* v = std::getenv("EPC_VALIDATION"); v && std::strcmp(v, "0") != 0 && *v)
     o.validation = true;
+  if (const char* k = std::getenv("EPC_KERNELS"); k && *k) {
+    o.kernels = parse_kernel_variant(k);
+    if (!o.kernels) throw Error(std::string("EPC_KERNELS must be lanes8, tiled or generic, got '") + k + "'");
+  }
   return o;
 }
 
@@ -198,13 +202,16 @@ Context::Context(const ContextOptions& options) : validation_(options.validation
                   std::to_string(VK_API_VERSION_MAJOR(properties_.apiVersion)) + "." +
                   std::to_string(VK_API_VERSION_MINOR(properties_.apiVersion)) + "; EPC-VK needs 1.1");
 
-    VkPhysicalDeviceSubgroupProperties sub{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES};
-    VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
-    p2.pNext = &sub;
-    vkGetPhysicalDeviceProperties2(physical_, &p2);
-    const VkSubgroupFeatureFlags needed = VK_SUBGROUP_FEATURE_BASIC_BIT | VK_SUBGROUP_FEATURE_SHUFFLE_BIT;
-    if (!(sub.supportedStages & VK_SHADER_STAGE_COMPUTE_BIT) || (sub.supportedOperations & needed) != needed)
-      throw Error("device '" + info_.name + "' lacks subgroup shuffle in compute shaders, which the kernels use");
+    // Every variant uses subgroup basic and arithmetic operations (the warp's max |dy|);
+    // lanes8 needs shuffles and 8 lanes on top (kernel_variant.hpp).
+    subgroups_ = query_subgroups(physical_);
+    if (!subgroups_.basic || !subgroups_.arithmetic)
+      throw Error("device '" + info_.name + "' lacks subgroup basic and arithmetic operations in compute shaders, "
+                  "which the kernels use");
+    kernel_variant_ = options.kernels ? *options.kernels : default_kernel_variant(subgroups_);
+    if (std::string why = kernel_variant_unsupported(subgroups_, kernel_variant_); !why.empty())
+      throw Error("EPC_KERNELS=" + std::string(kernel_variant_name(kernel_variant_)) + " cannot run on device '" +
+                  info_.name + "': " + why);
 
     queue_family_ = *compute_family(physical_);
     uint32_t nf = 0;
@@ -258,6 +265,13 @@ Context::~Context() {
     if (destroy) destroy(instance_, messenger_, nullptr);
   }
   if (instance_) vkDestroyInstance(instance_, nullptr);
+}
+
+void Context::set_kernel_variant(KernelVariant v) {
+  if (std::string why = kernel_variant_unsupported(subgroups_, v); !why.empty())
+    throw Error("kernel variant " + std::string(kernel_variant_name(v)) + " cannot run on device '" + info_.name +
+                "': " + why);
+  kernel_variant_ = v;
 }
 
 void Context::set_activity(std::string what) {

@@ -9,6 +9,8 @@
 
 #include <vulkan/vulkan.h>
 
+#include "engine/kernel_variant.hpp"
+
 namespace epc {
 
 class Allocator;
@@ -27,8 +29,10 @@ struct DeviceInfo {
 struct ContextOptions {
   std::optional<uint32_t> device;  // index into list_devices(); unset = best device
   bool validation = false;         // Khronos validation layer + message sink
+  std::optional<KernelVariant> kernels;  // unset = the device's default (kernel_variant.hpp)
 
-  // EPC_DEVICE=N picks the device, EPC_VALIDATION=1 turns validation on.
+  // EPC_DEVICE=N picks the device, EPC_VALIDATION=1 turns validation on, EPC_KERNELS=lanes8 |
+  // tiled | generic forces a kernel variant.
   static ContextOptions from_env();
 };
 
@@ -52,6 +56,14 @@ class Context {
   const VkPhysicalDeviceProperties& properties() const { return properties_; }
   bool validation_enabled() const { return validation_; }
   bool timestamps_supported() const { return timestamps_supported_; }
+  const SubgroupInfo& subgroups() const { return subgroups_; }
+
+  // The kernel family the heavy ops record (see kernel_variant.hpp). set_kernel_variant throws
+  // when the device cannot run it; it affects graphs recorded afterwards (tests use it to run
+  // every supported variant).
+  KernelVariant kernel_variant() const { return kernel_variant_; }
+  void set_kernel_variant(KernelVariant v);
+  std::vector<KernelVariant> supported_kernel_variants() const { return epc::supported_kernel_variants(subgroups_); }
 
   Allocator& allocator() { return *allocator_; }
   KernelCache& kernels() { return *kernels_; }
@@ -85,6 +97,8 @@ class Context {
   DeviceInfo info_;
   bool validation_ = false;
   bool timestamps_supported_ = false;
+  SubgroupInfo subgroups_;
+  KernelVariant kernel_variant_ = KernelVariant::Generic;
 
   mutable std::mutex messages_mutex_;
   std::vector<std::string> messages_;
