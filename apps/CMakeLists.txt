@@ -5,6 +5,9 @@ add_executable(epc-bench ${EPC_BENCH_SOURCES})
 target_include_directories(epc-bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(epc-bench PRIVATE epc_engine epc_hmp epc_nets benchmark::benchmark nlohmann_json::nlohmann_json)
 target_compile_options(epc-bench PRIVATE ${EPC_WARNINGS})
+if(TARGET epc_train)  # the train_step benchmarks
+  target_link_libraries(epc-bench PRIVATE epc_train)
+endif()
 
 # epc-synth: KITTI-like synthetic sequences with exact ground truth.
 find_package(CLI11 CONFIG REQUIRED)

@@ -22,12 +22,18 @@ void run_graph(benchmark::State& state, Graph& g, double flops, double bytes) {
   state.counters["GB/s"] = benchmark::Counter(bytes * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
 }
 
-void fill_random(Context& c, const Tensor& t, uint32_t seed) {
+namespace {
+std::vector<float> random_values(int64_t n, uint32_t seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> d(-1.f, 1.f);
-  std::vector<float> v(size_t(t.numel()));
+  std::vector<float> v(static_cast<size_t>(n));
   for (float& f : v) f = d(rng);
-  t.upload(c, v);
+  return v;
 }
+}  // namespace
+
+void fill_random(Context& c, const Tensor& t, uint32_t seed) { t.upload(c, random_values(t.numel(), seed)); }
+
+void fill_input(Graph& g, const Tensor& input, uint32_t seed) { g.set_input(input, random_values(input.numel(), seed)); }
 
 }  // namespace epc::bench

@@ -17,6 +17,7 @@
 #include "apps/bench/describe.hpp"
 #include "apps/bench/profile_step.hpp"
 #include "engine/error.hpp"
+#include "engine/kernel_variant.hpp"
 
 namespace {
 
@@ -90,10 +91,53 @@ void print_devices() {
   if (devices.empty()) std::printf("  (none)\n");
 }
 
+// The chosen device: driver, subgroups and the kernel variant the ops record (the one place
+// that decides it is engine/kernel_variant.hpp).
+nlohmann::json device_json(epc::Context& c) {
+  VkPhysicalDeviceDriverProperties drv{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES};
+  VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
+  const bool has_driver_props = c.properties().apiVersion >= VK_API_VERSION_1_2;
+  if (has_driver_props) p2.pNext = &drv;
+  vkGetPhysicalDeviceProperties2(c.physical_device(), &p2);
+  const auto& p = c.properties();
+  std::vector<std::string> variants;
+  for (epc::KernelVariant v : c.supported_kernel_variants()) variants.push_back(epc::kernel_variant_name(v));
+  nlohmann::json j = {{"index", c.info().index},
+                      {"name", c.info().name},
+                      {"type", c.info().type_name()},
+                      {"api", std::to_string(VK_API_VERSION_MAJOR(p.apiVersion)) + "." +
+                                  std::to_string(VK_API_VERSION_MINOR(p.apiVersion)) + "." +
+                                  std::to_string(VK_API_VERSION_PATCH(p.apiVersion))},
+                      {"vendor_id", p.vendorID},
+                      {"device_id", p.deviceID},
+                      {"driver_version", p.driverVersion},
+                      {"subgroup_size", c.subgroups().size},
+                      {"kernel_variant", epc::kernel_variant_name(c.kernel_variant())},
+                      {"kernel_variants_supported", variants}};
+  if (has_driver_props) {
+    j["driver_name"] = drv.driverName;
+    j["driver_info"] = drv.driverInfo;
+  }
+  return j;
+}
+
+void print_chosen(epc::Context& c) {
+  const nlohmann::json j = device_json(c);
+  std::string supported;
+  for (const auto& v : j["kernel_variants_supported"]) supported += " " + v.get<std::string>();
+  std::printf("Running on [%u] %s (%s, Vulkan %s", c.info().index, c.info().name.c_str(), c.info().type_name().c_str(),
+              j["api"].get<std::string>().c_str());
+  if (j.contains("driver_name"))
+    std::printf(", driver %s %s", j["driver_name"].get<std::string>().c_str(), j["driver_info"].get<std::string>().c_str());
+  std::printf(")\n  subgroup size %u; kernels: %s (supported:%s; EPC_KERNELS overrides)\n",
+              c.subgroups().size, epc::kernel_variant_name(c.kernel_variant()), supported.c_str());
+  epc::bench::print_variant_table(c);
+}
+
 int usage(const char* argv0) {
   std::printf(
       "usage: %s [--list-devices] [--device N] [--json FILE] [--profile] [--describe NET] [--benchmark_filter=REGEX] [--benchmark_* ...]\n"
-      "  --list-devices   print the Vulkan devices and exit\n"
+      "  --list-devices   print the Vulkan devices, the chosen one's driver and kernel variants, and exit\n"
       "  --device N       run on device N (default: best; EPC_DEVICE=N does the same)\n"
       "  --json FILE      also write the result table as JSON\n"
       "  --profile        print the per-op profile of a small training step and exit\n"
@@ -136,9 +180,10 @@ int main(int argc, char** argv) {
   }
   try {
     print_devices();
-    if (list_only) return 0;
     epc::Context& ctx = epc::bench::ctx();
-    std::printf("Running on [%u] %s\n\n", ctx.info().index, ctx.info().name.c_str());
+    print_chosen(ctx);
+    std::printf("\n");
+    if (list_only) return 0;
     if (profile) return epc::bench::print_step_profile();
     if (!describe_net.empty()) return epc::bench::describe(describe_net);
   } catch (const epc::Error& e) {
@@ -160,8 +205,7 @@ int main(int argc, char** argv) {
   for (const auto& e : collector.errors) std::fprintf(stderr, "error: %s\n", e.c_str());
   if (!json_path.empty()) {
     nlohmann::json j;
-    const auto& info = epc::bench::ctx().info();
-    j["device"] = {{"index", info.index}, {"name", info.name}, {"type", info.type_name()}};
+    j["device"] = device_json(epc::bench::ctx());
     for (const auto& n : collector.order) {
       const Row& r = collector.rows[n];
       j["benchmarks"].push_back({{"name", r.name}, {"median_ms", r.ms}, {"gflops", r.gflops}, {"gbps", r.gbps},

@@ -38,7 +38,7 @@ Tensor record(Graph& g, ParameterSet& ps, Net which, const Size& s, bool backwar
     nets::init_parameters(ps, 1);
     g.use_parameters(ps);
     Tensor x = g.input(img, "image");
-    fill_random(g.ctx(), x, 1);
+    fill_input(g, x, 1);
     out = keep->forward(g, x, true, trace).depth[0];
   } else if (which == Net::Motion) {
     std::unique_ptr<nets::MotionNet> keep;  // the recording holds the tensors it needs
@@ -47,7 +47,7 @@ Tensor record(Graph& g, ParameterSet& ps, Net which, const Size& s, bool backwar
     nets::init_parameters(ps, 1);
     g.use_parameters(ps);
     Tensor t = g.input(img, "target"), a = g.input(img, "prev"), b = g.input(img, "next");
-    for (const Tensor& x : {t, a, b}) fill_random(g.ctx(), x, 2);
+    for (const Tensor& x : {t, a, b}) fill_input(g, x, 2);
     out = keep->forward(g, t, {a, b}, true, trace).mask[0];
   } else {
     std::unique_ptr<nets::FlowNet> keep;  // the recording holds the tensors it needs
@@ -56,7 +56,7 @@ Tensor record(Graph& g, ParameterSet& ps, Net which, const Size& s, bool backwar
     nets::init_parameters(ps, 1);
     g.use_parameters(ps);
     Tensor a = g.input(img, "image1"), b = g.input(img, "image2");
-    for (const Tensor& x : {a, b}) fill_random(g.ctx(), x, 3);
+    for (const Tensor& x : {a, b}) fill_input(g, x, 3);
     out = keep->forward(g, a, b, trace).full;
   }
   Tensor loss = ops::mean(g, out);
