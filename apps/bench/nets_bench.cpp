@@ -83,7 +83,8 @@ void register_nets() {
       for (bool bwd : {false, true}) {
         std::string name = std::string("net/") + n.name + (bwd ? "_fwd_bwd/" : "_fwd/") + label;
         auto* b = benchmark::RegisterBenchmark(name.c_str(), BM_Net, n.net, size, bwd);
-        b->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(size.width < 1 ? 3 : 1);
+        // As many replays as fit 0.5 s: one on a CPU device, many on a GPU.
+        b->UseManualTime()->Unit(benchmark::kMillisecond)->MinTime(0.5)->Repetitions(size.width < 1 ? 3 : 1);
       }
 }
 const bool registered = (register_nets(), true);

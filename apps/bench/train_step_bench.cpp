@@ -108,7 +108,7 @@ const bool registered = [] {
       benchmark::RegisterBenchmark(name.c_str(), BM_TrainStep, s, size)
           ->UseManualTime()
           ->Unit(benchmark::kMillisecond)
-          ->Iterations(size.paper ? 1 : 2)
+          ->MinTime(0.5)  // as many replays as fit: one on a CPU device, many on a GPU
           ->Repetitions(size.paper ? 1 : 3);
     }
   return true;
