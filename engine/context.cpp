@@ -1,11 +1,13 @@
 #include "engine/context.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <utility>
 
 #include "engine/error.hpp"
+#include "engine/format.hpp"
 #include "engine/kernel.hpp"
 #include "engine/memory.hpp"
 
@@ -96,10 +98,50 @@ DeviceInfo describe(VkPhysicalDevice pd, uint32_t index) {
   info.type = p.deviceType;
   info.api_version = p.apiVersion;
   info.has_compute_queue = compute_family(pd).has_value();
+  VkPhysicalDeviceMemoryProperties mp;
+  vkGetPhysicalDeviceMemoryProperties(pd, &mp);
+  info.device_memory = usable_device_memory(mp, query_heap_budgets(pd).budget);
   return info;
 }
 
+std::string version_text(uint32_t v) {
+  return std::to_string(VK_API_VERSION_MAJOR(v)) + "." + std::to_string(VK_API_VERSION_MINOR(v));
+}
+
+std::string device_label(const DeviceInfo& d) {
+  return "device " + std::to_string(d.index) + " '" + d.name + "' (" + d.type_name() + ")";
+}
+
 }  // namespace
+
+std::string device_unsuitable(const DeviceCandidate& d, std::optional<KernelVariant> kernels) {
+  std::vector<std::string> why;
+  if (!d.info.has_compute_queue) why.push_back("no compute queue");
+  // Every variant uses subgroup basic and arithmetic operations (the warp's max |dy|); lanes8
+  // needs shuffles and 8 lanes on top (kernel_variant.hpp). Subgroup properties are 1.1.
+  if (d.info.api_version < VK_API_VERSION_1_1) {
+    why.push_back("supports only Vulkan " + version_text(d.info.api_version) + "; EPC-VK needs 1.1");
+  } else if (!d.subgroups.basic || !d.subgroups.arithmetic) {
+    why.push_back("lacks subgroup basic and arithmetic operations in compute shaders, which the kernels use");
+  } else if (kernels) {
+    if (std::string k = kernel_variant_unsupported(d.subgroups, *kernels); !k.empty())
+      why.push_back("EPC_KERNELS=" + std::string(kernel_variant_name(*kernels)) + " cannot run on it: " + k);
+  }
+  if (d.info.device_memory < kMinDeviceMemory)
+    why.push_back("has " + format_bytes(d.info.device_memory) + " of device memory, EPC-VK needs at least " +
+                  format_bytes(kMinDeviceMemory));
+  std::string out;
+  for (const auto& w : why) out += (out.empty() ? "" : "; ") + w;
+  return out;
+}
+
+std::vector<uint32_t> rank_devices(const std::vector<DeviceInfo>& devices) {
+  std::vector<uint32_t> order(devices.size());
+  for (uint32_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](uint32_t a, uint32_t b) { return type_rank(devices[a].type) < type_rank(devices[b].type); });
+  return order;
+}
 
 std::string DeviceInfo::type_name() const {
   switch (type) {
@@ -124,6 +166,11 @@ ContextOptions ContextOptions::from_env() {
   if (const char* k = std::getenv("EPC_KERNELS"); k && *k) {
     o.kernels = parse_kernel_variant(k);
     if (!o.kernels) throw Error(std::string("EPC_KERNELS must be lanes8, tiled or generic, got '") + k + "'");
+  }
+  if (const char* m = std::getenv("EPC_MEMORY"); m && *m) {
+    auto mode = parse_memory_mode(m);
+    if (!mode) throw Error(std::string("EPC_MEMORY must be auto, unified or discrete, got '") + m + "'");
+    o.memory = *mode;
   }
   return o;
 }
@@ -175,74 +222,37 @@ Context::Context(const ContextOptions& options) : validation_(options.validation
 
     auto devs = physical_devices(instance_);
     if (devs.empty()) throw Error(std::string("no Vulkan device found; ") + kNoDeviceHint);
-    uint32_t chosen = 0;
+    std::vector<DeviceInfo> infos;
+    for (uint32_t i = 0; i < devs.size(); ++i) infos.push_back(describe(devs[i], i));
+    std::vector<uint32_t> order;
     if (options.device) {
       if (*options.device >= devs.size())
         throw Error("device " + std::to_string(*options.device) + " requested but only " +
                     std::to_string(devs.size()) + " Vulkan device(s) exist (epc-bench --list-devices)");
-      chosen = *options.device;
-      if (!compute_family(devs[chosen]))
-        throw Error("device " + std::to_string(chosen) + " has no compute queue");
+      order = {*options.device};
     } else {
-      int best = 1 << 30;
-      bool found = false;
-      for (uint32_t i = 0; i < devs.size(); ++i) {
-        VkPhysicalDeviceProperties p;
-        vkGetPhysicalDeviceProperties(devs[i], &p);
-        if (!compute_family(devs[i]) || p.apiVersion < VK_API_VERSION_1_1) continue;
-        if (type_rank(p.deviceType) < best) { best = type_rank(p.deviceType); chosen = i; found = true; }
-      }
-      if (!found) throw Error(std::string("no Vulkan 1.1 device with a compute queue found; ") + kNoDeviceHint);
+      order = rank_devices(infos);
     }
-    physical_ = devs[chosen];
-    info_ = describe(physical_, chosen);
-    vkGetPhysicalDeviceProperties(physical_, &properties_);
-    if (properties_.apiVersion < VK_API_VERSION_1_1)
-      throw Error("device '" + info_.name + "' supports only Vulkan " +
-                  std::to_string(VK_API_VERSION_MAJOR(properties_.apiVersion)) + "." +
-                  std::to_string(VK_API_VERSION_MINOR(properties_.apiVersion)) + "; EPC-VK needs 1.1");
-
-    // Every variant uses subgroup basic and arithmetic operations (the warp's max |dy|);
-    // lanes8 needs shuffles and 8 lanes on top (kernel_variant.hpp).
-    subgroups_ = query_subgroups(physical_);
-    if (!subgroups_.basic || !subgroups_.arithmetic)
-      throw Error("device '" + info_.name + "' lacks subgroup basic and arithmetic operations in compute shaders, "
-                  "which the kernels use");
-    kernel_variant_ = options.kernels ? *options.kernels : default_kernel_variant(subgroups_);
-    if (std::string why = kernel_variant_unsupported(subgroups_, kernel_variant_); !why.empty())
-      throw Error("EPC_KERNELS=" + std::string(kernel_variant_name(kernel_variant_)) + " cannot run on device '" +
-                  info_.name + "': " + why);
-
-    queue_family_ = *compute_family(physical_);
-    uint32_t nf = 0;
-    vkGetPhysicalDeviceQueueFamilyProperties(physical_, &nf, nullptr);
-    std::vector<VkQueueFamilyProperties> fams(nf);
-    vkGetPhysicalDeviceQueueFamilyProperties(physical_, &nf, fams.data());
-    timestamps_supported_ = fams[queue_family_].timestampValidBits > 0 && properties_.limits.timestampPeriod > 0;
-
-    float priority = 1.0f;
-    VkDeviceQueueCreateInfo qci{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
-    qci.queueFamilyIndex = queue_family_;
-    qci.queueCount = 1;
-    qci.pQueuePriorities = &priority;
-    VkDeviceCreateInfo dci{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
-    dci.queueCreateInfoCount = 1;
-    dci.pQueueCreateInfos = &qci;
-    vk_check(vkCreateDevice(physical_, &dci, nullptr, &device_), "vkCreateDevice");
-    vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
-
-    VkCommandPoolCreateInfo pci{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
-    pci.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
-    pci.queueFamilyIndex = queue_family_;
-    vk_check(vkCreateCommandPool(device_, &pci, nullptr, &command_pool_), "vkCreateCommandPool");
-
-    allocator_ = std::make_unique<Allocator>(*this);
-    kernels_ = std::make_unique<KernelCache>(*this);
+    // A requested device is used or refused; otherwise the next in rank order is tried.
+    for (uint32_t i : order) {
+      try {
+        open_device(devs[i], infos[i], options);
+        break;
+      } catch (const Error& e) {
+        close_device();
+        if (options.device) throw Error(device_label(infos[i]) + ", requested (--device / EPC_DEVICE): " + e.what());
+        skipped_.push_back(device_label(infos[i]) + ": " + e.what());
+      }
+    }
+    if (!device_) {
+      std::string why;
+      for (const auto& s : skipped_) why += "; " + s;
+      throw Error("no usable Vulkan device" + why + "; " + kNoDeviceHint);
+    }
+    for (const auto& s : skipped_)
+      std::fprintf(stderr, "epc: skipped %s; using %s\n", s.c_str(), device_label(info_).c_str());
   } catch (...) {
-    kernels_.reset();
-    allocator_.reset();
-    if (command_pool_) vkDestroyCommandPool(device_, command_pool_, nullptr);
-    if (device_) vkDestroyDevice(device_, nullptr);
+    close_device();
     if (messenger_) {
       auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
           vkGetInstanceProcAddr(instance_, "vkDestroyDebugUtilsMessengerEXT"));
@@ -251,6 +261,54 @@ Context::Context(const ContextOptions& options) : validation_(options.validation
     vkDestroyInstance(instance_, nullptr);
     throw;
   }
+}
+
+void Context::open_device(VkPhysicalDevice pd, const DeviceInfo& info, const ContextOptions& options) {
+  physical_ = pd;
+  info_ = info;
+  vkGetPhysicalDeviceProperties(physical_, &properties_);
+  subgroups_ = info.api_version >= VK_API_VERSION_1_1 ? query_subgroups(physical_) : SubgroupInfo{};
+  if (std::string why = device_unsuitable({info_, subgroups_}, options.kernels); !why.empty()) throw Error(why);
+  kernel_variant_ = options.kernels ? *options.kernels : default_kernel_variant(subgroups_);
+
+  queue_family_ = *compute_family(physical_);
+  uint32_t nf = 0;
+  vkGetPhysicalDeviceQueueFamilyProperties(physical_, &nf, nullptr);
+  std::vector<VkQueueFamilyProperties> fams(nf);
+  vkGetPhysicalDeviceQueueFamilyProperties(physical_, &nf, fams.data());
+  timestamps_supported_ = fams[queue_family_].timestampValidBits > 0 && properties_.limits.timestampPeriod > 0;
+
+  float priority = 1.0f;
+  VkDeviceQueueCreateInfo qci{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
+  qci.queueFamilyIndex = queue_family_;
+  qci.queueCount = 1;
+  qci.pQueuePriorities = &priority;
+  VkDeviceCreateInfo dci{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
+  dci.queueCreateInfoCount = 1;
+  dci.pQueueCreateInfos = &qci;
+  vk_check(vkCreateDevice(physical_, &dci, nullptr, &device_), "vkCreateDevice");
+  vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
+
+  VkCommandPoolCreateInfo pci{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
+  pci.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
+  pci.queueFamilyIndex = queue_family_;
+  vk_check(vkCreateCommandPool(device_, &pci, nullptr, &command_pool_), "vkCreateCommandPool");
+
+  allocator_ = std::make_unique<Allocator>(*this, AllocatorOptions{options.memory, 0});
+  // A device that lists enough memory but cannot hand out the first block is no use either.
+  allocator_->reserve_first_block();
+  kernels_ = std::make_unique<KernelCache>(*this);
+}
+
+void Context::close_device() {
+  kernels_.reset();
+  allocator_.reset();
+  if (command_pool_) vkDestroyCommandPool(device_, command_pool_, nullptr);
+  if (device_) vkDestroyDevice(device_, nullptr);
+  command_pool_ = VK_NULL_HANDLE;
+  device_ = VK_NULL_HANDLE;
+  queue_ = VK_NULL_HANDLE;
+  physical_ = VK_NULL_HANDLE;
 }
 
 Context::~Context() {

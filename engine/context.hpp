@@ -10,6 +10,7 @@
 #include <vulkan/vulkan.h>
 
 #include "engine/kernel_variant.hpp"
+#include "engine/memory.hpp"
 
 namespace epc {
 
@@ -22,17 +23,35 @@ struct DeviceInfo {
   VkPhysicalDeviceType type = VK_PHYSICAL_DEVICE_TYPE_OTHER;
   uint32_t api_version = 0;
   bool has_compute_queue = false;
+  VkDeviceSize device_memory = 0;  // usable_device_memory(): the largest device-local heap or its budget
 
   std::string type_name() const;
 };
+
+// What device selection checks, gathered from the driver; a plain struct so that tests can
+// pass made-up devices.
+struct DeviceCandidate {
+  DeviceInfo info;
+  SubgroupInfo subgroups;
+};
+
+// Empty when EPC-VK can run on the device, else everything it lacks, separated by "; ": a
+// compute queue, Vulkan 1.1, subgroup basic and arithmetic operations, the forced kernel
+// variant, kMinDeviceMemory of device memory.
+std::string device_unsuitable(const DeviceCandidate& d, std::optional<KernelVariant> kernels);
+// Indices into `devices`, best first: discrete, integrated, virtual GPU, CPU, other; the
+// loader's order among devices of one type.
+std::vector<uint32_t> rank_devices(const std::vector<DeviceInfo>& devices);
 
 struct ContextOptions {
   std::optional<uint32_t> device;  // index into list_devices(); unset = best device
   bool validation = false;         // Khronos validation layer + message sink
   std::optional<KernelVariant> kernels;  // unset = the device's default (kernel_variant.hpp)
+  MemoryMode memory = MemoryMode::Auto;  // the memory policy (memory.hpp)
 
   // EPC_DEVICE=N picks the device, EPC_VALIDATION=1 turns validation on, EPC_KERNELS=lanes8 |
-  // tiled | generic forces a kernel variant.
+  // tiled | generic forces a kernel variant, EPC_MEMORY=auto | unified | discrete the memory
+  // policy (discrete on lavapipe emulates a discrete GPU: staging copies, nothing host-mapped).
   static ContextOptions from_env();
 };
 
@@ -45,6 +64,10 @@ class Context {
 
   // All Vulkan devices of this machine, in the loader's order (the index --device takes).
   static std::vector<DeviceInfo> list_devices();
+  // Without a requested device, the context takes the first usable device in rank_devices()
+  // order; these are the ones passed over on the way, each with why (also printed to stderr).
+  // A requested device that is unusable is an error naming it and what it lacks.
+  const std::vector<std::string>& skipped_devices() const { return skipped_; }
 
   VkInstance instance() const { return instance_; }
   VkPhysicalDevice physical_device() const { return physical_; }
@@ -81,6 +104,11 @@ class Context {
   VkCommandPool command_pool() const { return command_pool_; }
 
  private:
+  // Opens one physical device (checks, logical device, queue, pools); throws Error saying what
+  // the device lacks. close_device() undoes a partial open.
+  void open_device(VkPhysicalDevice pd, const DeviceInfo& info, const ContextOptions& options);
+  void close_device();
+
   static VKAPI_ATTR VkBool32 VKAPI_CALL debug_callback(VkDebugUtilsMessageSeverityFlagBitsEXT,
                                                        VkDebugUtilsMessageTypeFlagsEXT,
                                                        const VkDebugUtilsMessengerCallbackDataEXT*,
@@ -99,6 +127,7 @@ class Context {
   bool timestamps_supported_ = false;
   SubgroupInfo subgroups_;
   KernelVariant kernel_variant_ = KernelVariant::Generic;
+  std::vector<std::string> skipped_;
 
   mutable std::mutex messages_mutex_;
   std::vector<std::string> messages_;

@@ -31,7 +31,7 @@ Tensor Graph::input(const Shape& shape, const std::string& name) {
   Tensor t = alloc(shape, name);
   Transfer tr{t, nullptr};
   if (!t.host_ptr()) {
-    tr.staging = ctx_.allocator().allocate(t.bytes(), MemoryKind::Staging, name + " (staging)");
+    tr.staging = ctx_.allocator().allocate(t.bytes(), MemoryKind::Upload, name + " (upload staging)");
     rec_->copy("upload " + name, tr.staging->buffer(), tr.staging->offset(), t.buffer(), t.offset(), t.bytes());
   }
   inputs_[t.id()] = tr;
@@ -55,14 +55,14 @@ void Graph::fetch(const Tensor& t) {
 }
 
 std::vector<float> Graph::read(const Tensor& t) {
+  // fetch() first on every device, also where the host could read tensor memory in place, so
+  // that code tested on unified memory runs unchanged where outputs need a download copy.
+  auto it = outputs_.find(t.id());
+  if (it == outputs_.end())
+    throw Error("read '" + t.name() + "': call fetch() on it before the graph is finished");
   rec_->wait();
-  const void* src = t.host_ptr();
-  if (!src) {
-    auto it = outputs_.find(t.id());
-    if (it == outputs_.end() || !it->second.staging)
-      throw Error("read '" + t.name() + "': call fetch() on it before the graph is finished");
-    src = it->second.staging->mapped();
-  }
+  const void* src = it->second.staging ? it->second.staging->mapped() : t.host_ptr();
+  if (!src) throw Error("read '" + t.name() + "': run the graph first");
   std::vector<float> out(size_t(t.numel()));
   std::memcpy(out.data(), src, t.bytes());
   return out;
@@ -127,7 +127,8 @@ void Graph::finish() {
   if (rec_->finished()) return;
   for (auto& [id, tr] : outputs_) {
     if (tr.device.host_ptr()) continue;
-    tr.staging = ctx_.allocator().allocate(tr.device.bytes(), MemoryKind::Staging, tr.device.name() + " (staging)");
+    tr.staging = ctx_.allocator().allocate(tr.device.bytes(), MemoryKind::Download,
+                                            tr.device.name() + " (download staging)");
     rec_->copy("download " + tr.device.name(), tr.device.buffer(), tr.device.offset(), tr.staging->buffer(),
                tr.staging->offset(), tr.device.bytes());
   }

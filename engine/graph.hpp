@@ -42,10 +42,12 @@ class Graph {
   Recorder& rec() { return *rec_; }
 
   // A tensor the host fills before each run() with set_input (through a staging copy
-  // recorded here when device memory is not host-visible).
+  // recorded here when tensor memory is not host-mapped: the discrete memory policy).
   Tensor input(const Shape& shape, const std::string& name);
   void set_input(const Tensor& input, std::span<const float> values);
-  // A tensor whose value the host reads after run() with read().
+  // A tensor whose value the host reads after run() with read(). Only fetched tensors can be
+  // read, on every device (where tensor memory is not host-mapped, finish() records their
+  // download copies).
   void fetch(const Tensor& t);
   std::vector<float> read(const Tensor& t);
 

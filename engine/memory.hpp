@@ -2,11 +2,22 @@
 // Device memory: large VkDeviceMemory blocks, each bound to one VkBuffer, sub-allocated
 // first-fit with coalescing. A tensor is a range of such a buffer, so binding it is a
 // (buffer, offset, range) descriptor and no per-tensor Vulkan object exists.
+//
+// Which memory types the blocks come from is the memory policy (choose_memory_policy, a pure
+// function of the device's memory properties; docs/engine.md, "Memory"):
+//   unified   integrated GPUs and CPU devices: one host-mapped DEVICE_LOCAL|HOST_VISIBLE pool;
+//             the host writes inputs and reads outputs in place, no staging.
+//   discrete  discrete GPUs: tensors in DEVICE_LOCAL memory the host never maps (not the small
+//             BAR heap), uploads through a HOST_VISIBLE|HOST_COHERENT staging pool, downloads
+//             through a HOST_CACHED one where the device has it.
+// EPC_MEMORY=auto|unified|discrete overrides the choice; discrete on lavapipe emulates a GPU.
 #include <cstdint>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <vulkan/vulkan.h>
@@ -16,9 +27,50 @@ namespace epc {
 class Context;
 
 enum class MemoryKind {
-  Device,   // where kernels read and write; may also be host-visible (lavapipe, UMA GPUs)
-  Staging,  // host-visible, for uploads and downloads when Device memory is not mappable
+  Device,    // where kernels read and write; host-mapped only under the unified policy
+  Upload,    // host-visible staging for host -> device copies (discrete policy)
+  Download,  // host-visible staging for device -> host copies, HOST_CACHED where possible
 };
+
+enum class MemoryMode { Auto, Unified, Discrete };
+const char* memory_mode_name(MemoryMode m);
+std::optional<MemoryMode> parse_memory_mode(std::string_view s);
+
+// What the policy is chosen from: all of it comes from the driver, so tests can pass synthetic
+// property tables.
+struct MemoryPolicyInput {
+  VkPhysicalDeviceType device_type = VK_PHYSICAL_DEVICE_TYPE_OTHER;
+  VkPhysicalDeviceMemoryProperties memory{};
+  uint32_t allowed_types = ~0u;            // memoryTypeBits of a tensor buffer
+  std::vector<VkDeviceSize> heap_budgets;  // VK_EXT_memory_budget heapBudget per heap; empty: not supported
+  MemoryMode mode = MemoryMode::Auto;
+};
+
+struct MemoryPolicy {
+  MemoryMode mode = MemoryMode::Unified;  // Unified or Discrete: what Auto resolved to
+  bool device_host_mapped = false;        // unified: the host maps tensor memory, no staging
+  bool resizable_bar = false;             // a DEVICE_LOCAL|HOST_VISIBLE heap about as large as VRAM
+  // Memory types per pool, best first; the later ones are the allocation fallback. Upload and
+  // download are empty under the unified policy.
+  std::vector<uint32_t> device_types, upload_types, download_types;
+  std::string description;  // one line: the policy, the chosen types and the heaps
+};
+
+// Throws Error when the device has no admissible memory type for a pool.
+MemoryPolicy choose_memory_policy(const MemoryPolicyInput& in);
+
+// The size EPC-VK counts a device's memory as: its largest DEVICE_LOCAL heap (the largest heap
+// when none is device-local), or that heap's budget when smaller. Device selection refuses
+// devices below kMinDeviceMemory.
+VkDeviceSize usable_device_memory(const VkPhysicalDeviceMemoryProperties& memory,
+                                  const std::vector<VkDeviceSize>& heap_budgets);
+constexpr VkDeviceSize kMinDeviceMemory = 256ull << 20;
+
+// VK_EXT_memory_budget's heapBudget and heapUsage (empty when the device lacks the extension).
+struct HeapBudgets {
+  std::vector<VkDeviceSize> budget, usage;
+};
+HeapBudgets query_heap_budgets(VkPhysicalDevice pd);
 
 // One sub-allocation; returns itself to the allocator when destroyed.
 class Allocation {
@@ -30,7 +82,7 @@ class Allocation {
   VkBuffer buffer() const { return buffer_; }
   VkDeviceSize offset() const { return offset_; }
   VkDeviceSize size() const { return size_; }
-  // Host pointer to the first byte, or nullptr when the memory is not host-visible.
+  // Host pointer to the first byte, or nullptr when the pool is not host-mapped.
   void* mapped() const { return mapped_; }
 
  private:
@@ -51,17 +103,31 @@ struct MemoryStats {
   size_t blocks = 0;
 };
 
+struct AllocatorOptions {
+  MemoryMode mode = MemoryMode::Auto;
+  // Test hook: every heap counts as at most this many bytes, and the allocator never reserves
+  // beyond it (0: the real sizes). Lets tests reach the out-of-memory paths on any device.
+  VkDeviceSize heap_limit = 0;
+};
+
 class Allocator {
  public:
-  explicit Allocator(Context& ctx);
+  explicit Allocator(Context& ctx, AllocatorOptions options = {});
   ~Allocator();
   Allocator(const Allocator&) = delete;
   Allocator& operator=(const Allocator&) = delete;
 
   // `what` names the tensor in error messages (out of memory, over the device limits).
   std::shared_ptr<Allocation> allocate(VkDeviceSize bytes, MemoryKind kind, const std::string& what);
+  // Reserves the first block of tensor memory now, so that a device that cannot allocate it
+  // fails while the device is being chosen rather than at the first tensor.
+  void reserve_first_block();
 
-  bool device_memory_is_host_visible() const { return device_host_visible_; }
+  // True under the unified policy: tensors are host-mapped (Tensor::host_ptr is non-null).
+  bool device_memory_is_host_visible() const { return policy_.device_host_mapped; }
+  const MemoryPolicy& policy() const { return policy_; }
+  // One line for --list-devices: the policy, its memory types and the heaps.
+  const std::string& describe() const { return policy_.description; }
   VkDeviceSize alignment() const { return alignment_; }
   MemoryStats stats(MemoryKind kind = MemoryKind::Device) const;
   void reset_peak();
@@ -72,24 +138,32 @@ class Allocator {
     VkDeviceMemory memory = VK_NULL_HANDLE;
     VkBuffer buffer = VK_NULL_HANDLE;
     VkDeviceSize size = 0;
+    uint32_t type = 0;
     void* mapped = nullptr;
     std::map<VkDeviceSize, VkDeviceSize> free;  // offset -> size, coalesced
   };
   struct Pool {
-    uint32_t memory_type = 0;
-    bool host_visible = false;
+    const char* name = "";
+    std::vector<uint32_t> types;  // best first
+    bool mapped = false;
+    VkDeviceSize min_block = 0;
     std::vector<Block> blocks;
     MemoryStats stats;
   };
 
   void release(MemoryKind kind, size_t block, VkDeviceSize offset, VkDeviceSize size);
   size_t add_block(Pool& pool, VkDeviceSize min_size, const std::string& what);
-  Pool& pool(MemoryKind kind) { return kind == MemoryKind::Device ? device_ : staging_; }
+  bool try_block(Pool& pool, uint32_t type, VkDeviceSize size, VkResult& result);
+  Pool& pool(MemoryKind kind);
+  const Pool& pool(MemoryKind kind) const;
+  VkDeviceSize reserved_in_heap(uint32_t heap) const;
 
   Context& ctx_;
+  AllocatorOptions options_;
+  VkPhysicalDeviceMemoryProperties memory_{};
+  MemoryPolicy policy_;
   mutable std::mutex mutex_;
-  Pool device_, staging_;
-  bool device_host_visible_ = false;
+  Pool device_, upload_, download_;
   VkDeviceSize alignment_ = 16;
   VkDeviceSize max_allocation_ = 0;
 };

@@ -101,14 +101,22 @@ void copy_now(Context& ctx, VkBuffer src, VkDeviceSize src_off, VkBuffer dst, Vk
   VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
   bi.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
   vkBeginCommandBuffer(cmd, &bi);
+  // Earlier submissions (a graph's kernels or copies) may have written the source or touched
+  // the destination: their writes must be visible to this copy, and it must come after them.
+  VkMemoryBarrier before{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+  before.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
+  before.dstAccessMask = VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
+  const VkPipelineStageFlags device_stages = VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT;
+  vkCmdPipelineBarrier(cmd, device_stages, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &before, 0, nullptr, 0, nullptr);
   VkBufferCopy region{src_off, dst_off, n};
   vkCmdCopyBuffer(cmd, src, dst, 1, &region);
-  VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
-  mb.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
-  mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT | VK_ACCESS_SHADER_READ_BIT;
-  vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT,
-                       VK_PIPELINE_STAGE_HOST_BIT | VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1, &mb, 0, nullptr, 0,
-                       nullptr);
+  // The copy's result is read by the host (download) or by later kernels and copies (upload).
+  VkMemoryBarrier after{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+  after.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+  after.dstAccessMask = VK_ACCESS_HOST_READ_BIT | VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT |
+                        VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
+  vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT | device_stages, 0, 1, &after, 0,
+                       nullptr, 0, nullptr);
   vkEndCommandBuffer(cmd);
   ctx.submit_and_wait(cmd);
   vkFreeCommandBuffers(ctx.device(), ctx.command_pool(), 1, &cmd);
@@ -124,7 +132,7 @@ void Tensor::upload(Context& ctx, std::span<const float> values) const {
     std::memcpy(p, values.data(), bytes());
     return;
   }
-  auto staging = ctx.allocator().allocate(bytes(), MemoryKind::Staging, name() + " (staging)");
+  auto staging = ctx.allocator().allocate(bytes(), MemoryKind::Upload, name() + " (upload staging)");
   std::memcpy(staging->mapped(), values.data(), bytes());
   copy_now(ctx, staging->buffer(), staging->offset(), buffer(), offset(), bytes());
 }
@@ -135,7 +143,7 @@ std::vector<float> Tensor::download(Context& ctx) const {
     std::memcpy(out.data(), p, bytes());
     return out;
   }
-  auto staging = ctx.allocator().allocate(bytes(), MemoryKind::Staging, name() + " (staging)");
+  auto staging = ctx.allocator().allocate(bytes(), MemoryKind::Download, name() + " (download staging)");
   copy_now(ctx, buffer(), offset(), staging->buffer(), staging->offset(), bytes());
   std::memcpy(out.data(), staging->mapped(), bytes());
   return out;

@@ -67,7 +67,7 @@ class Tensor {
 
   VkBuffer buffer() const;
   VkDeviceSize offset() const;  // bytes into buffer()
-  float* host_ptr() const;      // nullptr unless the memory is host-visible
+  float* host_ptr() const;      // nullptr unless tensor memory is host-mapped (the unified policy)
 
   // Immediate transfers (wait for the device); for setup and tests, not inside a step.
   void upload(Context& ctx, std::span<const float> values) const;

@@ -79,6 +79,7 @@ TEST(Graph, GradientsOfAWholeNetMatchFiniteDifferences) {
   g.backward(loss);
   Tensor gx = g.grad(xi);
   g.fetch(gx);
+  g.fetch(loss);
   g.set_input(ti, t.data);
   auto loss_at = [&](const std::vector<float>& xv) {
     g.set_input(xi, xv);
