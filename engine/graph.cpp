@@ -55,14 +55,17 @@ void Graph::fetch(const Tensor& t) {
 }
 
 std::vector<float> Graph::read(const Tensor& t) {
-  // fetch() first on every device, also where the host could read tensor memory in place, so
-  // that code tested on unified memory runs unchanged where outputs need a download copy.
-  auto it = outputs_.find(t.id());
-  if (it == outputs_.end())
-    throw Error("read '" + t.name() + "': call fetch() on it before the graph is finished");
   rec_->wait();
-  const void* src = it->second.staging ? it->second.staging->mapped() : t.host_ptr();
-  if (!src) throw Error("read '" + t.name() + "': run the graph first");
+  const void* src = t.host_ptr();
+  if (!src) {
+    // The discrete policy: only fetched tensors have a download copy (the discrete rerun of the
+    // tests finds code that forgot fetch(), which the host-mapped path forgives).
+    auto it = outputs_.find(t.id());
+    if (it == outputs_.end())
+      throw Error("read '" + t.name() + "': call fetch() on it before the graph is finished");
+    if (!it->second.staging) throw Error("read '" + t.name() + "': run the graph first");
+    src = it->second.staging->mapped();
+  }
   std::vector<float> out(size_t(t.numel()));
   std::memcpy(out.data(), src, t.bytes());
   return out;

@@ -8,29 +8,46 @@ target_compile_options(epc_test_support PRIVATE ${EPC_WARNINGS})
 
 # One executable per folder of the tree it tests; every suite runs on the default Vulkan
 # device (lavapipe here) with validation on, and any validation message fails the test.
+#
+# DISCRETE <gtest filter> registers the filtered tests a second time as "discrete.<Suite>.<Test>"
+# with EPC_MEMORY=discrete: tensor memory never host-mapped, every upload and download a staging
+# copy, as on a discrete GPU (docs/engine.md, "Memory"). Their only label is "discrete", so that
+# `ctest -L discrete` runs the rerun and the other labels (-L fast, -L engine, ...) still select
+# exactly the normal suite.
 function(epc_test name)
-  cmake_parse_arguments(T "" "LABELS" "SOURCES" ${ARGN})
+  cmake_parse_arguments(T "" "LABELS;DISCRETE" "SOURCES" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE epc_test_support)
   target_compile_options(${name} PRIVATE ${EPC_WARNINGS})
-  gtest_discover_tests(${name}
-    PROPERTIES LABELS "${T_LABELS}" ENVIRONMENT "EPC_VALIDATION=1;EPC_CACHE_DIR=${CMAKE_BINARY_DIR}/test-cache"
-    DISCOVERY_TIMEOUT 60)
+  set(env "EPC_VALIDATION=1;EPC_CACHE_DIR=${CMAKE_BINARY_DIR}/test-cache")
+  gtest_discover_tests(${name} PROPERTIES LABELS "${T_LABELS}" ENVIRONMENT "${env}" DISCOVERY_TIMEOUT 60)
+  if(T_DISCRETE)
+    gtest_discover_tests(${name} TEST_PREFIX "discrete." TEST_FILTER "${T_DISCRETE}"
+      PROPERTIES LABELS "discrete" ENVIRONMENT "${env};EPC_MEMORY=discrete" DISCOVERY_TIMEOUT 60)
+  endif()
 endfunction()
 
-epc_test(test_engine LABELS "engine;fast" SOURCES
-  engine/test_context.cpp engine/test_memory.cpp engine/test_kernel_cache.cpp engine/test_recorder.cpp
-  engine/test_graph.cpp engine/test_profiler.cpp engine/test_checkpoint.cpp)
+# The discrete rerun: every engine and op test; from the nets, training and inference suites
+# the tests that cross the host/device boundary in their own way (checkpoints, resume, graph
+# inputs and outputs, one short run of every training stage, batched inference replays); the
+# gradient and convergence tests run the same transfers as the op tests, at minutes each.
+epc_test(test_engine LABELS "engine;fast" DISCRETE "*" SOURCES
+  engine/test_context.cpp engine/test_memory.cpp engine/test_memory_policy.cpp engine/test_kernel_cache.cpp
+  engine/test_recorder.cpp engine/test_graph.cpp engine/test_profiler.cpp engine/test_checkpoint.cpp)
 target_link_libraries(test_engine PRIVATE nlohmann_json::nlohmann_json)
 file(GLOB EPC_OP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ops/test_*.cpp)
-epc_test(test_ops LABELS "ops" SOURCES ${EPC_OP_TESTS})
+# Two op tests assume host-mapped memory (a read() without fetch(), an input declared after the
+# command count was taken) and wait for their fix in tests/ops before joining the rerun.
+epc_test(test_ops LABELS "ops" SOURCES ${EPC_OP_TESTS}
+  DISCRETE "*-Concat.BadInputs:Elementwise.BadInputsThrowAndRecordNothing")
 file(GLOB EPC_HMP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/hmp/test_*.cpp)
 if(EPC_HMP_TESTS)
   epc_test(test_hmp LABELS "hmp" SOURCES ${EPC_HMP_TESTS})
   target_link_libraries(test_hmp PRIVATE epc_hmp)
 endif()
 file(GLOB EPC_NET_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/nets/test_*.cpp)
-epc_test(test_nets LABELS "nets;slow" SOURCES ${EPC_NET_TESTS})
+epc_test(test_nets LABELS "nets;slow" SOURCES ${EPC_NET_TESTS}
+  DISCRETE "Nets.OutputShapesAtTwoSizesAndWidths:Nets.InitialisationIsSeeded:Nets.CheckpointRoundTripOfAllThreeNets")
 target_link_libraries(test_nets PRIVATE epc_nets)
 # Data: no Vulkan device involved, so the plain gtest main (not epc_test_support's validating one).
 function(epc_data_test name lib labels)
@@ -47,7 +64,7 @@ epc_data_test(test_data_video epc_data_video "data" data/video/test_video.cpp)
 epc_test(test_synth LABELS "data;synth;fast" SOURCES data/test_synth_gt.cpp data/test_synth_files.cpp)
 target_link_libraries(test_synth PRIVATE epc_data)
 target_compile_definitions(test_synth PRIVATE EPC_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
-epc_test(test_training LABELS "training;slow" SOURCES engine/test_train_convnet.cpp)
+epc_test(test_training LABELS "training;slow" DISCRETE "*" SOURCES engine/test_train_convnet.cpp)
 
 # Evaluation metrics: CPU only (plain gtest main).
 file(GLOB EPC_EVAL_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/eval/test_*.cpp)
@@ -61,7 +78,7 @@ endif()
 # Inference: the pipeline on lavapipe, and the epc-infer -> epc-eval command lines end to end.
 file(GLOB EPC_INFER_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/infer/test_*.cpp)
 if(EPC_INFER_TESTS AND TARGET epc_infer)
-  epc_test(test_infer LABELS "infer" SOURCES ${EPC_INFER_TESTS})
+  epc_test(test_infer LABELS "infer" SOURCES ${EPC_INFER_TESTS} DISCRETE "PipelineTest.BatchedReplaysMatchOneByOne")
   target_link_libraries(test_infer PRIVATE epc_infer)
   target_compile_definitions(test_infer PRIVATE EPC_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
   foreach(app infer eval synth)
@@ -75,7 +92,8 @@ endif()
 # Training: short runs of every stage, resume, configs.
 file(GLOB EPC_TRAIN_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/train/test_*.cpp)
 if(EPC_TRAIN_TESTS AND TARGET epc_train)
-  epc_test(test_train LABELS "train;slow" SOURCES ${EPC_TRAIN_TESTS})
+  epc_test(test_train LABELS "train;slow" SOURCES ${EPC_TRAIN_TESTS}
+    DISCRETE "Train.ShortRunOfEveryStageLowersItsLoss:Train.ResumeIsBitwiseExactAcrossAStageBoundary:Train.NonFiniteLossStopsNamingTheTermAndKeepsTheLastGoodCheckpoint:StageGraph.FlowStageStackedAndSeparatePassesAgree")
   target_link_libraries(test_train PRIVATE epc_train)
   target_compile_definitions(test_train PRIVATE EPC_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
                                                 EPC_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs")

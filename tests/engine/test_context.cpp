@@ -92,6 +92,76 @@ TEST(Context, EnvironmentOverridesAreParsed) {
     ScopedEnv d("EPC_DEVICE", "gpu");
     EXPECT_THROW(ContextOptions::from_env(), Error);
   }
+  {
+    ScopedEnv m("EPC_MEMORY", "discrete");
+    EXPECT_EQ(ContextOptions::from_env().memory, MemoryMode::Discrete);
+  }
+  {
+    ScopedEnv m("EPC_MEMORY", "vram");
+    try {
+      ContextOptions::from_env();
+      FAIL() << "EPC_MEMORY=vram accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("EPC_MEMORY must be auto, unified or discrete, got 'vram'"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+}
+
+DeviceCandidate good_device() {
+  DeviceCandidate d;
+  d.info.name = "Made-up GPU";
+  d.info.type = VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU;
+  d.info.api_version = VK_API_VERSION_1_3;
+  d.info.has_compute_queue = true;
+  d.info.device_memory = 8ull << 30;
+  d.subgroups = {32, true, true, true, true};
+  return d;
+}
+
+TEST(Context, UnsuitableDevicesSayWhatTheyLack) {
+  EXPECT_EQ(device_unsuitable(good_device(), std::nullopt), "");
+  EXPECT_EQ(device_unsuitable(good_device(), KernelVariant::Tiled), "");
+  auto lacks = [](const DeviceCandidate& d, std::optional<KernelVariant> k, const std::string& what) {
+    const std::string why = device_unsuitable(d, k);
+    EXPECT_NE(why.find(what), std::string::npos) << "'" << why << "' does not say '" << what << "'";
+  };
+  DeviceCandidate d = good_device();
+  d.info.has_compute_queue = false;
+  lacks(d, std::nullopt, "no compute queue");
+  d = good_device();
+  d.info.api_version = VK_API_VERSION_1_0;
+  lacks(d, std::nullopt, "only Vulkan 1.0; EPC-VK needs 1.1");
+  d = good_device();
+  d.subgroups.arithmetic = false;
+  lacks(d, std::nullopt, "subgroup basic and arithmetic");
+  lacks(good_device(), KernelVariant::Lanes8, "EPC_KERNELS=lanes8");  // 32 lanes
+  d = good_device();
+  d.info.device_memory = 128ull << 20;
+  lacks(d, std::nullopt, "has 128.00 MiB of device memory, EPC-VK needs at least 256.00 MiB");
+  // Everything missing at once is listed at once.
+  d.info.has_compute_queue = false;
+  lacks(d, std::nullopt, "no compute queue; has 128.00 MiB");
+}
+
+TEST(Context, DevicesRankDiscreteFirstAndKeepTheLoadersOrderWithinAType) {
+  std::vector<DeviceInfo> devices(5);
+  const VkPhysicalDeviceType types[] = {VK_PHYSICAL_DEVICE_TYPE_CPU, VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU,
+                                        VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU, VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU,
+                                        VK_PHYSICAL_DEVICE_TYPE_OTHER};
+  for (uint32_t i = 0; i < 5; ++i) devices[i].type = types[i];
+  EXPECT_EQ(rank_devices(devices), (std::vector<uint32_t>{1, 3, 2, 0, 4}));
+}
+
+TEST(Context, TheChosenDeviceSkippedNothingHereAndDescribesItsMemory) {
+  Context& c = test::ctx();
+  EXPECT_EQ(c.info().device_memory >= kMinDeviceMemory, true);
+  for (const auto& d : Context::list_devices()) EXPECT_GT(d.device_memory, 0u) << d.name;
+  // The chosen device is the first usable one in rank order: any device ranked before it was
+  // skipped with a reason.
+  for (const auto& s : c.skipped_devices()) EXPECT_NE(s.find("device "), std::string::npos) << s;
+  EXPECT_FALSE(c.allocator().describe().empty());
 }
 
 TEST(Context, NoDriverGivesAnErrorNamingTheLavapipePackage) {
