@@ -6,6 +6,21 @@ target_include_directories(epc_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(epc_test_support PUBLIC epc_engine GTest::gtest)
 target_compile_options(epc_test_support PRIVATE ${EPC_WARNINGS})
 
+# gtest_discover_tests flattens a list-valued PROPERTIES entry to its first element (LABELS
+# "engine;fast" became "engine", and of ENVIRONMENT only EPC_VALIDATION=1 was left), so labels
+# and environment are set by a script that ctest includes after the discovered tests. `list`
+# names the variable holding their names.
+function(epc_discover name list labels env)
+  gtest_discover_tests(${name} TEST_LIST ${list} DISCOVERY_TIMEOUT 60 ${ARGN})
+  set(file "${CMAKE_CURRENT_BINARY_DIR}/${list}_properties.cmake")
+  set(props "LABELS \"${labels}\"")
+  if(env)
+    string(APPEND props " ENVIRONMENT \"${env}\"")
+  endif()
+  file(WRITE "${file}" "if(${list})\n  set_tests_properties(\${${list}} PROPERTIES ${props})\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${file}")
+endfunction()
+
 # One executable per folder of the tree it tests; every suite runs on the default Vulkan
 # device (lavapipe here) with validation on, and any validation message fails the test.
 #
@@ -15,15 +30,15 @@ target_compile_options(epc_test_support PRIVATE ${EPC_WARNINGS})
 # `ctest -L discrete` runs the rerun and the other labels (-L fast, -L engine, ...) still select
 # exactly the normal suite.
 function(epc_test name)
-  cmake_parse_arguments(T "" "LABELS;DISCRETE" "SOURCES" ${ARGN})
+  cmake_parse_arguments(T "" "DISCRETE" "LABELS;SOURCES" ${ARGN})  # LABELS: a list, so multi-value
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE epc_test_support)
   target_compile_options(${name} PRIVATE ${EPC_WARNINGS})
   set(env "EPC_VALIDATION=1;EPC_CACHE_DIR=${CMAKE_BINARY_DIR}/test-cache")
-  gtest_discover_tests(${name} PROPERTIES LABELS "${T_LABELS}" ENVIRONMENT "${env}" DISCOVERY_TIMEOUT 60)
+  epc_discover(${name} ${name}_TESTS "${T_LABELS}" "${env}")
   if(T_DISCRETE)
-    gtest_discover_tests(${name} TEST_PREFIX "discrete." TEST_FILTER "${T_DISCRETE}"
-      PROPERTIES LABELS "discrete" ENVIRONMENT "${env};EPC_MEMORY=discrete" DISCOVERY_TIMEOUT 60)
+    epc_discover(${name} ${name}_DISCRETE_TESTS "discrete" "${env};EPC_MEMORY=discrete"
+      TEST_PREFIX "discrete." TEST_FILTER "${T_DISCRETE}")
   endif()
 endfunction()
 
@@ -55,7 +70,7 @@ function(epc_data_test name lib labels)
   target_link_libraries(${name} PRIVATE ${lib} GTest::gtest_main)
   target_compile_options(${name} PRIVATE ${EPC_WARNINGS})
   target_compile_definitions(${name} PRIVATE EPC_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
-  gtest_discover_tests(${name} PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 60)
+  epc_discover(${name} ${name}_TESTS "${labels}" "")
 endfunction()
 file(GLOB EPC_DATA_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/data/test_*.cpp)
 list(FILTER EPC_DATA_TESTS EXCLUDE REGEX "test_synth")

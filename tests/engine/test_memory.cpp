@@ -83,8 +83,11 @@ TEST(Memory, PolicyFollowsTheEnvironmentAndMapsTensorsOnlyWhenUnified) {
   Context& c = test::ctx();
   const MemoryPolicy& p = c.allocator().policy();
   const char* env = std::getenv("EPC_MEMORY");
-  if (env && std::strcmp(env, "discrete") == 0) EXPECT_EQ(p.mode, MemoryMode::Discrete);
-  if (env && std::strcmp(env, "unified") == 0) EXPECT_EQ(p.mode, MemoryMode::Unified);
+  if (env && std::strcmp(env, "discrete") == 0) {
+    EXPECT_EQ(p.mode, MemoryMode::Discrete);
+  } else if (env && std::strcmp(env, "unified") == 0) {
+    EXPECT_EQ(p.mode, MemoryMode::Unified);
+  }
   EXPECT_EQ(p.device_host_mapped, p.mode == MemoryMode::Unified);
   EXPECT_EQ(c.allocator().device_memory_is_host_visible(), p.device_host_mapped);
   Tensor t = Tensor::empty(c, Shape{16}, "t");
