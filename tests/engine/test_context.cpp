@@ -154,9 +154,9 @@ TEST(Context, DevicesRankDiscreteFirstAndKeepTheLoadersOrderWithinAType) {
   EXPECT_EQ(rank_devices(devices), (std::vector<uint32_t>{1, 3, 2, 0, 4}));
 }
 
-TEST(Context, TheChosenDeviceSkippedNothingHereAndDescribesItsMemory) {
+TEST(Context, TheChosenDeviceHasEnoughMemoryAndNamesWhatItSkipped) {
   Context& c = test::ctx();
-  EXPECT_EQ(c.info().device_memory >= kMinDeviceMemory, true);
+  EXPECT_GE(c.info().device_memory, kMinDeviceMemory);
   for (const auto& d : Context::list_devices()) EXPECT_GT(d.device_memory, 0u) << d.name;
   // The chosen device is the first usable one in rank order: any device ranked before it was
   // skipped with a reason.
