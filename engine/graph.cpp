@@ -31,7 +31,7 @@ Tensor Graph::input(const Shape& shape, const std::string& name) {
   Tensor t = alloc(shape, name);
   Transfer tr{t, nullptr};
   if (!t.host_ptr()) {
-    tr.staging = ctx_.allocator().allocate(t.bytes(), MemoryKind::Staging, name + " (staging)");
+    tr.staging = ctx_.allocator().allocate(t.bytes(), MemoryKind::Upload, name + " (upload staging)");
     rec_->copy("upload " + name, tr.staging->buffer(), tr.staging->offset(), t.buffer(), t.offset(), t.bytes());
   }
   inputs_[t.id()] = tr;
@@ -58,9 +58,12 @@ std::vector<float> Graph::read(const Tensor& t) {
   rec_->wait();
   const void* src = t.host_ptr();
   if (!src) {
+    // The discrete policy: only fetched tensors have a download copy (the discrete rerun of the
+    // tests finds code that forgot fetch(), which the host-mapped path forgives).
     auto it = outputs_.find(t.id());
-    if (it == outputs_.end() || !it->second.staging)
+    if (it == outputs_.end())
       throw Error("read '" + t.name() + "': call fetch() on it before the graph is finished");
+    if (!it->second.staging) throw Error("read '" + t.name() + "': run the graph first");
     src = it->second.staging->mapped();
   }
   std::vector<float> out(size_t(t.numel()));
@@ -127,7 +130,8 @@ void Graph::finish() {
   if (rec_->finished()) return;
   for (auto& [id, tr] : outputs_) {
     if (tr.device.host_ptr()) continue;
-    tr.staging = ctx_.allocator().allocate(tr.device.bytes(), MemoryKind::Staging, tr.device.name() + " (staging)");
+    tr.staging = ctx_.allocator().allocate(tr.device.bytes(), MemoryKind::Download,
+                                            tr.device.name() + " (download staging)");
     rec_->copy("download " + tr.device.name(), tr.device.buffer(), tr.device.offset(), tr.staging->buffer(),
                tr.staging->offset(), tr.device.bytes());
   }
