@@ -56,13 +56,12 @@ void Graph::fetch(const Tensor& t) {
 
 std::vector<float> Graph::read(const Tensor& t) {
   rec_->wait();
+  // fetch() is required on every device, also where tensor memory is host-mapped: code that
+  // forgot it would work on a CPU device and fail on the first discrete GPU.
+  auto it = outputs_.find(t.id());
+  if (it == outputs_.end()) throw Error("read '" + t.name() + "': call fetch() on it before the graph is finished");
   const void* src = t.host_ptr();
   if (!src) {
-    // The discrete policy: only fetched tensors have a download copy (the discrete rerun of the
-    // tests finds code that forgot fetch(), which the host-mapped path forgives).
-    auto it = outputs_.find(t.id());
-    if (it == outputs_.end())
-      throw Error("read '" + t.name() + "': call fetch() on it before the graph is finished");
     if (!it->second.staging) throw Error("read '" + t.name() + "': run the graph first");
     src = it->second.staging->mapped();
   }

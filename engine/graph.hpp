@@ -45,9 +45,9 @@ class Graph {
   // recorded here when tensor memory is not host-mapped: the discrete memory policy).
   Tensor input(const Shape& shape, const std::string& name);
   void set_input(const Tensor& input, std::span<const float> values);
-  // A tensor whose value the host reads after run() with read(). Where tensor memory is not
-  // host-mapped (the discrete policy) finish() records its download copy, and read() refuses
-  // tensors that were not fetched.
+  // A tensor whose value the host reads after run() with read(), which refuses tensors that
+  // were not fetched on every device. Where tensor memory is not host-mapped (the discrete
+  // policy) finish() records the download copy.
   void fetch(const Tensor& t);
   std::vector<float> read(const Tensor& t);
 

@@ -51,10 +51,7 @@ epc_test(test_engine LABELS "engine;fast" DISCRETE "*" SOURCES
   engine/test_recorder.cpp engine/test_graph.cpp engine/test_profiler.cpp engine/test_checkpoint.cpp)
 target_link_libraries(test_engine PRIVATE nlohmann_json::nlohmann_json)
 file(GLOB EPC_OP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ops/test_*.cpp)
-# Two op tests assume host-mapped memory (a read() without fetch(), an input declared after the
-# command count was taken) and wait for their fix in tests/ops before joining the rerun.
-epc_test(test_ops LABELS "ops" SOURCES ${EPC_OP_TESTS}
-  DISCRETE "*-Concat.BadInputs:Elementwise.BadInputsThrowAndRecordNothing")
+epc_test(test_ops LABELS "ops" DISCRETE "*" SOURCES ${EPC_OP_TESTS})
 file(GLOB EPC_HMP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/hmp/test_*.cpp)
 if(EPC_HMP_TESTS)
   epc_test(test_hmp LABELS "hmp" SOURCES ${EPC_HMP_TESTS})

@@ -18,6 +18,7 @@
 #include "apps/bench/profile_step.hpp"
 #include "engine/error.hpp"
 #include "engine/kernel_variant.hpp"
+#include "engine/memory.hpp"
 
 namespace {
 
@@ -113,7 +114,8 @@ nlohmann::json device_json(epc::Context& c) {
                       {"driver_version", p.driverVersion},
                       {"subgroup_size", c.subgroups().size},
                       {"kernel_variant", epc::kernel_variant_name(c.kernel_variant())},
-                      {"kernel_variants_supported", variants}};
+                      {"kernel_variants_supported", variants},
+                      {"memory", c.allocator().describe()}};
   if (has_driver_props) {
     j["driver_name"] = drv.driverName;
     j["driver_info"] = drv.driverInfo;
@@ -131,6 +133,7 @@ void print_chosen(epc::Context& c) {
     std::printf(", driver %s %s", j["driver_name"].get<std::string>().c_str(), j["driver_info"].get<std::string>().c_str());
   std::printf(")\n  subgroup size %u; kernels: %s (supported:%s; EPC_KERNELS overrides)\n",
               c.subgroups().size, epc::kernel_variant_name(c.kernel_variant()), supported.c_str());
+  std::printf("  memory: %s (EPC_MEMORY overrides)\n", c.allocator().describe().c_str());
   epc::bench::print_variant_table(c);
 }
 

@@ -104,13 +104,13 @@ TEST(Concat, SliceBatchIsAViewWithARegionGradient) {
 TEST(Concat, BadInputs) {
   Graph g(test::ctx());
   Tensor a = g.input(Shape{2, 3, 4, 4}, "a"), b = g.input(Shape{2, 3, 4, 5}, "b");
+  Tensor odd = g.input(Shape{2, 1, 1, 3}, "odd");
   const size_t before = g.rec().command_count();  // inputs record a staging copy on GPUs
   EXPECT_THROW(ops::concat_channels(g, {a, b}), Error);
   EXPECT_THROW(ops::concat_channels(g, {}), Error);
   EXPECT_THROW(ops::slice_channels(g, a, 2, 2), Error);
   EXPECT_THROW(ops::slice_channels(g, a, -1, 1), Error);
   EXPECT_THROW(ops::slice_batch(g, a, 1, 2), Error);
-  Tensor odd = g.input(Shape{2, 1, 1, 3}, "odd");
   EXPECT_THROW(ops::slice_batch(g, odd, 1, 1), Error);  // 3 floats per element: misaligned
   EXPECT_EQ(g.rec().command_count(), before);
 }

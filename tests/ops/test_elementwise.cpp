@@ -183,6 +183,7 @@ TEST(Elementwise, BadInputsThrowAndRecordNothing) {
   EXPECT_FALSE(g.rec().poisoned());
   // The graph is still usable.
   Tensor y = ops::add(g, a, a);
+  g.fetch(y);
   std::vector<float> ones(size_t(a.numel()), 1.0f);
   g.set_input(a, ones);
   g.set_input(b, std::vector<float>(size_t(b.numel()), 0.0f));
