@@ -1,19 +1,24 @@
 #include "engine/ops/conv2d.hpp"
 
 #include <algorithm>
+#include <tuple>
 
 #include "engine/context.hpp"
 #include "engine/kernel.hpp"
 #include "engine/ops/op_common.hpp"
 
-// Kernels (shaders/conv2d*.comp; see docs in each shader):
-//   forward         conv2d_direct (MODE 0)  register-blocked, 8-lane subgroups | conv2d (generic)
-//   backward data   conv2d_direct (MODE 1)  same kernel, transposed            | conv2d_bwd_data (gather)
-//   backward weight conv2d_bwd_weight_direct (split-K) + conv2d_bwd_weight_reduce | conv2d_bwd_weight
-//   backward bias   conv2d_bwd_bias
-// The register-blocked kernels rely on 8-lane subgroups with shuffles (lavapipe, the CPU
-// driver every test runs on); other devices, and geometries whose tiles would not fit the
-// register budget, take the generic kernels, which handle every legal shape.
+// Kernels (shaders/conv2d*.comp; see docs in each shader), by kernel variant
+// (Context::kernel_variant(), engine/kernel_variant.hpp):
+//                   lanes8 (8-lane subgroups)             tiled (any device)            generic
+//   forward         conv2d_direct (MODE 0)                conv2d_tiled                  conv2d
+//   backward data   conv2d_direct (MODE 1, transposed)    conv2d_tiled_bwd_data         conv2d_bwd_data
+//   backward weight conv2d_bwd_weight_direct (split-K)    conv2d_tiled_bwd_weight       conv2d_bwd_weight
+//                   all three + conv2d_bwd_weight_reduce (partial slices summed in split order)
+//   backward bias   conv2d_bwd_bias + conv2d_bwd_weight_reduce (every variant)
+// lanes8: register-blocked kernels built on 8-lane subgroup shuffles (lavapipe); shapes whose
+// tiles do not fit their register budget take the generic kernels. tiled: shared-memory tiled
+// implicit GEMM without subgroup operations (GPUs), every legal shape. generic: one output
+// per invocation, every legal shape. plan_pass() below is the one place that decides.
 
 namespace epc::ops {
 namespace {
@@ -48,6 +53,11 @@ constexpr uint32_t kMaxWeightOcBlock = 32;
 constexpr uint32_t kTargetWorkgroups = 64;
 constexpr uint32_t kMinSplitRows = 4;
 constexpr int64_t kMaxPartialFloats = int64_t(8) << 20;
+// Tiled kernels (GPUs): K step, and split-K of the weight gradient sized for a GPU (about two
+// waves of workgroups on ~100 compute units), each split at least this many output pixels.
+constexpr uint32_t kTiledBK = 8;
+constexpr uint32_t kTiledTargetWorkgroups = 1024;
+constexpr uint32_t kTiledMinSplitPixels = 256;
 // Bias gradient: (channel, split) partial sums, enough of them to occupy the device.
 constexpr uint32_t kTargetBiasInvocations = 2048;
 
@@ -55,19 +65,6 @@ std::string conv_desc(const Shape& x, const Shape& w, const Conv2dParams& p) {
   return "input " + x.str() + ", weight " + w.str() + ", stride " + std::to_string(p.stride_h) + "x" +
          std::to_string(p.stride_w) + ", padding " + std::to_string(p.pad_h) + "x" + std::to_string(p.pad_w) +
          ", dilation " + std::to_string(p.dilation_h) + "x" + std::to_string(p.dilation_w);
-}
-
-// Whether the device runs the register-blocked kernels: 8-lane subgroups with shuffles in
-// compute shaders. (Asked at every recording: the query is cheap next to recording.)
-bool has_8_lane_subgroups(Context& ctx) {
-  if (ctx.info().api_version < VK_API_VERSION_1_1) return false;
-  VkPhysicalDeviceSubgroupProperties sub{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES};
-  VkPhysicalDeviceProperties2 props{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
-  props.pNext = &sub;
-  vkGetPhysicalDeviceProperties2(ctx.physical_device(), &props);
-  return sub.subgroupSize == 8 && (sub.supportedStages & VK_SHADER_STAGE_COMPUTE_BIT) &&
-         (sub.supportedOperations & VK_SUBGROUP_FEATURE_SHUFFLE_BIT) &&
-         (sub.supportedOperations & VK_SUBGROUP_FEATURE_BASIC_BIT);
 }
 
 int64_t pmod(int64_t a, int64_t m) { return ((a % m) + m) % m; }
@@ -200,62 +197,7 @@ void check_generic_grid(Context& ctx, uint32_t y, const char* op) {
     throw Error(std::string(op) + ": " + std::to_string(y) + " channel groups exceed the device's workgroup count limit");
 }
 
-// ---- the four passes --------------------------------------------------------------------
-
-void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& w, const Tensor& b,
-                    const Tensor& y, bool accumulate, bool generic) {
-  const OpCost cost{2 * conv_macs(c), double(x.bytes() + w.bytes() + y.bytes() * (accumulate ? 2 : 1) +
-                                             (b.defined() ? b.bytes() : 0))};
-  const uint32_t flags = (b.defined() ? kHasBias : 0) | (accumulate ? kAccumulate : 0);
-  if (!generic && has_8_lane_subgroups(g.ctx())) {
-    const DirectTile t = direct_tile(c, false);
-    if (t.ok && grid_fits(g.ctx(), t.groups_x, t.groups_y)) {
-      record_direct(g, t, c, false, x, w, b, y, flags, "conv2d", cost);
-      return;
-    }
-  }
-  const uint32_t gy = div_up(c.OC, kGenericOcBlock);
-  check_generic_grid(g.ctx(), gy, "conv2d");
-  const Kernel& k = g.ctx().kernels().get("conv2d", 4, {kGenericOcBlock});
-  const uint32_t per = images_per_dispatch(g.ctx(), 1);
-  for (uint32_t n0 = 0; n0 < c.N; n0 += per) {
-    ConvPush push = c;
-    push.flags = flags;
-    push.n0 = n0;
-    const uint32_t images = std::min(per, c.N - n0);
-    const double share = double(images) / c.N;
-    g.rec().dispatch("conv2d", k,
-                     {{x, Access::Read}, {w, Access::Read}, {b.defined() ? b : w, Access::Read},
-                      {y, accumulate ? Access::ReadWrite : Access::Write}},
-                     push, {generic_groups_x(int64_t(c.OH) * c.OW), gy, images}, {cost.flops * share, cost.bytes * share});
-  }
-}
-
-void record_backward_data(Graph& g, const ConvPush& c, const Tensor& dy, const Tensor& w, const Tensor& dx,
-                          bool accumulate, bool generic) {
-  const OpCost cost{2 * conv_macs(c), double(dy.bytes() + w.bytes() + dx.bytes() * (accumulate ? 2 : 1))};
-  const uint32_t flags = accumulate ? kAccumulate : 0;
-  if (!generic && has_8_lane_subgroups(g.ctx())) {
-    const DirectTile t = direct_tile(c, true);
-    if (t.ok && grid_fits(g.ctx(), t.groups_x, t.groups_y)) {
-      record_direct(g, t, c, true, dy, w, Tensor(), dx, flags, "conv2d_bwd_data", cost);
-      return;
-    }
-  }
-  check_generic_grid(g.ctx(), c.C, "conv2d_bwd_data");
-  const Kernel& k = g.ctx().kernels().get("conv2d_bwd_data", 3);
-  const uint32_t per = images_per_dispatch(g.ctx(), 1);
-  for (uint32_t n0 = 0; n0 < c.N; n0 += per) {
-    ConvPush push = c;
-    push.flags = flags;
-    push.n0 = n0;
-    const uint32_t images = std::min(per, c.N - n0);
-    const double share = double(images) / c.N;
-    g.rec().dispatch("conv2d_bwd_data", k,
-                     {{dy, Access::Read}, {w, Access::Read}, {dx, accumulate ? Access::ReadWrite : Access::Write}},
-                     push, {generic_groups_x(int64_t(c.H) * c.W), c.C, images}, {cost.flops * share, cost.bytes * share});
-  }
-}
+// ---- conv2d_bwd_weight_direct: tile choice ------------------------------------------------
 
 struct WeightTile {
   bool ok = false;
@@ -285,48 +227,289 @@ WeightTile weight_tile(const ConvPush& c) {
   return t;
 }
 
-// Rows (n, oy) per split and the number of splits of the K = N*OH*OW reduction.
-std::pair<uint32_t, uint32_t> weight_splits(const ConvPush& c, uint32_t tiles, int64_t total) {
+// Rows (n, oy) per split and the number of splits of the K = N*OH*OW reduction: enough
+// workgroups (`target`), each split at least `min_rows` rows long, the partial buffer bounded.
+std::pair<uint32_t, uint32_t> weight_splits(const ConvPush& c, uint32_t tiles, int64_t total, uint32_t target,
+                                            uint32_t min_rows) {
   const uint32_t rows = c.N * c.OH;
-  uint32_t splits = div_up(kTargetWorkgroups, std::max<uint32_t>(1, tiles));
-  splits = std::min(splits, std::max<uint32_t>(1, rows / kMinSplitRows));
+  uint32_t splits = div_up(target, std::max<uint32_t>(1, tiles));
+  splits = std::min(splits, std::max<uint32_t>(1, rows / std::max<uint32_t>(1, min_rows)));
   splits = uint32_t(std::min<int64_t>(splits, std::max<int64_t>(1, kMaxPartialFloats / total)));
   splits = std::clamp<uint32_t>(splits, 1, 65535);
   const uint32_t split_rows = div_up(rows, splits);
   return {split_rows, div_up(rows, split_rows)};
 }
 
-// Both kernels write one slice per split of a partial buffer (also for a single split: their
-// epilogue stays a plain store), which conv2d_bwd_weight_reduce sums into dw in split order.
+// ---- conv2d_tiled*: tile choice ----------------------------------------------------------
+
+struct TiledTile {
+  bool ok = false;
+  uint32_t T = 0, BM = 0, BN = 0, BK = kTiledBK, TM = 0, TN = 0;
+};
+
+// Double-buffered A and B tiles, one vec4 of padding per k row (common/conv2d_tiled.glsl).
+uint32_t tiled_shared_bytes(const TiledTile& t) { return 2 * t.BK * ((t.BM / 4 + 1) + (t.BN / 4 + 1)) * 16; }
+
+// The tile table of the tiled kernels, for every pass: M (GEMM rows: the pass's output
+// channels) picks the tile height BM, the smallest power of two from 8 to 128 covering M, and
+// with it the micro-tile and local size; N (GEMM columns) only narrows the tile when it is
+// small (weight gradients of few input channels):
+//   BM  TM  local  invocation grid  BN (TN = 8 | TN = 4, when N <= the narrow BN)
+//   128  8   256     16 x 16          128 | 64
+//    64  8   128      8 x 16          128 | 64
+//    32  4   128      8 x 16          128 | 64
+//    16  4   128      4 x 32          256 | 128
+//     8  4   128      2 x 64            - | 256
+// Local sizes are multiples of 64, so whole subgroups on every device (8..64 lanes). A tile
+// the device cannot run (local size or shared memory beyond its limits) steps down to the next
+// smaller BM.
+TiledTile tiled_tile(Context& ctx, uint32_t M, uint32_t N) {
+  const VkPhysicalDeviceLimits& lim = ctx.limits();
+  uint32_t bm = 8;
+  while (bm < M && bm < 128) bm *= 2;
+  for (; bm >= 8; bm /= 2) {
+    TiledTile t;
+    t.BM = bm;
+    t.TM = bm >= 64 ? 8 : 4;
+    t.T = bm == 128 ? 256 : 128;
+    const uint32_t ct = t.T / (bm / t.TM);  // invocation columns
+    t.TN = (bm > 8 && N > 4 * ct) ? 8 : 4;
+    t.BN = ct * t.TN;
+    if (t.T <= lim.maxComputeWorkGroupInvocations && t.T <= lim.maxComputeWorkGroupSize[0] &&
+        tiled_shared_bytes(t) <= lim.maxComputeSharedMemorySize) {
+      t.ok = true;
+      return t;
+    }
+  }
+  return {};
+}
+
+std::string tiled_name(const TiledTile& t) {
+  return "tiled bm" + std::to_string(t.BM) + " bn" + std::to_string(t.BN) + " bk" + std::to_string(t.BK) + " t" +
+         std::to_string(t.TM) + "x" + std::to_string(t.TN);
+}
+
+// ---- the kernel plan: which kernel, which tile, which grid --------------------------------
+
+enum class Impl { Direct, Tiled, Generic };
+
+struct Plan {
+  Impl impl = Impl::Generic;
+  DirectTile direct;                // lanes8, forward and backward data
+  WeightTile weight;                // lanes8, backward weight
+  TiledTile tiled;                  // tiled
+  std::vector<uint32_t> spec;       // tiled: specialization constants
+  uint32_t gx = 1, gy = 1, gz = 1;  // tiled: grid
+  uint32_t split_rows = 0, splits = 0;  // backward weight
+  std::string name;
+};
+
+uint32_t gcd_u32(uint32_t a, uint32_t b) { return b == 0 ? a : gcd_u32(b, a % b); }
+
+// The tiled kernels for one pass, or false (plan untouched) when the device limits refuse.
+bool plan_tiled(Context& ctx, Conv2dPass pass, const ConvPush& c, Plan& plan) {
+  const auto& count = ctx.limits().maxComputeWorkGroupCount;
+  const uint32_t kk = c.KH * c.KW;
+  TiledTile t;
+  uint32_t gx = 1, gy = 1, gz = 1;
+  std::vector<uint32_t> extra = {c.KH, c.KW};
+  // Pixel tiles along x, wrapping into z (the shaders index tile z * gridx + x).
+  auto pixel_grid = [&](int64_t pixels) {
+    if (pixels + t.BN >= (int64_t(1) << 32)) return false;  // 32-bit pixel indices in the shaders
+    const int64_t tiles = (pixels + t.BN - 1) / t.BN;
+    gx = uint32_t(std::min<int64_t>(tiles, count[0]));
+    gz = div_up(tiles, gx);
+    return true;
+  };
+  switch (pass) {
+    case Conv2dPass::Forward: {
+      t = tiled_tile(ctx, c.OC, c.N * c.OH * c.OW);
+      if (!t.ok || !pixel_grid(int64_t(c.N) * c.OH * c.OW)) return false;
+      gy = div_up(c.OC, t.BM);
+      break;
+    }
+    case Conv2dPass::BackwardData: {
+      // Phase split by (iy mod SH, ix mod SW); the largest phase (0, 0) sizes the grid.
+      const int64_t pixels = int64_t(c.N) * div_up(c.H, c.SH) * div_up(c.W, c.SW);
+      t = tiled_tile(ctx, c.C, uint32_t(std::min<int64_t>(pixels, UINT32_MAX)));
+      if (!t.ok || !pixel_grid(pixels)) return false;
+      gy = c.SH * c.SW * div_up(c.C, t.BM);
+      const uint32_t gy_ = gcd_u32(c.SH, c.DH), gx_ = gcd_u32(c.SW, c.DW);
+      const uint32_t tsy = c.SH / gy_, tsx = c.SW / gx_;
+      extra.insert(extra.end(), {div_up(c.KH, tsy), div_up(c.KW, tsx), tsy, tsx, c.DH / gy_, c.DW / gx_});
+      break;
+    }
+    case Conv2dPass::BackwardWeight: {
+      t = tiled_tile(ctx, c.OC, c.C * kk);
+      if (!t.ok) return false;
+      gx = div_up(c.C * kk, t.BN);
+      gy = div_up(c.OC, t.BM);
+      const auto [rows, splits] = weight_splits(c, gx * gy, int64_t(c.OC) * c.C * kk, kTiledTargetWorkgroups,
+                                                std::max(kMinSplitRows, div_up(kTiledMinSplitPixels, c.OW)));
+      plan.split_rows = rows;
+      plan.splits = gz = splits;
+      break;
+    }
+    case Conv2dPass::BackwardBias:
+      return false;
+  }
+  if (gx > count[0] || gy > count[1] || gz > count[2]) return false;
+  plan.impl = Impl::Tiled;
+  plan.tiled = t;
+  plan.spec = {t.T, t.BM, t.BN, t.BK, t.TM, t.TN};
+  plan.spec.insert(plan.spec.end(), extra.begin(), extra.end());
+  plan.gx = gx;
+  plan.gy = gy;
+  plan.gz = gz;
+  plan.name = tiled_name(t);
+  return true;
+}
+
+// The one place that picks the kernel of a pass from the context's kernel variant and the shape.
+Plan plan_pass(Context& ctx, Conv2dPass pass, const ConvPush& c) {
+  Plan plan;
+  plan.name = "generic";
+  if (pass == Conv2dPass::BackwardBias) {
+    plan.name = "bias";
+    return plan;
+  }
+  switch (ctx.kernel_variant()) {
+    case KernelVariant::Lanes8:
+      if (pass == Conv2dPass::BackwardWeight) {
+        const WeightTile t = weight_tile(c);
+        if (t.ok && grid_fits(ctx, t.groups_x, t.groups_y)) {
+          plan.impl = Impl::Direct;
+          plan.weight = t;
+          plan.name = t.name;
+        }
+      } else {
+        const DirectTile t = direct_tile(c, pass == Conv2dPass::BackwardData);
+        if (t.ok && grid_fits(ctx, t.groups_x, t.groups_y)) {
+          plan.impl = Impl::Direct;
+          plan.direct = t;
+          plan.name = t.name;
+        }
+      }
+      break;
+    case KernelVariant::Tiled:
+      plan_tiled(ctx, pass, c, plan);
+      break;
+    case KernelVariant::Generic:
+      break;
+  }
+  if (pass == Conv2dPass::BackwardWeight && plan.impl != Impl::Tiled) {
+    const int64_t total = int64_t(c.OC) * c.C * c.KH * c.KW;
+    const uint32_t tiles = plan.impl == Impl::Direct ? plan.weight.groups_x * plan.weight.groups_y
+                                                      : uint32_t(std::clamp<int64_t>((total + 63) / 64, 1, 65535));
+    std::tie(plan.split_rows, plan.splits) = weight_splits(c, tiles, total, kTargetWorkgroups, kMinSplitRows);
+  }
+  if (pass == Conv2dPass::BackwardWeight) plan.name += " splits" + std::to_string(plan.splits);
+  return plan;
+}
+
+void record_tiled(Graph& g, const Plan& plan, const char* shader, const char* op, const ConvPush& c, uint32_t flags,
+                  const std::vector<Binding>& bindings, OpCost cost) {
+  const Kernel& k = g.ctx().kernels().get(shader, uint32_t(bindings.size()), plan.spec);
+  ConvPush push = c;
+  push.flags = flags;
+  push.split_rows = plan.split_rows;
+  push.splits = plan.splits;
+  g.rec().dispatch(op, k, bindings, push, {plan.gx, plan.gy, plan.gz}, cost);
+}
+
+// ---- the four passes --------------------------------------------------------------------
+
+void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& w, const Tensor& b,
+                    const Tensor& y, bool accumulate) {
+  const OpCost cost{2 * conv_macs(c), double(x.bytes() + w.bytes() + y.bytes() * (accumulate ? 2 : 1) +
+                                             (b.defined() ? b.bytes() : 0))};
+  const uint32_t flags = (b.defined() ? kHasBias : 0) | (accumulate ? kAccumulate : 0);
+  const Plan plan = plan_pass(g.ctx(), Conv2dPass::Forward, c);
+  if (plan.impl == Impl::Direct) {
+    record_direct(g, plan.direct, c, false, x, w, b, y, flags, "conv2d", cost);
+    return;
+  }
+  const std::vector<Binding> bindings = {{x, Access::Read}, {w, Access::Read}, {b.defined() ? b : w, Access::Read},
+                                         {y, accumulate ? Access::ReadWrite : Access::Write}};
+  if (plan.impl == Impl::Tiled) {
+    record_tiled(g, plan, "conv2d_tiled", "conv2d", c, flags, bindings, cost);
+    return;
+  }
+  const uint32_t gy = div_up(c.OC, kGenericOcBlock);
+  check_generic_grid(g.ctx(), gy, "conv2d");
+  const Kernel& k = g.ctx().kernels().get("conv2d", 4, {kGenericOcBlock});
+  const uint32_t per = images_per_dispatch(g.ctx(), 1);
+  for (uint32_t n0 = 0; n0 < c.N; n0 += per) {
+    ConvPush push = c;
+    push.flags = flags;
+    push.n0 = n0;
+    const uint32_t images = std::min(per, c.N - n0);
+    const double share = double(images) / c.N;
+    g.rec().dispatch("conv2d", k, bindings, push, {generic_groups_x(int64_t(c.OH) * c.OW), gy, images},
+                     {cost.flops * share, cost.bytes * share});
+  }
+}
+
+void record_backward_data(Graph& g, const ConvPush& c, const Tensor& dy, const Tensor& w, const Tensor& dx,
+                          bool accumulate) {
+  const OpCost cost{2 * conv_macs(c), double(dy.bytes() + w.bytes() + dx.bytes() * (accumulate ? 2 : 1))};
+  const uint32_t flags = accumulate ? kAccumulate : 0;
+  const Plan plan = plan_pass(g.ctx(), Conv2dPass::BackwardData, c);
+  if (plan.impl == Impl::Direct) {
+    record_direct(g, plan.direct, c, true, dy, w, Tensor(), dx, flags, "conv2d_bwd_data", cost);
+    return;
+  }
+  const std::vector<Binding> bindings = {{dy, Access::Read}, {w, Access::Read},
+                                         {dx, accumulate ? Access::ReadWrite : Access::Write}};
+  if (plan.impl == Impl::Tiled) {
+    record_tiled(g, plan, "conv2d_tiled_bwd_data", "conv2d_bwd_data", c, flags, bindings, cost);
+    return;
+  }
+  check_generic_grid(g.ctx(), c.C, "conv2d_bwd_data");
+  const Kernel& k = g.ctx().kernels().get("conv2d_bwd_data", 3);
+  const uint32_t per = images_per_dispatch(g.ctx(), 1);
+  for (uint32_t n0 = 0; n0 < c.N; n0 += per) {
+    ConvPush push = c;
+    push.flags = flags;
+    push.n0 = n0;
+    const uint32_t images = std::min(per, c.N - n0);
+    const double share = double(images) / c.N;
+    g.rec().dispatch("conv2d_bwd_data", k, bindings, push, {generic_groups_x(int64_t(c.H) * c.W), c.C, images},
+                     {cost.flops * share, cost.bytes * share});
+  }
+}
+
+// Every variant writes one slice per split of a partial buffer (also for a single split: the
+// epilogues stay plain stores), which conv2d_bwd_weight_reduce sums into dw in split order.
 void record_backward_weight(Graph& g, const ConvPush& c, const Tensor& dy, const Tensor& x, const Tensor& dw,
-                            bool accumulate, bool generic) {
+                            bool accumulate) {
   const int64_t total = int64_t(c.OC) * c.C * c.KH * c.KW;
-  WeightTile t;
-  if (!generic && has_8_lane_subgroups(g.ctx())) t = weight_tile(c);
-  const bool use_direct = t.ok && grid_fits(g.ctx(), t.groups_x, t.groups_y);
+  const Plan plan = plan_pass(g.ctx(), Conv2dPass::BackwardWeight, c);
   const uint32_t gen_x = uint32_t(std::clamp<int64_t>((total + 63) / 64, 1, 65535));
-  const auto [split_rows, splits] = weight_splits(c, use_direct ? t.groups_x * t.groups_y : gen_x, total);
-  Tensor part = g.alloc(Shape{int64_t(splits) * total}, dw.name() + ".partial");
+  Tensor part = g.alloc(Shape{int64_t(plan.splits) * total}, dw.name() + ".partial");
   ConvPush push = c;
   push.flags = accumulate ? kAccumulate : 0;
-  push.split_rows = split_rows;
-  push.splits = splits;
+  push.split_rows = plan.split_rows;
+  push.splits = plan.splits;
   push.count = uint32_t(total);
   const OpCost cost{2 * conv_macs(c), double(dy.bytes() + x.bytes() + part.bytes())};
   const std::vector<Binding> bindings = {{dy, Access::Read}, {x, Access::Read}, {part, Access::Write}};
-  if (use_direct) {
+  if (plan.impl == Impl::Direct) {
+    const WeightTile& t = plan.weight;
     const std::vector<uint32_t> spec = {8, t.OCB, t.P, c.KH, c.KW, c.SH, c.SW, c.DH, c.DW, t.KYL, t.IC};
     const Kernel& k = g.ctx().kernels().get("conv2d_bwd_weight_direct", 3, spec);
-    g.rec().dispatch("conv2d_bwd_weight", k, bindings, push, {t.groups_x, t.groups_y, splits}, cost);
+    g.rec().dispatch("conv2d_bwd_weight", k, bindings, push, {t.groups_x, t.groups_y, plan.splits}, cost);
+  } else if (plan.impl == Impl::Tiled) {
+    record_tiled(g, plan, "conv2d_tiled_bwd_weight", "conv2d_bwd_weight", c, 0, bindings, cost);
   } else {
     const Kernel& k = g.ctx().kernels().get("conv2d_bwd_weight", 3);
-    g.rec().dispatch("conv2d_bwd_weight", k, bindings, push, {gen_x, 1, splits}, cost);
+    g.rec().dispatch("conv2d_bwd_weight", k, bindings, push, {gen_x, 1, plan.splits}, cost);
   }
   const Kernel& k = g.ctx().kernels().get("conv2d_bwd_weight_reduce", 2);
   g.rec().dispatch("conv2d_bwd_weight_reduce", k,
                    {{part, Access::Read}, {dw, accumulate ? Access::ReadWrite : Access::Write}}, push,
                    {uint32_t(std::clamp<int64_t>((total + 63) / 64, 1, 4096)), 1, 1},
-                   {double(splits) * double(total), double(part.bytes() + dw.bytes() * (accumulate ? 2 : 1))});
+                   {double(plan.splits) * double(total), double(part.bytes() + dw.bytes() * (accumulate ? 2 : 1))});
 }
 
 // Partial sums over splits of the output rows, then the split-K reduction kernel.
@@ -396,19 +579,19 @@ void conv2d_pass(Graph& g, Conv2dPass pass, const Shape& xs, const Shape& ws, co
       check_tensor(a.w, ws, "weight", xs, ws, p);
       check_bias(a.b, xs, ws, p);
       check_tensor(a.out, ys, "output", xs, ws, p);
-      record_forward(g, c, a.x, a.w, a.b, a.out, a.accumulate, a.generic);
+      record_forward(g, c, a.x, a.w, a.b, a.out, a.accumulate);
       break;
     case Conv2dPass::BackwardData:
       check_tensor(a.dy, ys, "output gradient", xs, ws, p);
       check_tensor(a.w, ws, "weight", xs, ws, p);
       check_tensor(a.out, xs, "input gradient", xs, ws, p);
-      record_backward_data(g, c, a.dy, a.w, a.out, a.accumulate, a.generic);
+      record_backward_data(g, c, a.dy, a.w, a.out, a.accumulate);
       break;
     case Conv2dPass::BackwardWeight:
       check_tensor(a.dy, ys, "output gradient", xs, ws, p);
       check_tensor(a.x, xs, "input", xs, ws, p);
       check_tensor(a.out, ws, "weight gradient", xs, ws, p);
-      record_backward_weight(g, c, a.dy, a.x, a.out, a.accumulate, a.generic);
+      record_backward_weight(g, c, a.dy, a.x, a.out, a.accumulate);
       break;
     case Conv2dPass::BackwardBias:
       check_tensor(a.dy, ys, "output gradient", xs, ws, p);
@@ -420,28 +603,7 @@ void conv2d_pass(Graph& g, Conv2dPass pass, const Shape& xs, const Shape& ws, co
 
 std::string conv2d_variant(Context& ctx, Conv2dPass pass, const Shape& xs, const Shape& ws, const Conv2dParams& p) {
   const Shape ys = conv2d_output_shape(xs, ws, p);
-  const ConvPush c = make_push(xs, ws, ys, p);
-  const bool fast = has_8_lane_subgroups(ctx);
-  switch (pass) {
-    case Conv2dPass::Forward:
-    case Conv2dPass::BackwardData: {
-      if (!fast) return "generic";
-      const DirectTile t = direct_tile(c, pass == Conv2dPass::BackwardData);
-      return t.ok && grid_fits(ctx, t.groups_x, t.groups_y) ? t.name : "generic";
-    }
-    case Conv2dPass::BackwardWeight: {
-      const int64_t total = int64_t(c.OC) * c.C * c.KH * c.KW;
-      WeightTile t;
-      if (fast) t = weight_tile(c);
-      const bool direct = t.ok && grid_fits(ctx, t.groups_x, t.groups_y);
-      const uint32_t tiles = direct ? t.groups_x * t.groups_y : uint32_t(std::clamp<int64_t>((total + 63) / 64, 1, 65535));
-      const uint32_t splits = weight_splits(c, tiles, total).second;
-      return (direct ? t.name : std::string("generic")) + " splits" + std::to_string(splits);
-    }
-    case Conv2dPass::BackwardBias:
-      return "bias";
-  }
-  return "";
+  return plan_pass(ctx, pass, make_push(xs, ws, ys, p)).name;
 }
 
 }  // namespace detail
@@ -454,17 +616,17 @@ Tensor conv2d(Graph& g, const Tensor& x, const Tensor& w, const Tensor& b, const
   check_bias(b, x.shape(), w.shape(), p);
   const ConvPush c = make_push(x.shape(), w.shape(), out, p);
   Tensor y = g.alloc(out, "conv2d(" + x.name() + ")");
-  record_forward(g, c, x, w, b, y, false, false);
+  record_forward(g, c, x, w, b, y, false);
   if (g.needs_grad({x, w, b})) {
     g.record_backward("conv2d", {y}, [=](Graph& gg) {
       const Tensor dy = gg.grad(y);
       if (x.requires_grad()) {
         const GradTarget dx = gg.grad_target(x);
-        record_backward_data(gg, c, dy, w, dx.grad, dx.accumulate, false);
+        record_backward_data(gg, c, dy, w, dx.grad, dx.accumulate);
       }
       if (w.requires_grad()) {
         const GradTarget dw = gg.grad_target(w);
-        record_backward_weight(gg, c, dy, x, dw.grad, dw.accumulate, false);
+        record_backward_weight(gg, c, dy, x, dw.grad, dw.accumulate);
       }
       if (b.defined() && b.requires_grad()) {
         const GradTarget db = gg.grad_target(b);

@@ -29,18 +29,18 @@ namespace detail {
 //   BackwardData:   dy, w               -> out = dx
 //   BackwardWeight: dy, x               -> out = dw
 //   BackwardBias:   dy                  -> out = db
-// and writes `out`, or adds to it with accumulate (any pass). generic forces the
-// portable fallback kernels instead of the register-blocked ones.
+// and writes `out`, or adds to it with accumulate (any pass). The kernels are those of the
+// context's kernel variant (Context::kernel_variant(); tests switch it, EPC_KERNELS forces it).
 enum class Conv2dPass { Forward, BackwardData, BackwardWeight, BackwardBias };
 struct Conv2dPassArgs {
   Tensor x, w, b, dy, out;
   bool accumulate = false;
-  bool generic = false;
 };
 void conv2d_pass(Graph& g, Conv2dPass pass, const Shape& x, const Shape& w, const Conv2dParams& p,
                  const Conv2dPassArgs& args);
-// The kernel variant conv2d picks for this pass and shape on ctx's device, e.g.
-// "direct q2 r4 p16 sg4" or "generic" (for tests and benchmark labels).
+// The kernel conv2d records for this pass and shape under ctx's kernel variant, with its
+// tile: "direct q2 r4 p16 sg4" (lanes8), "tiled bm64 bn128 bk8 t8x8" (tiled) or "generic";
+// backward weight adds " splitsN" (split-K). For tests and benchmark labels.
 std::string conv2d_variant(Context& ctx, Conv2dPass pass, const Shape& x, const Shape& w, const Conv2dParams& p);
 
 }  // namespace detail

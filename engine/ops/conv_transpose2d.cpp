@@ -54,7 +54,7 @@ Tensor conv_transpose2d(Graph& g, const Tensor& x, const Tensor& w, const Tensor
     throw Error("conv_transpose2d: inconsistent sizes (" + desc(x.shape(), w.shape(), p) + ")");
 
   Tensor y = g.alloc(out, "conv_transpose2d(" + x.name() + ")");
-  detail::conv2d_pass(g, Conv2dPass::BackwardData, out, w.shape(), cp, {Tensor(), w, Tensor(), x, y, false, false});
+  detail::conv2d_pass(g, Conv2dPass::BackwardData, out, w.shape(), cp, {Tensor(), w, Tensor(), x, y, false});
   if (g.needs_grad({x, w})) {
     g.record_backward("conv_transpose2d", {y}, [=](Graph& gg) {
       Tensor dy = gg.grad(y);
@@ -62,13 +62,13 @@ Tensor conv_transpose2d(Graph& g, const Tensor& x, const Tensor& w, const Tensor
         GradTarget dx = gg.grad_target(x);
         // conv2d's forward pass writes; to add, go through a temporary.
         Tensor target = dx.accumulate ? gg.alloc(x.shape(), "conv_transpose2d.dx") : dx.grad;
-        detail::conv2d_pass(gg, Conv2dPass::Forward, out, w.shape(), cp, {dy, w, Tensor(), Tensor(), target, false, false});
+        detail::conv2d_pass(gg, Conv2dPass::Forward, out, w.shape(), cp, {dy, w, Tensor(), Tensor(), target, false});
         if (dx.accumulate) detail::copy_or_add(gg, "conv_transpose2d_bwd", target, dx.grad, true);
       }
       if (w.requires_grad()) {
         GradTarget dw = gg.grad_target(w);
         detail::conv2d_pass(gg, Conv2dPass::BackwardWeight, out, w.shape(), cp,
-                            {dy, Tensor(), Tensor(), x, dw.grad, dw.accumulate, false});
+                            {dy, Tensor(), Tensor(), x, dw.grad, dw.accumulate});
       }
     });
   }

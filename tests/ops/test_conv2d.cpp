@@ -1,7 +1,9 @@
-// conv2d: forward against the CPU reference on many geometries (every kernel variant and
-// its tails, and the generic fallbacks), gradients against central finite differences of
-// the double-precision reference, gradient accumulation, bitwise repeatability, profiler
-// costs and the errors for bad shapes.
+// conv2d: forward against the CPU reference on many geometries, gradients against central
+// finite differences of the double-precision reference, every backward kernel against the
+// analytic reference, gradient accumulation, bitwise repeatability and profiler costs, each
+// under every kernel variant the device supports (lanes8, tiled, generic on lavapipe;
+// tests/support/kernel_variants.hpp), with shapes that reach each variant's tiles and tails;
+// and the errors for bad shapes.
 //
 // Tolerances. Inputs and weights are uniform in [-1, 1]; an output is a sum of K products
 // (K = C*KH*KW for the forward pass, OC*KH*KW for the input gradient, N*OH*OW for the weight
@@ -16,15 +18,17 @@
 // the same tolerances apply to the gradients.
 #include <gtest/gtest.h>
 
-#include <chrono>
+#include <iterator>
 #include <cstring>
 
 #include "engine/context.hpp"
 #include "engine/error.hpp"
+#include "engine/kernel.hpp"
 #include "engine/ops/conv2d.hpp"
 #include "engine/ops/elementwise.hpp"
 #include "engine/ops/reduce.hpp"
 #include "tests/reference/conv2d_ref.hpp"
+#include "tests/support/kernel_variants.hpp"
 #include "tests/support/op_harness.hpp"
 #include "tests/support/test_env.hpp"
 
@@ -40,7 +44,7 @@ struct Case {
   int64_t N, C, H, W, OC, KH, KW;
   Conv2dParams p;
   bool bias = true;
-  bool accumulate_fast = false;  // also test the accumulating register-blocked kernel
+  bool accumulate_fast = false;  // also test the accumulating lanes8 kernel (a pipeline of its own)
 
   ref::ConvGeometry geometry() const {
     ref::ConvGeometry g;
@@ -60,15 +64,20 @@ Conv2dParams params(int sh, int sw, int ph, int pw, int dh = 1, int dw = 1) { re
 
 double tol(int64_t terms) { return 1e-6 + 4e-7 * double(terms); }
 
-bool fast_device() {
-  return ops::detail::conv2d_variant(ctx(), Conv2dPass::Forward, Shape{1, 8, 8, 8}, Shape{8, 8, 3, 3},
-                                     Conv2dParams::square(1, 1)) != "generic";
+std::string variant(Conv2dPass pass, const Case& k) {
+  return ops::detail::conv2d_variant(ctx(), pass, k.x_shape(), k.w_shape(), k.p);
 }
 
-// Records one pass through ops::detail::conv2d_pass (optionally the generic kernels) and
+bool supports(KernelVariant v) {
+  for (KernelVariant s : kernel_variants())
+    if (s == v) return true;
+  return false;
+}
+
+// Records one pass through ops::detail::conv2d_pass (under the current kernel variant) and
 // returns `out` after one run; `out` starts as `init` (for accumulation) when given.
 std::vector<float> run_pass(const Case& k, Conv2dPass pass, const HostTensor* x, const HostTensor* w,
-                            const HostTensor* b, const HostTensor* dy, const Shape& out_shape, bool generic,
+                            const HostTensor* b, const HostTensor* dy, const Shape& out_shape,
                             const std::vector<float>* init = nullptr) {
   Graph g(ctx());
   Conv2dPassArgs a;
@@ -84,13 +93,16 @@ std::vector<float> run_pass(const Case& k, Conv2dPass pass, const HostTensor* x,
   a.dy = in(dy, "dy");
   a.out = g.input(out_shape, "out");
   a.accumulate = init != nullptr;
-  a.generic = generic;
   if (init) g.set_input(a.out, *init);
   ops::detail::conv2d_pass(g, pass, k.x_shape(), k.w_shape(), k.p, a);
   g.fetch(a.out);
   g.run();
   return g.read(a.out);
 }
+
+// The lanes8 kernels bake accumulation into a specialization constant (a pipeline per shape
+// and flag); the tiled and generic kernels take it as a push-constant flag.
+bool test_accumulate(KernelVariant v, const Case& k) { return v != KernelVariant::Lanes8 || k.accumulate_fast; }
 
 // ---- forward ---------------------------------------------------------------------------
 
@@ -109,6 +121,12 @@ const Case kForwardCases[] = {
     {"fast_k7s2_3to32", 1, 3, 16, 40, 32, 7, 7, params(2, 2, 3, 3)},
     {"single_row", 2, 6, 1, 30, 10, 1, 3, params(1, 1, 0, 1), false},
     {"fast_dilation8", 1, 8, 18, 21, 8, 3, 3, params(1, 1, 8, 8, 8, 8)},  // FlowNet's context network
+    // Tiled tiles and tails: M = OC (tiles of 8..128 rows), N = pixels, K = C*KH*KW (steps of 8).
+    {"tails_81to115_k3", 1, 81, 5, 7, 115, 3, 3, params(1, 1, 1, 1)},  // M 115 of 128, K 729, N 35 of 64
+    {"tails_115to70_1x1", 2, 115, 6, 11, 70, 1, 1, params(1, 1, 0, 0)},  // K 115, N 132 = 128 + 4
+    {"wide_13ch_two_col_tiles", 2, 9, 10, 17, 13, 3, 3, params(1, 1, 1, 1), false},  // bm16 bn256: 2 columns per invocation
+    {"k7s2_3to8", 1, 3, 16, 20, 8, 7, 7, params(2, 2, 3, 3)},  // the networks' first layer, bm8
+    {"oc40_k5_stride2_dil2", 1, 6, 13, 15, 40, 5, 5, params(2, 2, 4, 4, 2, 2)},
 };
 
 class Conv2dForward : public ::testing::TestWithParam<Case> {};
@@ -121,55 +139,91 @@ TEST_P(Conv2dForward, MatchesReference) {
   const auto xd = to_double(x.data), wd = to_double(w.data), bd = to_double(b.data);
   const auto want = ref::conv2d_forward<double>(g, xd, wd, k.bias ? &bd : nullptr);
   const double atol = tol(k.C * k.KH * k.KW);
-
-  OpResult r = run_op(k.bias ? std::vector<HostTensor>{x, w, b} : std::vector<HostTensor>{x, w},
-                      [&](Graph& gr, const std::vector<Tensor>& in) {
-                        return ops::conv2d(gr, in[0], in[1], k.bias ? in[2] : Tensor(), k.p);
-                      });
-  EXPECT_EQ(r.shape, k.y_shape());
-  expect_close(r.output, want, atol, 1e-5,
-               std::string(k.name) + " (" +
-                   ops::detail::conv2d_variant(ctx(), Conv2dPass::Forward, k.x_shape(), k.w_shape(), k.p) + ")");
-
-  // The generic kernel, and both kernels adding to an existing output (accumulate).
+  // Accumulation: start from `base` and expect base + y.
   const HostTensor base = random_tensor(k.y_shape(), 14);
   auto want_plus = want;
   for (size_t i = 0; i < want_plus.size(); ++i) want_plus[i] += base.data[i];
   const HostTensor* bias = k.bias ? &b : nullptr;
-  expect_close(run_pass(k, Conv2dPass::Forward, &x, &w, bias, nullptr, k.y_shape(), true), want, atol, 1e-5,
-               std::string(k.name) + " (generic)");
-  expect_close(run_pass(k, Conv2dPass::Forward, &x, &w, bias, nullptr, k.y_shape(), true, &base.data), want_plus,
-               atol, 1e-5, std::string(k.name) + " (generic, accumulate)");
-  // An accumulating register-blocked kernel is a pipeline of its own (a specialization
-  // constant); compiling one per shape would dominate the suite's time, so a few shapes do.
-  if (k.accumulate_fast)
-    expect_close(run_pass(k, Conv2dPass::Forward, &x, &w, bias, nullptr, k.y_shape(), false, &base.data), want_plus,
-                 atol, 1e-5, std::string(k.name) + " (accumulate)");
+
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    const std::string tag = std::string(k.name) + variant_tag(v) + " (" + variant(Conv2dPass::Forward, k) + ")";
+    OpResult r = run_op(k.bias ? std::vector<HostTensor>{x, w, b} : std::vector<HostTensor>{x, w},
+                        [&](Graph& gr, const std::vector<Tensor>& in) {
+                          return ops::conv2d(gr, in[0], in[1], k.bias ? in[2] : Tensor(), k.p);
+                        });
+    EXPECT_EQ(r.shape, k.y_shape());
+    expect_close(r.output, want, atol, 1e-5, tag);
+    if (test_accumulate(v, k))
+      expect_close(run_pass(k, Conv2dPass::Forward, &x, &w, bias, nullptr, k.y_shape(), &base.data), want_plus, atol,
+                   1e-5, tag + " accumulate");
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Shapes, Conv2dForward, ::testing::ValuesIn(kForwardCases),
                          case_name);
 
-// The shapes above are meant to reach the register-blocked kernels and their tails; make
-// sure they do (a change of the variant rules would otherwise leave paths untested).
-TEST(Conv2dVariants, FastPathsAreTaken) {
-  if (!fast_device()) GTEST_SKIP() << "device has no 8-lane subgroups: only the generic kernels run";
-  auto v = [](Conv2dPass pass, const Case& k) {
-    return ops::detail::conv2d_variant(ctx(), pass, k.x_shape(), k.w_shape(), k.p);
-  };
+// The shapes above are meant to reach the lanes8 kernels and their tails; make sure they do
+// (a change of the variant rules would otherwise leave paths untested).
+TEST(Conv2dVariants, Lanes8PathsAreTaken) {
+  if (!supports(KernelVariant::Lanes8)) GTEST_SKIP() << "device has no 8-lane subgroups: no lanes8 kernels";
+  ScopedKernelVariant use(KernelVariant::Lanes8);
   const Case big{"", 4, 64, 64, 208, 64, 3, 3, params(1, 1, 1, 1)};
-  EXPECT_EQ(v(Conv2dPass::Forward, big), "direct q2 r4 p16 sg4");
-  EXPECT_EQ(v(Conv2dPass::BackwardData, big), "direct-t q2 r4 p16 sg4");
-  EXPECT_EQ(v(Conv2dPass::BackwardWeight, big).rfind("direct ocb32 p8 splits", 0), 0u) << v(Conv2dPass::BackwardWeight, big);
+  EXPECT_EQ(variant(Conv2dPass::Forward, big), "direct q2 r4 p16 sg4");
+  EXPECT_EQ(variant(Conv2dPass::BackwardData, big), "direct-t q2 r4 p16 sg4");
+  EXPECT_EQ(variant(Conv2dPass::BackwardWeight, big).rfind("direct ocb32 p8 splits", 0), 0u)
+      << variant(Conv2dPass::BackwardWeight, big);
   for (const Case& k : kForwardCases) {
     if (std::strncmp(k.name, "fast_", 5) != 0) continue;
-    EXPECT_EQ(v(Conv2dPass::Forward, k).rfind("direct", 0), 0u) << k.name;
-    EXPECT_EQ(v(Conv2dPass::BackwardData, k).rfind("direct-t", 0), 0u) << k.name;
-    EXPECT_EQ(v(Conv2dPass::BackwardWeight, k).rfind("direct", 0), 0u) << k.name;
+    EXPECT_EQ(variant(Conv2dPass::Forward, k).rfind("direct", 0), 0u) << k.name;
+    EXPECT_EQ(variant(Conv2dPass::BackwardData, k).rfind("direct-t", 0), 0u) << k.name;
+    EXPECT_EQ(variant(Conv2dPass::BackwardWeight, k).rfind("direct", 0), 0u) << k.name;
   }
-  EXPECT_EQ(v(Conv2dPass::Forward, kForwardCases[0]), "direct q1 r4 p8 sg1");
-  EXPECT_EQ(v(Conv2dPass::Forward, kForwardCases[9]), "direct q2 r4 p16 sg2");   // 19 channels: 2 groups of 16
-  EXPECT_NE(v(Conv2dPass::BackwardWeight, kForwardCases[11]).find("ky-lanes"), std::string::npos);
+  EXPECT_EQ(variant(Conv2dPass::Forward, kForwardCases[0]), "direct q1 r4 p8 sg1");
+  EXPECT_EQ(variant(Conv2dPass::Forward, kForwardCases[9]), "direct q2 r4 p16 sg2");  // 19 channels: 2 groups of 16
+  EXPECT_NE(variant(Conv2dPass::BackwardWeight, kForwardCases[11]).find("ky-lanes"), std::string::npos);
+}
+
+// The tiled kernels take every shape, with the tile of conv2d.cpp's table.
+TEST(Conv2dVariants, TiledPathsAreTaken) {
+  if (!supports(KernelVariant::Tiled)) GTEST_SKIP() << "device cannot run the tiled kernels";
+  ScopedKernelVariant use(KernelVariant::Tiled);
+  const Case big{"", 4, 64, 128, 416, 64, 3, 3, params(1, 1, 1, 1)};
+  EXPECT_EQ(variant(Conv2dPass::Forward, big), "tiled bm64 bn128 bk8 t8x8");
+  EXPECT_EQ(variant(Conv2dPass::BackwardData, big), "tiled bm64 bn128 bk8 t8x8");
+  EXPECT_EQ(variant(Conv2dPass::BackwardWeight, big).rfind("tiled bm64 bn128 bk8 t8x8 splits", 0), 0u)
+      << variant(Conv2dPass::BackwardWeight, big);
+  const Case wide{"", 1, 32, 8, 64, 200, 3, 3, params(1, 1, 1, 1)};
+  EXPECT_EQ(variant(Conv2dPass::Forward, wide), "tiled bm128 bn128 bk8 t8x8");
+  EXPECT_EQ(variant(Conv2dPass::BackwardData, wide), "tiled bm32 bn128 bk8 t4x8");
+  const Case few{"", 1, 3, 64, 64, 2, 3, 3, params(1, 1, 1, 1)};
+  EXPECT_EQ(variant(Conv2dPass::Forward, few), "tiled bm8 bn256 bk8 t4x4");
+  EXPECT_EQ(variant(Conv2dPass::BackwardWeight, few).rfind("tiled bm8 bn256 bk8 t4x4", 0), 0u);
+  const Case ch16{"", 1, 16, 64, 64, 16, 3, 3, params(1, 1, 1, 1)};
+  EXPECT_EQ(variant(Conv2dPass::Forward, ch16), "tiled bm16 bn256 bk8 t4x8");
+  for (const Case& k : kForwardCases)
+    for (Conv2dPass pass : {Conv2dPass::Forward, Conv2dPass::BackwardData, Conv2dPass::BackwardWeight})
+      EXPECT_EQ(variant(pass, k).rfind("tiled ", 0), 0u) << k.name << ": " << variant(pass, k);
+}
+
+// Under the tiled variant a convolution and its gradients record the tiled kernels, and
+// nothing of the other variants.
+TEST(Conv2dVariants, TiledKernelsAreRecorded) {
+  if (!supports(KernelVariant::Tiled)) GTEST_SKIP() << "device cannot run the tiled kernels";
+  ScopedKernelVariant use(KernelVariant::Tiled);
+  const KernelCache& kc = ctx().kernels();
+  const char* tiled[] = {"conv2d_tiled", "conv2d_tiled_bwd_data", "conv2d_tiled_bwd_weight"};
+  const char* others[] = {"conv2d", "conv2d_bwd_data", "conv2d_bwd_weight", "conv2d_direct", "conv2d_bwd_weight_direct"};
+  std::vector<size_t> tiled_before, others_before;
+  for (const char* s : tiled) tiled_before.push_back(kc.requests(s));
+  for (const char* s : others) others_before.push_back(kc.requests(s));
+  const Case k{"recorded", 1, 4, 6, 7, 5, 3, 3, params(2, 2, 1, 1)};
+  Graph g(ctx());
+  Tensor x = g.input(k.x_shape(), "x"), w = g.input(k.w_shape(), "w"), b = g.input(Shape{k.OC}, "b");
+  for (Tensor* t : {&x, &w, &b}) t->set_requires_grad(true);
+  g.backward(ops::sum(g, ops::conv2d(g, x, w, b, k.p)));
+  for (size_t i = 0; i < std::size(tiled); ++i) EXPECT_GT(kc.requests(tiled[i]), tiled_before[i]) << tiled[i];
+  for (size_t i = 0; i < std::size(others); ++i) EXPECT_EQ(kc.requests(others[i]), others_before[i]) << others[i];
 }
 
 // ---- gradients against finite differences -----------------------------------------------
@@ -191,26 +245,28 @@ TEST_P(Conv2dGrad, MatchesFiniteDifferences) {
   std::vector<HostTensor> in = {random_tensor(k.x_shape(), 21), random_tensor(k.w_shape(), 22)};
   if (k.bias) in.push_back(random_tensor(Shape{k.OC}, 23));
   const HostTensor dy = random_tensor(k.y_shape(), 24);
-  OpResult r = run_op(in, [&](Graph& gr, const std::vector<Tensor>& t) {
-    return ops::conv2d(gr, t[0], t[1], k.bias ? t[2] : Tensor(), k.p);
-  }, &dy.data);
   ReferenceOp reference = [&](const std::vector<std::vector<double>>& v) {
     return ref::conv2d_forward<double>(g, v[0], v[1], k.bias ? &v[2] : nullptr);
   };
+  std::vector<std::vector<double>> fd;
+  for (size_t i = 0; i < in.size(); ++i) fd.push_back(finite_difference(reference, in, i, dy.data));
   const int64_t pixels = k.N * g.OH() * g.OW();
-  expect_close(r.grads[0], finite_difference(reference, in, 0, dy.data), tol(k.OC * k.KH * k.KW), 1e-5,
-               std::string(k.name) + " dx");
-  expect_close(r.grads[1], finite_difference(reference, in, 1, dy.data), tol(pixels), 1e-5,
-               std::string(k.name) + " dw");
-  if (k.bias)
-    expect_close(r.grads[2], finite_difference(reference, in, 2, dy.data), tol(pixels), 1e-5,
-                 std::string(k.name) + " db");
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    const std::string tag = std::string(k.name) + variant_tag(v);
+    OpResult r = run_op(in, [&](Graph& gr, const std::vector<Tensor>& t) {
+      return ops::conv2d(gr, t[0], t[1], k.bias ? t[2] : Tensor(), k.p);
+    }, &dy.data);
+    expect_close(r.grads[0], fd[0], tol(k.OC * k.KH * k.KW), 1e-5, tag + " dx");
+    expect_close(r.grads[1], fd[1], tol(pixels), 1e-5, tag + " dw");
+    if (k.bias) expect_close(r.grads[2], fd[2], tol(pixels), 1e-5, tag + " db");
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Shapes, Conv2dGrad, ::testing::ValuesIn(kGradCases),
                          case_name);
 
-// ---- every backward kernel (fast and generic) against the analytic reference -------------
+// ---- every backward kernel of every variant against the analytic reference ---------------
 
 const Case kBackwardCases[] = {
     {"fast_64to64_3x3", 1, 64, 6, 40, 64, 3, 3, params(1, 1, 1, 1)},
@@ -222,6 +278,11 @@ const Case kBackwardCases[] = {
     {"k1_pad1_1x1", 2, 10, 4, 9, 12, 1, 1, params(1, 1, 1, 1), true, true},
     {"stride3_k5", 1, 5, 13, 17, 9, 5, 5, params(3, 3, 2, 2)},
     {"long_rows_split", 4, 8, 24, 16, 8, 3, 3, params(1, 1, 1, 1)},  // many splits of K
+    // Tiled: tails in M, N and K of each pass's GEMM, the phases of the input gradient.
+    {"tails_81to115_k3", 1, 81, 5, 7, 115, 3, 3, params(1, 1, 1, 1)},
+    {"k4s2_8to16_transposed_conv", 2, 8, 10, 14, 16, 4, 4, params(2, 2, 1, 1)},  // conv_transpose2d's k4 s2
+    {"k7s2_3to8", 1, 3, 16, 20, 8, 7, 7, params(2, 2, 3, 3)},
+    {"s2_d2_phase_without_taps", 1, 5, 9, 10, 6, 3, 3, params(2, 2, 2, 2, 2, 2)},  // odd rows: no tap reaches
 };
 
 class Conv2dBackward : public ::testing::TestWithParam<Case> {};
@@ -242,21 +303,22 @@ TEST_P(Conv2dBackward, EveryKernelMatchesReference) {
     for (size_t i = 0; i < a.size(); ++i) a[i] += b[i];
     return a;
   };
-  for (bool generic : {false, true}) {
-    const std::string tag = std::string(k.name) + (generic ? " generic" : " ") +
-        (generic ? "" : ops::detail::conv2d_variant(ctx(), Conv2dPass::BackwardWeight, k.x_shape(), k.w_shape(), k.p));
-    expect_close(run_pass(k, Conv2dPass::BackwardData, nullptr, &w, nullptr, &dy, k.x_shape(), generic), dx,
-                 tol(k.OC * k.KH * k.KW), 1e-5, tag + " dx");
-    if (generic || k.accumulate_fast)  // see Conv2dForward
-      expect_close(run_pass(k, Conv2dPass::BackwardData, nullptr, &w, nullptr, &dy, k.x_shape(), generic, &base_x.data),
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    const std::string tag = std::string(k.name) + variant_tag(v) + " ";
+    expect_close(run_pass(k, Conv2dPass::BackwardData, nullptr, &w, nullptr, &dy, k.x_shape()), dx,
+                 tol(k.OC * k.KH * k.KW), 1e-5, tag + variant(Conv2dPass::BackwardData, k) + " dx");
+    if (test_accumulate(v, k))
+      expect_close(run_pass(k, Conv2dPass::BackwardData, nullptr, &w, nullptr, &dy, k.x_shape(), &base_x.data),
                    plus(dx, base_x.data), tol(k.OC * k.KH * k.KW), 1e-5, tag + " dx accumulate");
-    expect_close(run_pass(k, Conv2dPass::BackwardWeight, &x, nullptr, nullptr, &dy, k.w_shape(), generic), dw,
-                 tol(pixels), 1e-5, tag + " dw");
-    expect_close(run_pass(k, Conv2dPass::BackwardWeight, &x, nullptr, nullptr, &dy, k.w_shape(), generic, &base_w.data),
-                 plus(dw, base_w.data), tol(pixels), 1e-5, tag + " dw accumulate");
+    const std::string wtag = tag + variant(Conv2dPass::BackwardWeight, k);
+    expect_close(run_pass(k, Conv2dPass::BackwardWeight, &x, nullptr, nullptr, &dy, k.w_shape()), dw, tol(pixels),
+                 1e-5, wtag + " dw");
+    expect_close(run_pass(k, Conv2dPass::BackwardWeight, &x, nullptr, nullptr, &dy, k.w_shape(), &base_w.data),
+                 plus(dw, base_w.data), tol(pixels), 1e-5, wtag + " dw accumulate");
+    expect_close(run_pass(k, Conv2dPass::BackwardBias, nullptr, nullptr, nullptr, &dy, Shape{k.OC}), db, tol(pixels),
+                 1e-5, tag + " db");
   }
-  expect_close(run_pass(k, Conv2dPass::BackwardBias, nullptr, nullptr, nullptr, &dy, Shape{k.OC}, false), db,
-               tol(pixels), 1e-5, std::string(k.name) + " db");
 }
 
 INSTANTIATE_TEST_SUITE_P(Shapes, Conv2dBackward, ::testing::ValuesIn(kBackwardCases),
@@ -291,19 +353,11 @@ const Case kAutogradCase{"autograd", 2, 12, 10, 23, 16, 3, 3, params(1, 1, 1, 1)
 
 TEST(Conv2dAutograd, GradientsOfSharedInputsAccumulate) {
   const Case& k = kAutogradCase;
-  Graph g(ctx());
-  TwoConvGraph t = build_two_convs(g, k);
   const HostTensor x = random_tensor(k.x_shape(), 41), w = random_tensor(k.w_shape(), 42), b = random_tensor(Shape{k.OC}, 43);
-  const HostTensor u1 = random_tensor(t.y1.shape(), 44), u2 = random_tensor(t.y2.shape(), 45);
-  g.set_input(t.x, x.data);
-  g.set_input(t.w, w.data);
-  g.set_input(t.b, b.data);
-  g.set_input(t.u1, u1.data);
-  g.set_input(t.u2, u2.data);
-  g.run();
-
   ref::ConvGeometry g1 = k.geometry(), g2 = g1;
   g2.SH = g2.SW = 2;
+  const HostTensor u1 = random_tensor(Shape{k.N, k.OC, g1.OH(), g1.OW()}, 44);
+  const HostTensor u2 = random_tensor(Shape{k.N, k.OC, g2.OH(), g2.OW()}, 45);
   const auto xd = to_double(x.data), wd = to_double(w.data), u1d = to_double(u1.data), u2d = to_double(u2.data);
   auto sum = [](std::vector<double> a, const std::vector<double>& b2) {
     for (size_t i = 0; i < a.size(); ++i) a[i] += b2[i];
@@ -313,58 +367,76 @@ TEST(Conv2dAutograd, GradientsOfSharedInputsAccumulate) {
   const auto dw = sum(ref::conv2d_backward_weight<double>(g1, u1d, xd), ref::conv2d_backward_weight<double>(g2, u2d, xd));
   const auto db = sum(ref::conv2d_backward_bias<double>(g1, u1d), ref::conv2d_backward_bias<double>(g2, u2d));
   const int64_t pixels = k.N * g1.OH() * g1.OW();
-  expect_close(g.read(g.grad(t.x)), dx, 2 * tol(k.OC * 9), 1e-5, "dx = dx1 + dx2");
-  expect_close(g.read(g.grad(t.w)), dw, 2 * tol(pixels), 1e-5, "dw = dw1 + dw2");
-  expect_close(g.read(g.grad(t.b)), db, 2 * tol(pixels), 1e-5, "db = db1 + db2");
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    Graph g(ctx());
+    TwoConvGraph t = build_two_convs(g, k);
+    g.set_input(t.x, x.data);
+    g.set_input(t.w, w.data);
+    g.set_input(t.b, b.data);
+    g.set_input(t.u1, u1.data);
+    g.set_input(t.u2, u2.data);
+    g.run();
+    const std::string tag = variant_tag(v);
+    expect_close(g.read(g.grad(t.x)), dx, 2 * tol(k.OC * 9), 1e-5, "dx = dx1 + dx2" + tag);
+    expect_close(g.read(g.grad(t.w)), dw, 2 * tol(pixels), 1e-5, "dw = dw1 + dw2" + tag);
+    expect_close(g.read(g.grad(t.b)), db, 2 * tol(pixels), 1e-5, "db = db1 + db2" + tag);
+  }
 }
 
 TEST(Conv2dAutograd, ReplaysAreBitwiseIdentical) {
   const Case& k = kAutogradCase;
-  Graph g(ctx());
-  TwoConvGraph t = build_two_convs(g, k);
-  g.set_input(t.x, random_tensor(k.x_shape(), 51).data);
-  g.set_input(t.w, random_tensor(k.w_shape(), 52).data);
-  g.set_input(t.b, random_tensor(Shape{k.OC}, 53).data);
-  g.set_input(t.u1, random_tensor(t.y1.shape(), 54).data);
-  g.set_input(t.u2, random_tensor(t.y2.shape(), 55).data);
-  const Tensor outs[] = {t.y1, t.y2, g.grad(t.x), g.grad(t.w), g.grad(t.b)};
-  g.run();
-  std::vector<std::vector<float>> first;
-  for (const Tensor& o : outs) first.push_back(g.read(o));
-  g.run();
-  for (size_t i = 0; i < first.size(); ++i) {
-    const auto again = g.read(outs[i]);
-    ASSERT_EQ(again.size(), first[i].size());
-    EXPECT_EQ(std::memcmp(again.data(), first[i].data(), again.size() * sizeof(float)), 0)
-        << "output " << i << " (" << outs[i].name() << ") differs between replays";
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    Graph g(ctx());
+    TwoConvGraph t = build_two_convs(g, k);
+    g.set_input(t.x, random_tensor(k.x_shape(), 51).data);
+    g.set_input(t.w, random_tensor(k.w_shape(), 52).data);
+    g.set_input(t.b, random_tensor(Shape{k.OC}, 53).data);
+    g.set_input(t.u1, random_tensor(t.y1.shape(), 54).data);
+    g.set_input(t.u2, random_tensor(t.y2.shape(), 55).data);
+    const Tensor outs[] = {t.y1, t.y2, g.grad(t.x), g.grad(t.w), g.grad(t.b)};
+    g.run();
+    std::vector<std::vector<float>> first;
+    for (const Tensor& o : outs) first.push_back(g.read(o));
+    g.run();
+    for (size_t i = 0; i < first.size(); ++i) {
+      const auto again = g.read(outs[i]);
+      ASSERT_EQ(again.size(), first[i].size());
+      EXPECT_EQ(std::memcmp(again.data(), first[i].data(), again.size() * sizeof(float)), 0)
+          << "output " << i << " (" << outs[i].name() << ") differs between replays" << variant_tag(v);
+    }
   }
 }
 
 TEST(Conv2dAutograd, ProfilerCostsAreTwiceTheMacs) {
   if (!ctx().timestamps_supported()) GTEST_SKIP() << "no timestamp queries";
   const Case k{"cost", 2, 12, 10, 23, 16, 3, 3, params(1, 1, 1, 1)};
-  Graph g(ctx(), GraphOptions{true});
-  Tensor x = g.input(k.x_shape(), "x"), w = g.input(k.w_shape(), "w"), b = g.input(Shape{k.OC}, "b");
-  for (Tensor* p : {&x, &w, &b}) p->set_requires_grad(true);
-  Tensor y = ops::conv2d(g, x, w, b, k.p);
-  g.backward(ops::sum(g, y));
-  g.set_input(x, random_tensor(k.x_shape(), 1).data);
-  g.set_input(w, random_tensor(k.w_shape(), 2).data);
-  g.set_input(b, random_tensor(Shape{k.OC}, 3).data);
-  g.run();
-  const double macs = double(y.numel()) * double(k.C * k.KH * k.KW);
-  int seen = 0;
-  for (const OpProfile& row : g.profile()) {
-    if (row.op == "conv2d" || row.op == "conv2d_bwd_data" || row.op == "conv2d_bwd_weight") {
-      EXPECT_DOUBLE_EQ(row.flops, 2 * macs) << row.op;
-      EXPECT_GT(row.bytes, 0) << row.op;
-      ++seen;
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    Graph g(ctx(), GraphOptions{true});
+    Tensor x = g.input(k.x_shape(), "x"), w = g.input(k.w_shape(), "w"), b = g.input(Shape{k.OC}, "b");
+    for (Tensor* p : {&x, &w, &b}) p->set_requires_grad(true);
+    Tensor y = ops::conv2d(g, x, w, b, k.p);
+    g.backward(ops::sum(g, y));
+    g.set_input(x, random_tensor(k.x_shape(), 1).data);
+    g.set_input(w, random_tensor(k.w_shape(), 2).data);
+    g.set_input(b, random_tensor(Shape{k.OC}, 3).data);
+    g.run();
+    const double macs = double(y.numel()) * double(k.C * k.KH * k.KW);
+    int seen = 0;
+    for (const OpProfile& row : g.profile()) {
+      if (row.op == "conv2d" || row.op == "conv2d_bwd_data" || row.op == "conv2d_bwd_weight") {
+        EXPECT_DOUBLE_EQ(row.flops, 2 * macs) << row.op << variant_tag(v);
+        EXPECT_GT(row.bytes, 0) << row.op << variant_tag(v);
+        ++seen;
+      }
+      if (row.op == "conv2d_bwd_bias") {
+        EXPECT_DOUBLE_EQ(row.flops, double(y.numel())) << variant_tag(v);
+      }
     }
-    if (row.op == "conv2d_bwd_bias") {
-      EXPECT_DOUBLE_EQ(row.flops, double(y.numel()));
-    }
+    EXPECT_EQ(seen, 3) << variant_tag(v);
   }
-  EXPECT_EQ(seen, 3);
 }
 
 // ---- bad input ---------------------------------------------------------------------------
