@@ -1,9 +1,16 @@
-// conv_transpose2d vs its scatter-form CPU reference, gradients vs finite differences.
+// conv_transpose2d vs its scatter-form CPU reference, gradients vs finite differences, under
+// every kernel variant the device supports (it runs on the conv2d passes: forward = conv2d
+// backward-data, input gradient = conv2d forward, weight gradient = conv2d backward-weight).
 #include <gtest/gtest.h>
 
+#include <iterator>
+
+#include "engine/kernel.hpp"
 #include "engine/ops/conv_transpose2d.hpp"
 #include "engine/ops/elementwise.hpp"
+#include "engine/ops/reduce.hpp"
 #include "tests/reference/conv_transpose2d_ref.hpp"
+#include "tests/support/kernel_variants.hpp"
 #include "tests/support/op_harness.hpp"
 #include "tests/support/test_env.hpp"
 
@@ -11,6 +18,9 @@ namespace epc {
 namespace {
 
 using test::HostTensor;
+using test::kernel_variants;
+using test::ScopedKernelVariant;
+using test::variant_tag;
 
 struct Case {
   Shape x, w;
@@ -22,7 +32,9 @@ struct Case {
 const Case kCases[] = {
     {Shape{2, 3, 5, 4}, Shape{3, 2, 4, 4}, 2, 1, 0, 1, true},  {Shape{1, 4, 3, 7}, Shape{4, 5, 3, 3}, 2, 1, 1, 1, false},
     {Shape{2, 2, 6, 5}, Shape{2, 3, 3, 3}, 1, 1, 0, 1, true},  {Shape{1, 3, 4, 4}, Shape{3, 2, 3, 2}, 1, 0, 0, 2, true},
-    {Shape{3, 5, 2, 3}, Shape{5, 4, 1, 1}, 1, 0, 0, 1, false}, {Shape{1, 9, 8, 10}, Shape{9, 8, 4, 4}, 2, 1, 0, 1, true}};
+    {Shape{3, 5, 2, 3}, Shape{5, 4, 1, 1}, 1, 0, 0, 1, false}, {Shape{1, 9, 8, 10}, Shape{9, 8, 4, 4}, 2, 1, 0, 1, true},
+    // A decoder upconvolution with channel tails in every GEMM dimension of the tiled kernels.
+    {Shape{1, 37, 5, 6}, Shape{37, 19, 4, 4}, 2, 1, 0, 1, true}};
 
 std::vector<double> reference(const Case& c, const std::vector<std::vector<double>>& in) {
   return ref::conv_transpose2d<double>(in[0], c.x[0], c.x[1], c.x[2], c.x[3], in[1], c.w[1], c.w[2], c.w[3],
@@ -45,12 +57,16 @@ std::vector<HostTensor> inputs(const Case& c, uint32_t seed) {
 TEST(ConvTranspose2d, ForwardMatchesReference) {
   for (const Case& c : kCases) {
     auto in = inputs(c, 200);
-    auto r = test::run_op(in, device(c));
     std::vector<std::vector<double>> d;
     for (auto& t : in) d.push_back(test::to_double(t.data));
-    // Sums of up to 9*16 products of values in [-1, 1]: 1e-5 absolute.
-    test::expect_close(r.output, reference(c, d), 1e-5, 1e-5, "x " + c.x.str() + " w " + c.w.str());
-    EXPECT_EQ(r.shape, ops::conv_transpose2d_output_shape(c.x, c.w, ops::ConvTranspose2dParams::square(c.s, c.p, c.op, c.d)));
+    const auto want = reference(c, d);
+    for (KernelVariant v : kernel_variants()) {
+      ScopedKernelVariant use(v);
+      auto r = test::run_op(in, device(c));
+      // Sums of up to 37*4 products of values in [-1, 1]: 1e-5 absolute.
+      test::expect_close(r.output, want, 1e-5, 1e-5, "x " + c.x.str() + " w " + c.w.str() + variant_tag(v));
+      EXPECT_EQ(r.shape, ops::conv_transpose2d_output_shape(c.x, c.w, ops::ConvTranspose2dParams::square(c.s, c.p, c.op, c.d)));
+    }
   }
 }
 
@@ -60,11 +76,16 @@ TEST(ConvTranspose2d, GradientsMatchFiniteDifferences) {
     auto in = inputs(c, 300);
     auto ys = ops::conv_transpose2d_output_shape(c.x, c.w, ops::ConvTranspose2dParams::square(c.s, c.p, c.op, c.d));
     HostTensor dy = test::random_tensor(ys, 310);
-    auto r = test::run_op(in, device(c), &dy.data);
     auto ref_fn = [&](const std::vector<std::vector<double>>& x) { return reference(c, x); };
-    for (size_t i = 0; i < in.size(); ++i)
-      test::expect_close(r.grads[i], test::finite_difference(ref_fn, in, i, dy.data), 2e-5, 1e-4,
-                         "grad " + std::to_string(i) + " x " + c.x.str() + " w " + c.w.str());
+    std::vector<std::vector<double>> fd;
+    for (size_t i = 0; i < in.size(); ++i) fd.push_back(test::finite_difference(ref_fn, in, i, dy.data));
+    for (KernelVariant v : kernel_variants()) {
+      ScopedKernelVariant use(v);
+      auto r = test::run_op(in, device(c), &dy.data);
+      for (size_t i = 0; i < in.size(); ++i)
+        test::expect_close(r.grads[i], fd[i], 2e-5, 1e-4,
+                           "grad " + std::to_string(i) + " x " + c.x.str() + " w " + c.w.str() + variant_tag(v));
+    }
   }
 }
 
@@ -73,16 +94,20 @@ TEST(ConvTranspose2d, InputFeedingTwoLayersAccumulates) {
   HostTensor x = test::random_tensor(xs, 320), w = test::random_tensor(ws, 321);
   HostTensor dy = test::random_tensor(Shape{1, 2, 6, 6}, 322);
   auto p = ops::ConvTranspose2dParams::square(2, 1);
-  auto r = test::run_op({x, w}, [&](Graph& g, const std::vector<Tensor>& in) {
-    return ops::add(g, ops::conv_transpose2d(g, in[0], in[1], Tensor(), p), ops::conv_transpose2d(g, in[0], in[1], Tensor(), p));
-  }, &dy.data);
   auto ref_fn = [&](const std::vector<std::vector<double>>& v) {
     auto y = ref::conv_transpose2d<double>(v[0], 1, 2, 3, 3, v[1], 2, 4, 4, nullptr, 2, 1, 0, 1);
     for (double& e : y) e *= 2;
     return y;
   };
-  test::expect_close(r.grads[0], test::finite_difference(ref_fn, {x, w}, 0, dy.data), 2e-5, 1e-4, "dx accumulated");
-  test::expect_close(r.grads[1], test::finite_difference(ref_fn, {x, w}, 1, dy.data), 2e-5, 1e-4, "dw accumulated");
+  const auto fdx = test::finite_difference(ref_fn, {x, w}, 0, dy.data), fdw = test::finite_difference(ref_fn, {x, w}, 1, dy.data);
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    auto r = test::run_op({x, w}, [&](Graph& g, const std::vector<Tensor>& in) {
+      return ops::add(g, ops::conv_transpose2d(g, in[0], in[1], Tensor(), p), ops::conv_transpose2d(g, in[0], in[1], Tensor(), p));
+    }, &dy.data);
+    test::expect_close(r.grads[0], fdx, 2e-5, 1e-4, "dx accumulated" + variant_tag(v));
+    test::expect_close(r.grads[1], fdw, 2e-5, 1e-4, "dw accumulated" + variant_tag(v));
+  }
 }
 
 TEST(ConvTranspose2d, ReplaysAreBitwiseIdentical) {
@@ -90,7 +115,31 @@ TEST(ConvTranspose2d, ReplaysAreBitwiseIdentical) {
   auto in = inputs(c, 330);
   auto ys = ops::conv_transpose2d_output_shape(c.x, c.w, ops::ConvTranspose2dParams::square(2, 1));
   HostTensor dy = test::random_tensor(ys, 331);
-  test::expect_bitwise_replay(in, device(c), &dy.data, "conv_transpose2d");
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    test::expect_bitwise_replay(in, device(c), &dy.data, std::string("conv_transpose2d") + variant_tag(v));
+  }
+}
+
+// Under the tiled variant the transposed convolution and its gradients run on the tiled conv2d
+// kernels (forward = backward data, and so on).
+TEST(ConvTranspose2d, TiledVariantRecordsTheTiledKernels) {
+  bool tiled = false;
+  for (KernelVariant v : kernel_variants()) tiled = tiled || v == KernelVariant::Tiled;
+  if (!tiled) GTEST_SKIP() << "device cannot run the tiled kernels";
+  ScopedKernelVariant use(KernelVariant::Tiled);
+  const KernelCache& kc = test::ctx().kernels();
+  const char* shaders[] = {"conv2d_tiled", "conv2d_tiled_bwd_data", "conv2d_tiled_bwd_weight"};
+  std::vector<size_t> before;
+  for (const char* s : shaders) before.push_back(kc.requests(s));
+  const size_t others = kc.requests("conv2d_direct") + kc.requests("conv2d_bwd_data") + kc.requests("conv2d");
+  Graph g(test::ctx());
+  Tensor x = g.input(Shape{1, 4, 3, 5}, "x"), w = g.input(Shape{4, 3, 4, 4}, "w");
+  x.set_requires_grad(true);
+  w.set_requires_grad(true);
+  g.backward(ops::sum(g, ops::conv_transpose2d(g, x, w, Tensor(), ops::ConvTranspose2dParams::square(2, 1))));
+  for (size_t i = 0; i < std::size(shaders); ++i) EXPECT_GT(kc.requests(shaders[i]), before[i]) << shaders[i];
+  EXPECT_EQ(kc.requests("conv2d_direct") + kc.requests("conv2d_bwd_data") + kc.requests("conv2d"), others);
 }
 
 TEST(ConvTranspose2d, BadInputs) {
