@@ -2,8 +2,12 @@
 // or backward weight) on its own through ops::detail::conv2d_pass, so that the time is that
 // pass's kernels only (for backward weight: the split-K kernel and its reduction), never a
 // difference of two graphs. Inputs are random; GFLOP/s counts 2 * MACs of the convolution.
+// The kernels are those of the context's kernel variant (the device's default, or forced
+// with EPC_KERNELS=lanes8|tiled|generic); the label names the variant, kernel and tile.
 //
 //   epc-bench --benchmark_filter=conv2d --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+//   EPC_KERNELS=tiled epc-bench --benchmark_filter='conv2d_fwd/3x3_64-64/4x128x416'
+
 #include <sys/resource.h>
 
 #include <string>
@@ -40,6 +44,11 @@ const ConvCase kCases[] = {
     // of: its forward is this conv's bwd_data pass, its input gradient this conv's forward.
     {"4x4s2_8-16/4x128x256", 4, 8, 128, 256, 16, 4, Conv2dParams::square(2, 1)},
 };
+
+// "<variant>: <kernel and tile>", e.g. "lanes8: direct q2 r4 p16 sg4", "tiled: tiled bm64 bn128 bk8 t8x8".
+std::string variant_label(Context& c, Conv2dPass pass, const Shape& xs, const Shape& ws, const Conv2dParams& p) {
+  return std::string(kernel_variant_name(c.kernel_variant())) + ": " + ops::detail::conv2d_variant(c, pass, xs, ws, p);
+}
 
 double cpu_seconds() {
   rusage u{};
@@ -85,7 +94,7 @@ void bench_pass(benchmark::State& state, const ConvCase& k, Conv2dPass pass) {
   ops::detail::conv2d_pass(g, pass, xs, ws, k.p, a);
   const double macs = double(ys.numel()) * double(k.C * k.K * k.K);
   const double flops = pass == Conv2dPass::BackwardBias ? double(ys.numel()) : 2 * macs;
-  state.SetLabel(ops::detail::conv2d_variant(c, pass, xs, ws, k.p));
+  state.SetLabel(variant_label(c, pass, xs, ws, k.p));
   // Besides wall time, the process's CPU time per replay (all driver threads): on a shared
   // machine the wall time of a CPU device swings with other load much more than this does.
   const double cpu0 = cpu_seconds();
@@ -103,6 +112,8 @@ void bench_conv_transpose(benchmark::State& state) {
   for (const auto& [t, seed] : {std::pair{x, 1u}, std::pair{w, 2u}, std::pair{b, 3u}}) fill_random(c, t, seed);
   const Tensor y = ops::conv_transpose2d(g, x, w, b, ops::ConvTranspose2dParams::square(2, 1));
   const double macs = double(x.numel()) * 32.0 * 16.0;
+  // Its forward is the backward-data pass of the conv2d it transposes (x [4,32,128,416], w).
+  state.SetLabel(variant_label(c, Conv2dPass::BackwardData, y.shape(), w.shape(), Conv2dParams::square(2, 1)));
   run_graph(state, g, 2 * macs, double(x.bytes() + w.bytes() + b.bytes() + y.bytes()));
 }
 

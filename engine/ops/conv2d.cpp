@@ -1,6 +1,7 @@
 #include "engine/ops/conv2d.hpp"
 
 #include <algorithm>
+#include <cstdlib>
 #include <tuple>
 
 #include "engine/context.hpp"
@@ -309,6 +310,10 @@ uint32_t gcd_u32(uint32_t a, uint32_t b) { return b == 0 ? a : gcd_u32(b, a % b)
 // The tiled kernels for one pass, or false (plan untouched) when the device limits refuse.
 bool plan_tiled(Context& ctx, Conv2dPass pass, const ConvPush& c, Plan& plan) {
   const auto& count = ctx.limits().maxComputeWorkGroupCount;
+  // Tests lower the x limit (EPC_CONV_MAX_GROUPS_X) to reach the wrap of pixel tiles into z.
+  uint32_t max_x = count[0];
+  if (const char* s = std::getenv("EPC_CONV_MAX_GROUPS_X"); s && *s)
+    max_x = std::clamp<uint32_t>(uint32_t(std::strtoul(s, nullptr, 10)), 1, count[0]);
   const uint32_t kk = c.KH * c.KW;
   TiledTile t;
   uint32_t gx = 1, gy = 1, gz = 1;
@@ -317,7 +322,7 @@ bool plan_tiled(Context& ctx, Conv2dPass pass, const ConvPush& c, Plan& plan) {
   auto pixel_grid = [&](int64_t pixels) {
     if (pixels + t.BN >= (int64_t(1) << 32)) return false;  // 32-bit pixel indices in the shaders
     const int64_t tiles = (pixels + t.BN - 1) / t.BN;
-    gx = uint32_t(std::min<int64_t>(tiles, count[0]));
+    gx = uint32_t(std::min<int64_t>(tiles, max_x));
     gz = div_up(tiles, gx);
     return true;
   };

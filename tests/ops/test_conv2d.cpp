@@ -19,6 +19,7 @@
 #include <gtest/gtest.h>
 
 #include <iterator>
+#include <cstdlib>
 #include <cstring>
 
 #include "engine/context.hpp"
@@ -224,6 +225,28 @@ TEST(Conv2dVariants, TiledKernelsAreRecorded) {
   g.backward(ops::sum(g, ops::conv2d(g, x, w, b, k.p)));
   for (size_t i = 0; i < std::size(tiled); ++i) EXPECT_GT(kc.requests(tiled[i]), tiled_before[i]) << tiled[i];
   for (size_t i = 0; i < std::size(others); ++i) EXPECT_EQ(kc.requests(others[i]), others_before[i]) << others[i];
+}
+
+// Past the device's workgroup-count limit the tiled kernels' pixel tiles wrap from x into z
+// (EPC_CONV_MAX_GROUPS_X lowers the limit): the same kernel, so the same bits.
+TEST(Conv2dVariants, TiledGridWrapsIntoZ) {
+  if (!supports(KernelVariant::Tiled)) GTEST_SKIP() << "device cannot run the tiled kernels";
+  ScopedKernelVariant use(KernelVariant::Tiled);
+  const Case k{"wrap", 2, 5, 9, 30, 6, 3, 3, params(1, 1, 1, 1)};  // 540 pixels: 3 tiles of 256 (2 per phase)
+  const HostTensor x = random_tensor(k.x_shape(), 61), w = random_tensor(k.w_shape(), 62);
+  const HostTensor dy = random_tensor(k.y_shape(), 63);
+  auto both = [&] {
+    return std::pair{run_pass(k, Conv2dPass::Forward, &x, &w, nullptr, nullptr, k.y_shape()),
+                     run_pass(k, Conv2dPass::BackwardData, nullptr, &w, nullptr, &dy, k.x_shape())};
+  };
+  const auto plain = both();
+  setenv("EPC_CONV_MAX_GROUPS_X", "2", 1);
+  const auto wrapped = both();
+  unsetenv("EPC_CONV_MAX_GROUPS_X");
+  EXPECT_EQ(plain.first, wrapped.first) << "forward";
+  EXPECT_EQ(plain.second, wrapped.second) << "backward data";
+  expect_close(plain.first, ref::conv2d_forward<double>(k.geometry(), to_double(x.data), to_double(w.data)),
+               tol(k.C * 9), 1e-5, "forward");
 }
 
 // ---- gradients against finite differences -----------------------------------------------
