@@ -261,25 +261,31 @@ uint32_t tiled_shared_bytes(const TiledTile& t) { return 2 * t.BK * ((t.BM / 4 +
 //    32  4   128      8 x 16          128 | 64
 //    16  4   128      4 x 32          256 | 128
 //     8  4   128      2 x 64            - | 256
-// Local sizes are multiples of 64, so whole subgroups on every device (8..64 lanes). A tile
-// the device cannot run (local size or shared memory beyond its limits) steps down to the next
-// smaller BM.
+// Local sizes are multiples of 64, so whole subgroups on every device (8..128 lanes). A tile
+// beyond the device's local-size or shared-memory limits gives way to the narrow one (TN = 4),
+// then to smaller, then to larger BM; bm64 with TN = 8 (128 invocations, 12.5 KiB) is within
+// the Vulkan minimum limits, so every device runs one of them.
 TiledTile tiled_tile(Context& ctx, uint32_t M, uint32_t N) {
   const VkPhysicalDeviceLimits& lim = ctx.limits();
-  uint32_t bm = 8;
-  while (bm < M && bm < 128) bm *= 2;
-  for (; bm >= 8; bm /= 2) {
+  uint32_t want = 8;
+  while (want < M && want < 128) want *= 2;
+  std::vector<uint32_t> order;
+  for (uint32_t bm = want; bm >= 8; bm /= 2) order.push_back(bm);
+  for (uint32_t bm = want * 2; bm <= 128; bm *= 2) order.push_back(bm);
+  for (uint32_t bm : order) {
     TiledTile t;
     t.BM = bm;
     t.TM = bm >= 64 ? 8 : 4;
     t.T = bm == 128 ? 256 : 128;
     const uint32_t ct = t.T / (bm / t.TM);  // invocation columns
-    t.TN = (bm > 8 && N > 4 * ct) ? 8 : 4;
-    t.BN = ct * t.TN;
-    if (t.T <= lim.maxComputeWorkGroupInvocations && t.T <= lim.maxComputeWorkGroupSize[0] &&
-        tiled_shared_bytes(t) <= lim.maxComputeSharedMemorySize) {
-      t.ok = true;
-      return t;
+    for (uint32_t tn : {(bm > 8 && N > 4 * ct) ? 8u : 4u, 4u}) {
+      t.TN = tn;
+      t.BN = ct * tn;
+      if (t.T <= lim.maxComputeWorkGroupInvocations && t.T <= lim.maxComputeWorkGroupSize[0] &&
+          tiled_shared_bytes(t) <= lim.maxComputeSharedMemorySize) {
+        t.ok = true;
+        return t;
+      }
     }
   }
   return {};
