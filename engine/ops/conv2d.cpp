@@ -1,6 +1,7 @@
 #include "engine/ops/conv2d.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cstdlib>
 #include <tuple>
 
@@ -496,28 +497,31 @@ void record_backward_weight(Graph& g, const ConvPush& c, const Tensor& dy, const
                             bool accumulate) {
   const int64_t total = int64_t(c.OC) * c.C * c.KH * c.KW;
   const Plan plan = plan_pass(g.ctx(), Conv2dPass::BackwardWeight, c);
-  const uint32_t gen_x = uint32_t(std::clamp<int64_t>((total + 63) / 64, 1, 65535));
+  // Pipelines first, then the partial buffer and the two dispatches.
+  const Kernel* k = nullptr;
+  std::array<uint32_t, 3> groups{};
+  if (plan.impl == Impl::Direct) {
+    const WeightTile& t = plan.weight;
+    k = &g.ctx().kernels().get("conv2d_bwd_weight_direct", 3,
+                               {8, t.OCB, t.P, c.KH, c.KW, c.SH, c.SW, c.DH, c.DW, t.KYL, t.IC});
+    groups = {t.groups_x, t.groups_y, plan.splits};
+  } else if (plan.impl == Impl::Tiled) {
+    k = &g.ctx().kernels().get("conv2d_tiled_bwd_weight", 3, plan.spec);
+    groups = {plan.gx, plan.gy, plan.gz};
+  } else {
+    k = &g.ctx().kernels().get("conv2d_bwd_weight", 3);
+    groups = {uint32_t(std::clamp<int64_t>((total + 63) / 64, 1, 65535)), 1, plan.splits};
+  }
+  const Kernel& reduce = g.ctx().kernels().get("conv2d_bwd_weight_reduce", 2);
   Tensor part = g.alloc(Shape{int64_t(plan.splits) * total}, dw.name() + ".partial");
   ConvPush push = c;
-  push.flags = accumulate ? kAccumulate : 0;
+  push.flags = accumulate ? kAccumulate : 0;  // read by the reduction only
   push.split_rows = plan.split_rows;
   push.splits = plan.splits;
   push.count = uint32_t(total);
-  const OpCost cost{2 * conv_macs(c), double(dy.bytes() + x.bytes() + part.bytes())};
-  const std::vector<Binding> bindings = {{dy, Access::Read}, {x, Access::Read}, {part, Access::Write}};
-  if (plan.impl == Impl::Direct) {
-    const WeightTile& t = plan.weight;
-    const std::vector<uint32_t> spec = {8, t.OCB, t.P, c.KH, c.KW, c.SH, c.SW, c.DH, c.DW, t.KYL, t.IC};
-    const Kernel& k = g.ctx().kernels().get("conv2d_bwd_weight_direct", 3, spec);
-    g.rec().dispatch("conv2d_bwd_weight", k, bindings, push, {t.groups_x, t.groups_y, plan.splits}, cost);
-  } else if (plan.impl == Impl::Tiled) {
-    record_tiled(g, plan, "conv2d_tiled_bwd_weight", "conv2d_bwd_weight", c, 0, bindings, cost);
-  } else {
-    const Kernel& k = g.ctx().kernels().get("conv2d_bwd_weight", 3);
-    g.rec().dispatch("conv2d_bwd_weight", k, bindings, push, {gen_x, 1, plan.splits}, cost);
-  }
-  const Kernel& k = g.ctx().kernels().get("conv2d_bwd_weight_reduce", 2);
-  g.rec().dispatch("conv2d_bwd_weight_reduce", k,
+  g.rec().dispatch("conv2d_bwd_weight", *k, {{dy, Access::Read}, {x, Access::Read}, {part, Access::Write}}, push,
+                   groups, {2 * conv_macs(c), double(dy.bytes() + x.bytes() + part.bytes())});
+  g.rec().dispatch("conv2d_bwd_weight_reduce", reduce,
                    {{part, Access::Read}, {dw, accumulate ? Access::ReadWrite : Access::Write}}, push,
                    {uint32_t(std::clamp<int64_t>((total + 63) / 64, 1, 4096)), 1, 1},
                    {double(plan.splits) * double(total), double(part.bytes() + dw.bytes() * (accumulate ? 2 : 1))});
