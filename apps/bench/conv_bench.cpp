@@ -2,10 +2,16 @@
 // or backward weight) on its own through ops::detail::conv2d_pass, so that the time is that
 // pass's kernels only (for backward weight: the split-K kernel and its reduction), never a
 // difference of two graphs. Inputs are random; GFLOP/s counts 2 * MACs of the convolution.
+// The kernels are those of the context's kernel variant (the device's default, or forced
+// with EPC_KERNELS=lanes8|tiled|generic); the label names the variant, kernel and tile.
 //
 //   epc-bench --benchmark_filter=conv2d --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+//   EPC_KERNELS=tiled epc-bench --benchmark_filter='conv2d_fwd/3x3_64-64/4x128x416'
+
 #include <sys/resource.h>
 
+#include <cstdio>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -41,13 +47,25 @@ const ConvCase kCases[] = {
     {"4x4s2_8-16/4x128x256", 4, 8, 128, 256, 16, 4, Conv2dParams::square(2, 1)},
 };
 
+// "<variant>: <kernel and tile>", e.g. "lanes8: direct q2 r4 p16 sg4", "tiled: tiled bm64 bn128 bk8 t8x8".
+std::string variant_label(Context& c, Conv2dPass pass, const Shape& xs, const Shape& ws, const Conv2dParams& p) {
+  return std::string(kernel_variant_name(c.kernel_variant())) + ": " + ops::detail::conv2d_variant(c, pass, xs, ws, p);
+}
+
+// epc-bench's result table has no label column: name the kernel once per benchmark on stdout too.
+void set_label(benchmark::State& state, const std::string& name, const std::string& label) {
+  static std::set<std::string> printed;
+  state.SetLabel(label);
+  if (printed.insert(name).second) std::printf("%s: %s\n", name.c_str(), label.c_str());
+}
+
 double cpu_seconds() {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
   return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
-void bench_pass(benchmark::State& state, const ConvCase& k, Conv2dPass pass) {
+void bench_pass(benchmark::State& state, const std::string& name, const ConvCase& k, Conv2dPass pass) {
   Context& c = ctx();
   const Shape xs{k.N, k.C, k.H, k.W}, ws{k.OC, k.C, k.K, k.K};
   const Shape ys = ops::conv2d_output_shape(xs, ws, k.p);
@@ -85,7 +103,7 @@ void bench_pass(benchmark::State& state, const ConvCase& k, Conv2dPass pass) {
   ops::detail::conv2d_pass(g, pass, xs, ws, k.p, a);
   const double macs = double(ys.numel()) * double(k.C * k.K * k.K);
   const double flops = pass == Conv2dPass::BackwardBias ? double(ys.numel()) : 2 * macs;
-  state.SetLabel(ops::detail::conv2d_variant(c, pass, xs, ws, k.p));
+  set_label(state, name, variant_label(c, pass, xs, ws, k.p));
   // Besides wall time, the process's CPU time per replay (all driver threads): on a shared
   // machine the wall time of a CPU device swings with other load much more than this does.
   const double cpu0 = cpu_seconds();
@@ -103,6 +121,8 @@ void bench_conv_transpose(benchmark::State& state) {
   for (const auto& [t, seed] : {std::pair{x, 1u}, std::pair{w, 2u}, std::pair{b, 3u}}) fill_random(c, t, seed);
   const Tensor y = ops::conv_transpose2d(g, x, w, b, ops::ConvTranspose2dParams::square(2, 1));
   const double macs = double(x.numel()) * 32.0 * 16.0;
+  // Its forward is the backward-data pass of the conv2d it transposes (x [4,32,128,416], w).
+  set_label(state, "conv_transpose2d_fwd/4x4s2_64-32/4x32x128x416", variant_label(c, Conv2dPass::BackwardData, y.shape(), w.shape(), Conv2dParams::square(2, 1)));
   run_graph(state, g, 2 * macs, double(x.bytes() + w.bytes() + b.bytes() + y.bytes()));
 }
 
@@ -113,13 +133,17 @@ const int kRegistered = [] {
   for (const ConvCase& k : kCases)
     for (const auto& [prefix, pass] : passes)
       benchmark::RegisterBenchmark((std::string(prefix) + k.label).c_str(),
-                                   [&k, pass = pass](benchmark::State& s) { bench_pass(s, k, pass); })
+                                   [&k, pass = pass, name = std::string(prefix) + k.label](benchmark::State& s) {
+                                     bench_pass(s, name, k, pass);
+                                   })
           ->UseManualTime()
           ->Unit(benchmark::kMillisecond)
           ->Repetitions(5)
           ->MinTime(0.3);
   benchmark::RegisterBenchmark("conv2d_bwd_bias/3x3_64-64/4x64x208",
-                               [](benchmark::State& s) { bench_pass(s, kCases[0], Conv2dPass::BackwardBias); })
+                               [](benchmark::State& s) {
+                                 bench_pass(s, "conv2d_bwd_bias/3x3_64-64/4x64x208", kCases[0], Conv2dPass::BackwardBias);
+                               })
       ->UseManualTime()
       ->Unit(benchmark::kMillisecond)
       ->Repetitions(5)
