@@ -11,7 +11,6 @@
 #include <sys/resource.h>
 
 #include <cstdio>
-#include <set>
 #include <string>
 #include <vector>
 
@@ -52,12 +51,6 @@ std::string variant_label(Context& c, Conv2dPass pass, const Shape& xs, const Sh
   return std::string(kernel_variant_name(c.kernel_variant())) + ": " + ops::detail::conv2d_variant(c, pass, xs, ws, p);
 }
 
-// epc-bench's result table has no label column: name the kernel once per benchmark on stdout too.
-void set_label(benchmark::State& state, const std::string& name, const std::string& label) {
-  static std::set<std::string> printed;
-  state.SetLabel(label);
-  if (printed.insert(name).second) std::printf("%s: %s\n", name.c_str(), label.c_str());
-}
 
 double cpu_seconds() {
   rusage u{};
@@ -65,7 +58,7 @@ double cpu_seconds() {
   return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
-void bench_pass(benchmark::State& state, const std::string& name, const ConvCase& k, Conv2dPass pass) {
+void bench_pass(benchmark::State& state, const ConvCase& k, Conv2dPass pass) {
   Context& c = ctx();
   const Shape xs{k.N, k.C, k.H, k.W}, ws{k.OC, k.C, k.K, k.K};
   const Shape ys = ops::conv2d_output_shape(xs, ws, k.p);
@@ -103,7 +96,7 @@ void bench_pass(benchmark::State& state, const std::string& name, const ConvCase
   ops::detail::conv2d_pass(g, pass, xs, ws, k.p, a);
   const double macs = double(ys.numel()) * double(k.C * k.K * k.K);
   const double flops = pass == Conv2dPass::BackwardBias ? double(ys.numel()) : 2 * macs;
-  set_label(state, name, variant_label(c, pass, xs, ws, k.p));
+  state.SetLabel(variant_label(c, pass, xs, ws, k.p));
   // Besides wall time, the process's CPU time per replay (all driver threads): on a shared
   // machine the wall time of a CPU device swings with other load much more than this does.
   const double cpu0 = cpu_seconds();
@@ -122,7 +115,7 @@ void bench_conv_transpose(benchmark::State& state) {
   const Tensor y = ops::conv_transpose2d(g, x, w, b, ops::ConvTranspose2dParams::square(2, 1));
   const double macs = double(x.numel()) * 32.0 * 16.0;
   // Its forward is the backward-data pass of the conv2d it transposes (x [4,32,128,416], w).
-  set_label(state, "conv_transpose2d_fwd/4x4s2_64-32/4x32x128x416", variant_label(c, Conv2dPass::BackwardData, y.shape(), w.shape(), Conv2dParams::square(2, 1)));
+  state.SetLabel(variant_label(c, Conv2dPass::BackwardData, y.shape(), w.shape(), Conv2dParams::square(2, 1)));
   run_graph(state, g, 2 * macs, double(x.bytes() + w.bytes() + b.bytes() + y.bytes()));
 }
 
@@ -133,17 +126,13 @@ const int kRegistered = [] {
   for (const ConvCase& k : kCases)
     for (const auto& [prefix, pass] : passes)
       benchmark::RegisterBenchmark((std::string(prefix) + k.label).c_str(),
-                                   [&k, pass = pass, name = std::string(prefix) + k.label](benchmark::State& s) {
-                                     bench_pass(s, name, k, pass);
-                                   })
+                                   [&k, pass = pass](benchmark::State& s) { bench_pass(s, k, pass); })
           ->UseManualTime()
           ->Unit(benchmark::kMillisecond)
           ->Repetitions(5)
           ->MinTime(0.3);
   benchmark::RegisterBenchmark("conv2d_bwd_bias/3x3_64-64/4x64x208",
-                               [](benchmark::State& s) {
-                                 bench_pass(s, "conv2d_bwd_bias/3x3_64-64/4x64x208", kCases[0], Conv2dPass::BackwardBias);
-                               })
+                               [](benchmark::State& s) { bench_pass(s, kCases[0], Conv2dPass::BackwardBias); })
       ->UseManualTime()
       ->Unit(benchmark::kMillisecond)
       ->Repetitions(5)

@@ -27,6 +27,7 @@ struct Row {
   double ms = 0;
   double gflops = 0, gbps = 0;
   std::string extra;  // other counters, "name=value"
+  std::string label;  // the benchmark's label (e.g. the kernel variant and tile)
   int repetitions = 0;
 };
 
@@ -56,6 +57,7 @@ class MedianCollector : public benchmark::BenchmarkReporter {
           row.extra += buf;
         }
       row.repetitions = int(r.repetitions);
+      row.label = r.report_label;
       // A median replaces the single runs collected for the same name.
       if (aggregate || !rows.count(name)) rows[name] = row;
       order_add(name);
@@ -200,10 +202,11 @@ int main(int argc, char** argv) {
   MedianCollector collector;
   benchmark::RunSpecifiedBenchmarks(&collector);
 
-  std::printf("%-44s %12s %10s %10s  %s\n", "benchmark (median)", "ms", "GFLOP/s", "GB/s", "other");
+  std::printf("%-44s %12s %10s %10s  %s\n", "benchmark (median)", "ms", "GFLOP/s", "GB/s", "other [label]");
   for (const auto& n : collector.order) {
     const Row& r = collector.rows[n];
-    std::printf("%-44s %12.3f %10.2f %10.2f  %s\n", r.name.c_str(), r.ms, r.gflops, r.gbps, r.extra.c_str());
+    std::printf("%-44s %12.3f %10.2f %10.2f  %s%s\n", r.name.c_str(), r.ms, r.gflops, r.gbps, r.extra.c_str(),
+                r.label.empty() ? "" : (" [" + r.label + "]").c_str());
   }
   for (const auto& e : collector.errors) std::fprintf(stderr, "error: %s\n", e.c_str());
   if (!json_path.empty()) {
@@ -212,7 +215,7 @@ int main(int argc, char** argv) {
     for (const auto& n : collector.order) {
       const Row& r = collector.rows[n];
       j["benchmarks"].push_back({{"name", r.name}, {"median_ms", r.ms}, {"gflops", r.gflops}, {"gbps", r.gbps},
-                                 {"other", r.extra}, {"repetitions", r.repetitions}});
+                                 {"other", r.extra}, {"label", r.label}, {"repetitions", r.repetitions}});
     }
     std::ofstream out(json_path);
     out << j.dump(2) << "\n";
