@@ -1,0 +1,5 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// Gradient of correlation with respect to a, one element per invocation (common/correlation_generic_bwd.glsl).
+const bool WRT_B = false;
+#include "correlation_generic_bwd.glsl"

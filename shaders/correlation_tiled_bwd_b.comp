@@ -1,0 +1,6 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_control_flow_attributes : require
+// Gradient of correlation with respect to b, shared-memory tiles (common/correlation_tiled_bwd.glsl).
+const bool WRT_B = true;
+#include "correlation_tiled_bwd.glsl"
