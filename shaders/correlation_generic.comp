@@ -20,7 +20,7 @@ void main() {
   float acc = 0.0;
   if (sy >= 0 && sy < int(pc.H) && sx >= 0 && sx < int(pc.W)) {  // else b reads 0 for every channel
     const uint s = uint(sy) * pc.W + uint(sx);
-    for (uint c = 0u; c < pc.C; ++c) acc += a[(n * pc.C + c) * hw + q] * b[(n * pc.C + c) * hw + s];
+    for (uint c = 0u; c < pc.C; ++c) acc = fma(a[(n * pc.C + c) * hw + q], b[(n * pc.C + c) * hw + s], acc);
   }
   o[i] = acc * pc.inv_c;
 }

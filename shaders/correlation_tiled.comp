@@ -32,7 +32,7 @@ void main() {
       const float av = inside ? av0 : 0.0;
       const uint wb = (cc * WR + ly) * WW + lx;
       [[unroll]] for (uint r = 0u; r < RB; ++r)
-        [[unroll]] for (uint e = 0u; e < DD; ++e) acc[r * DD + e] += av * win[wb + r * WW + e];
+        [[unroll]] for (uint e = 0u; e < DD; ++e) acc[r * DD + e] = fma(av, win[wb + r * WW + e], acc[r * DD + e]);
     }
   }
   if (!inside) return;

@@ -30,7 +30,7 @@ void main() {
       const uint so = uint(sy) * pc.W + uint(sx);
       const uint k = WRT_B ? (DD - 1u - r) * DD + (DD - 1u - e) : r * DD + e;
       const float gv = gr[(n * pc.K + k) * hw + (WRT_B ? so : q)] * pc.inv_c;
-      p += gv * src[nc * hw + so];
+      p = fma(gv, src[nc * hw + so], p);
     }
     s += p;
   }

@@ -13,7 +13,9 @@
 // and the gradient is sum over r (increasing) of (sum over e (increasing) of reg * src[q + o]).
 // Every kernel of every variant sums in exactly these orders (the forward: channels in order,
 // then one multiply by inv_c), which is the order of the lanes8 kernels (correlation.glsl):
-// all variants give the same bits.
+// all variants give the same bits. The products are added with explicit fma(): the tiled and
+// generic kernels then round alike on any driver; lavapipe contracts the lanes8 kernels'
+// a * b + s into the same fma (the tests compare all three bit for bit there).
 #ifndef CORRELATION_GPU_GLSL
 #define CORRELATION_GPU_GLSL
 layout(push_constant) uniform CorrPush {

@@ -55,7 +55,7 @@ void main() {
         [[unroll]] for (uint r = 0u; r < RB; ++r) {
           if (rc * RB + r >= DD) break;  // the last row chunk of a d that RB does not divide
           float p = 0.0;  // one source-offset row, columns in order
-          [[unroll]] for (uint e = 0u; e < DD; ++e) p += gw[r * DD + e] * win[wb + r * WW + e];
+          [[unroll]] for (uint e = 0u; e < DD; ++e) p = fma(gw[r * DD + e], win[wb + r * WW + e], p);
           s += p;
         }
       }
