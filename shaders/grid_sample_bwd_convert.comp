@@ -18,7 +18,7 @@ void main() {
   if (bits >= 0x7f800000u) {
     v = uintBitsToFloat(0x7fc00000u);
   } else if (bits != 0u) {
-    const int e = 29 - (int(bits >> 23u) - 127);
+    const int e = min(29 - (int(bits >> 23u) - 127), 126);  // grid_sample_bwd_image.comp
     uint lo = acc[2u * i], hi = acc[2u * i + 1u];
     const bool neg = (hi & 0x80000000u) != 0u;
     if (neg) {  // negate the 64-bit value

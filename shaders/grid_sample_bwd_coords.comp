@@ -15,6 +15,10 @@ layout(constant_id = 1) const bool VEC4 = false;  // Ho * Wo % 4 == 0
 layout(constant_id = 2) const bool LIST = false;
 layout(constant_id = 3) const uint L = 16u;
 layout(constant_id = 4) const uint RB = 2u;
+// PIX1: one pixel per invocation (tiled and generic variants: coalesced on GPUs), else runs of
+// 4 (lanes8; see common/grid_sample.glsl). Same arithmetic per pixel.
+layout(constant_id = 5) const bool PIX1 = false;
+const uint R = PIX1 ? 1u : 4u;
 layout(std430, binding = 0) readonly buffer Img { float img[]; };
 layout(std430, binding = 1) readonly buffer Crd { float crd[]; };
 layout(std430, binding = 2) readonly buffer DY { float dy[]; };
@@ -22,11 +26,11 @@ layout(std430, binding = 2) readonly buffer DY4 { vec4 dy4[]; };
 layout(std430, binding = 3) buffer DC { float dc[]; };
 layout(std430, binding = 4) readonly buffer List { uint list[]; };
 
-// Pixels p0 .. p0+3 of image n over nch channels; live: store the result.
+// Pixels p0 .. p0+R-1 of image n over nch channels; live: store the result.
 void process_run(uint n, uint p0, uint nch, bool live) {
   const uint P = pc.Ho * pc.Wo;
   Taps tp[4];
-  [[unroll]] for (uint k = 0u; k < 4u; ++k) {
+  [[unroll]] for (uint k = 0u; k < R; ++k) {
     const uint p = min(p0 + k, P - 1u);
     float x = crd[n * 2u * P + p], y = crd[n * 2u * P + P + p];
     if (FLOW) {
@@ -43,9 +47,9 @@ void process_run(uint n, uint p0, uint nch, bool live) {
     if (VEC4) {
       d = dy4[ob / 4u];
     } else {
-      [[unroll]] for (uint k = 0u; k < 4u; ++k) d[k] = dy[min(ob + k, ob - p0 + P - 1u)];
+      [[unroll]] for (uint k = 0u; k < R; ++k) d[k] = dy[min(ob + k, ob - p0 + P - 1u)];
     }
-    [[unroll]] for (uint k = 0u; k < 4u; ++k) {
+    [[unroll]] for (uint k = 0u; k < R; ++k) {
       const Taps q = tp[k];
       const float l00 = img[ib + q.o00], l01 = img[ib + q.o01], l10 = img[ib + q.o10], l11 = img[ib + q.o11];
       const float t00 = q.m00 ? l00 : 0.0, t01 = q.m01 ? l01 : 0.0;
@@ -55,7 +59,7 @@ void process_run(uint n, uint p0, uint nch, bool live) {
     }
   }
   if (!live) return;
-  [[unroll]] for (uint k = 0u; k < 4u; ++k) {
+  [[unroll]] for (uint k = 0u; k < R; ++k) {
     const uint p = p0 + k;
     if (p >= P) break;
     const uint ix = n * 2u * P + p, iy = ix + P;
@@ -68,7 +72,7 @@ void main() {
   const uint t = flat_invocation(64u);
   if (!LIST) {
     if (t >= pc.N * pc.runs) return;
-    process_run(t / pc.runs, (t % pc.runs) * 4u, pc.C, true);
+    process_run(t / pc.runs, (t % pc.runs) * R, pc.C, true);
     return;
   }
   if (t >= pc.N * pc.bx * pc.by) return;

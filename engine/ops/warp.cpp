@@ -28,10 +28,10 @@ SampleTile sample_tile() {
   return t;
 }
 
-// Image gradient: the gather over inverse tap lists (grid_sample_bwd_gather.comp), or the
-// fixed-point atomic scatter (grid_sample_bwd_image.comp) where the lists' 32-bit indices
-// would overflow or EPC_WARP_SCATTER is set (A/B and tests). Both give the same fixed-point
-// sums.
+// Image gradient under lanes8: the gather over inverse tap lists (grid_sample_bwd_gather.comp),
+// or the fixed-point atomic scatter (grid_sample_bwd_image.comp) where the lists' 32-bit
+// indices would overflow or EPC_WARP_SCATTER is set (A/B and tests); the tiled and generic
+// variants always scatter. Both give the same fixed-point sums.
 uint32_t gather_channels() {  // channels per walk over a list (multiple of 4)
   const char* s = std::getenv("EPC_WARP_GATHER_CB");
   const int v = s ? std::atoi(s) : 0;
@@ -105,8 +105,18 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
   push.Ho = u32(sc[2], op);
   push.Wo = u32(sc[3], op);
   const int64_t P = sc[2] * sc[3];
-  push.runs = div_up(P, 4);
-  const bool vec4 = P % 4 == 0;
+  // Kernel variant (kernel_variant.hpp). lanes8 (lavapipe): per-invocation runs and blocks of
+  // outputs, the tiled kernels where widths allow, the image gradient as a gather over inverse
+  // tap lists. tiled and generic (GPUs; none of these kernels uses a subgroup operation that
+  // depends on the subgroup size): the general kernels with one output pixel per invocation
+  // (PIX1: consecutive invocations, consecutive pixels) for every pixel, and the image
+  // gradient as the fixed-point integer atomic scatter (docs/kernels.md, "GPU kernels"). The
+  // sampling and coordinate-gradient arithmetic per pixel and the image gradient's integer
+  // sums are the same on every path: the same bits.
+  const bool per_pixel = g.ctx().kernel_variant() != KernelVariant::Lanes8;
+  const uint32_t R = per_pixel ? 1 : 4;  // output pixels per invocation of the general kernels
+  push.runs = div_up(P, R);
+  const bool vec4 = !per_pixel && P % 4 == 0;
   const auto groups = detail::grid(int64_t(push.runs) * push.N);
 
   Tensor y = g.alloc(out, std::string(op) + "(" + image.name() + ", " + coords.name() + ")");
@@ -115,7 +125,7 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
   const OpCost cost{8.0 * double(out.numel()),
                     double(image.bytes() + coords.bytes() + y.bytes()) + (valid ? double(v.bytes()) : 0.0)};
   const uint32_t fl = uint32_t(flow), va = uint32_t(valid != nullptr);
-  const bool tiled = si[3] % 4 == 0 && sc[3] % 4 == 0;
+  const bool tiled = !per_pixel && si[3] % 4 == 0 && sc[3] % 4 == 0;
   if (tiled) {
     // Tiled path; blocks it cannot take go to a list for the general kernel.
     const SampleTile t = sample_tile();
@@ -129,12 +139,13 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
     g.rec().dispatch(op, *tk.kernel,
                      {tk.image, tk.coords, {y, Access::Write}, {valid ? v : y, Access::Write}, {list, Access::ReadWrite}},
                      push, detail::grid(blocks), cost);
-    const SampleKernel rest = general_kernel(g, image, coords, true, {fl, 0, 1, 1, t.L, t.RB});
+    const SampleKernel rest = general_kernel(g, image, coords, true, {fl, 0, 1, 1, t.L, t.RB, 0});
     g.rec().dispatch(std::string(op) + "_fallback", *rest.kernel,
                      {rest.image, rest.coords, {y, Access::ReadWrite}, {valid ? v : y, Access::Read}, {list, Access::Read}},
                      push, detail::grid(blocks), {0, 0});
   } else {
-    const SampleKernel fwd = general_kernel(g, image, coords, vec4, {fl, va, uint32_t(vec4), 0, 16, 2});
+    const SampleKernel fwd =
+        general_kernel(g, image, coords, vec4, {fl, va, uint32_t(vec4), 0, 16, 2, uint32_t(per_pixel)});
     g.rec().dispatch(op, *fwd.kernel,
                      {fwd.image, fwd.coords, {y, Access::Write}, {valid ? v : y, Access::Write}, {coords, Access::Read}},
                      push, groups, cost);
@@ -162,13 +173,14 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
           gg.rec().dispatch(name, *kt.kernel,
                             {kt.image, kt.coords, {dy, Access::Read}, {dc.grad, dc_access}, {list, Access::ReadWrite}},
                             bp, detail::grid(blocks), ccost);
-          const Kernel& kr = gg.ctx().kernels().get("grid_sample_bwd_coords", 5, {fl, 1u, 1u, t.L, t.RB});
+          const Kernel& kr = gg.ctx().kernels().get("grid_sample_bwd_coords", 5, {fl, 1u, 1u, t.L, t.RB, 0u});
           gg.rec().dispatch(name + "_fallback", kr,
                             {{image, Access::Read}, {coords, Access::Read}, {dy, Access::Read},
                              {dc.grad, Access::ReadWrite}, {list, Access::Read}},
                             bp, detail::grid(blocks), {0, 0});
         } else {
-          const Kernel& k = gg.ctx().kernels().get("grid_sample_bwd_coords", 5, {fl, uint32_t(vec4), 0u, 16u, 2u});
+          const Kernel& k =
+              gg.ctx().kernels().get("grid_sample_bwd_coords", 5, {fl, uint32_t(vec4), 0u, 16u, 2u, uint32_t(per_pixel)});
           gg.rec().dispatch(name, k,
                             {{image, Access::Read}, {coords, Access::Read}, {dy, Access::Read}, {dc.grad, dc_access},
                              {coords, Access::Read}},
@@ -177,7 +189,7 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
       }
       if (image.requires_grad()) {
         GradTarget di = gg.grad_target(image);
-        const bool scatter = use_scatter(image, coords);
+        const bool scatter = per_pixel || use_scatter(image, coords);
         SamplePush bp = push;
         bp.accumulate = di.accumulate;
         // Fixed-point scale from M = max |dy|: the header word (scatter: after the accumulator).
@@ -187,10 +199,10 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
         bp.count = uint32_t(dy.numel());
         const Access dx_access = di.accumulate ? Access::ReadWrite : Access::Write;
         if (scatter) {
-          const Kernel& k1 = gg.ctx().kernels().get("grid_sample_bwd_prep", 2);
+          const Kernel& k1 = gg.ctx().kernels().get("grid_sample_bwd_prep", 2, {uint32_t(per_pixel)});
           gg.rec().dispatch(std::string(op) + "_bwd_image_max", k1, {{dy, Access::Read}, {acc, Access::ReadWrite}}, bp,
                             detail::grid(div_up(dy.numel(), 64)), {double(dy.numel()), double(dy.bytes())});
-          const Kernel& k2 = gg.ctx().kernels().get("grid_sample_bwd_image", 3, {uint32_t(flow)});
+          const Kernel& k2 = gg.ctx().kernels().get("grid_sample_bwd_image", 3, {uint32_t(flow), uint32_t(per_pixel)});
           gg.rec().dispatch(std::string(op) + "_bwd_image", k2,
                             {{coords, Access::Read}, {dy, Access::Read}, {acc, Access::ReadWrite}}, bp, groups,
                             {8.0 * double(out.numel()), double(coords.bytes() + dy.bytes()) + 8.0 * 4.0 * double(out.numel())});

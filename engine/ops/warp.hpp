@@ -21,13 +21,15 @@ Tensor flow_warp(Graph& g, const Tensor& image, const Tensor& flow, Tensor* vali
 
 // Image-gradient fixed point: the contributions dy * w are rounded to integers at the scale
 // 2^e with e chosen per backward pass from max|dy| so that one contribution is below 2^30 in
-// magnitude (2^29 <= max|dy| * 2^e < 2^30; e at most 126 on the gather path), and summed
-// exactly in 64-bit two's complement, so the sum does not depend on the order. Computed as a
-// gather: the inverse tap lists (which output pixels sample each image pixel, with their
-// weights) are built once per backward from the coordinates, then each image pixel sums its
-// list over all channels in registers. Where the lists' 32-bit indices would overflow (or with
-// EPC_WARP_SCATTER=1) the same sums are made by scattering with two 32-bit atomics per
-// contribution (10x slower on lavapipe). See docs/kernels.md, "Flow ops performance".
+// magnitude (2^29 <= max|dy| * 2^e < 2^30; e at most 126), and summed exactly in 64-bit
+// two's complement, so the sum does not depend on the order. Under the lanes8 kernel variant
+// computed as a gather: the inverse tap lists (which output pixels sample each image pixel,
+// with their weights) are built once per backward from the coordinates, then each image pixel
+// sums its list over all channels in registers. Where the lists' 32-bit indices would overflow
+// (or with EPC_WARP_SCATTER=1), and always under the tiled and generic variants (GPUs, where
+// integer atomics are cheap), the same sums are made by scattering with up to two 32-bit
+// atomics per contribution (10x slower on lavapipe). See docs/kernels.md, "Flow ops
+// performance" and "GPU kernels: correlation and warp".
 constexpr int kGridSampleContributionBits = 30;
 
 }  // namespace epc::ops

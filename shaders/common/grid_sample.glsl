@@ -2,9 +2,12 @@
 // coordinates through uniform texel buffers).
 // grid_sample (FLOW = false: binding 1 holds absolute coordinates [N,2,Ho,Wo]) and flow_warp
 // (FLOW = true: binding 1 holds a flow [N,2,H,W], sampled at p + flow(p)) forward, general
-// path: each invocation owns a run of 4 consecutive output pixels (flat over the plane), sets
-// their taps up once and reads 4 taps per pixel and channel (one vec4 store per channel when
-// Ho*Wo % 4 == 0).
+// path: each invocation owns a run of R consecutive output pixels (flat over the plane), sets
+// their taps up once and reads 4 taps per pixel and channel. R = 4 (lanes8 variant: a run per
+// lane suits lavapipe's per-lane loads; one vec4 store per channel when Ho*Wo % 4 == 0) or,
+// with PIX1, R = 1 (tiled and generic variants, GPUs: consecutive invocations own consecutive
+// pixels, so coordinate loads, stores and, for smooth coordinates, the taps are coalesced).
+// Same arithmetic per pixel either way.
 // LIST = true: the fallback of the tiled path (grid_sample_tile.comp): invocation t < list[0]
 // processes the L x RB block list[1 + t] that the tiled kernel could not take.
 #ifndef GRID_SAMPLE_GLSL
@@ -18,6 +21,8 @@ layout(constant_id = 2) const bool VEC4 = false;   // Ho * Wo % 4 == 0 (LIST: Wo
 layout(constant_id = 3) const bool LIST = false;
 layout(constant_id = 4) const uint L = 16u;        // LIST: block width (multiple of 4)
 layout(constant_id = 5) const uint RB = 2u;        // LIST: block height
+layout(constant_id = 6) const bool PIX1 = false;   // one pixel per invocation (not with VEC4, LIST)
+const uint R = PIX1 ? 1u : 4u;                     // pixels per run
 #ifdef SAMPLE_TEXEL
 layout(binding = 0) uniform samplerBuffer img_t;  // R32F view
 layout(binding = 1) uniform samplerBuffer crd_t;  // RGBA32F view when VEC4, else R32F
@@ -37,7 +42,7 @@ layout(std430, binding = 2) writeonly buffer Out4 { vec4 o4[]; };
 layout(std430, binding = 3) writeonly buffer Valid { float valid[]; };
 layout(std430, binding = 4) readonly buffer List { uint list[]; };
 
-// Pixels p0 .. p0+3 of image n, channels 0 .. nch-1 (nch = 0: nothing but the setup).
+// Pixels p0 .. p0+R-1 of image n, channels 0 .. nch-1 (nch = 0: nothing but the setup).
 void process_run(uint n, uint p0, uint nch) {
   const uint P = pc.Ho * pc.Wo;
   vec4 cx, cy;
@@ -45,14 +50,14 @@ void process_run(uint n, uint p0, uint nch) {
     cx = CRD4((n * 2u * P + p0) / 4u);
     cy = CRD4((n * 2u * P + P + p0) / 4u);
   } else {
-    [[unroll]] for (uint k = 0u; k < 4u; ++k) {
+    [[unroll]] for (uint k = 0u; k < R; ++k) {
       const uint p = min(p0 + k, P - 1u);
       cx[k] = CRD(n * 2u * P + p);
       cy[k] = CRD(n * 2u * P + P + p);
     }
   }
   Taps tp[4];
-  [[unroll]] for (uint k = 0u; k < 4u; ++k) {
+  [[unroll]] for (uint k = 0u; k < R; ++k) {
     float x = cx[k], y = cy[k];
     if (FLOW) {
       const uint p = p0 + k;
@@ -62,14 +67,14 @@ void process_run(uint n, uint p0, uint nch) {
     tp[k] = bilinear_taps(x, y);
   }
   if (VALID && !LIST && nch != 0u) {
-    [[unroll]] for (uint k = 0u; k < 4u; ++k)
+    [[unroll]] for (uint k = 0u; k < R; ++k)
       if (p0 + k < P) valid[n * P + p0 + k] = tp[k].valid ? 1.0 : 0.0;
   }
   const uint hw = pc.H * pc.W;
   uint ib = n * pc.C * hw, ob = n * pc.C * P + p0;
   for (uint c = 0u; c < nch; ++c, ib += hw, ob += P) {
     vec4 v;
-    [[unroll]] for (uint k = 0u; k < 4u; ++k) {
+    [[unroll]] for (uint k = 0u; k < R; ++k) {
       const Taps q = tp[k];
       // Taps outside the image load offset 0 (always in range) and are then zeroed.
       const float l00 = IMG(ib + q.o00), l01 = IMG(ib + q.o01), l10 = IMG(ib + q.o10), l11 = IMG(ib + q.o11);
@@ -80,7 +85,7 @@ void process_run(uint n, uint p0, uint nch) {
     if (VEC4) {
       o4[ob / 4u] = v;
     } else {
-      [[unroll]] for (uint k = 0u; k < 4u; ++k)
+      [[unroll]] for (uint k = 0u; k < R; ++k)
         if (p0 + k < P) o[ob + k] = v[k];
     }
   }
@@ -90,7 +95,7 @@ void main() {
   const uint t = flat_invocation(64u);
   if (!LIST) {
     if (t >= pc.N * pc.runs) return;
-    process_run(t / pc.runs, (t % pc.runs) * 4u, pc.C);
+    process_run(t / pc.runs, (t % pc.runs) * R, pc.C);
     return;
   }
   if (t >= pc.N * pc.bx * pc.by) return;

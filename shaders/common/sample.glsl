@@ -14,7 +14,7 @@
 layout(push_constant) uniform SamplePush {
   uint N, C, H, W;   // image
   uint Ho, Wo;       // output (and coords / flow) plane
-  uint runs;         // runs of 4 output pixels per image (ceil(Ho * Wo / 4))
+  uint runs;         // runs of R output pixels per image (ceil(Ho * Wo / R); R = 4, or 1 with PIX1)
   uint accumulate;   // backward: add into the gradient
   uint hdr;          // image backward: index of the fixed-point header in the accumulator
   uint count;        // image backward: floats of dy (max pass) or of the image (convert pass)

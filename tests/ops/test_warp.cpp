@@ -1,19 +1,25 @@
 // grid_sample / flow_warp: forward vs the CPU reference (sample values and validity mask),
 // backward vs central finite differences of the double-precision reference (image and
 // coordinates / flow), exact integer shifts, non-finite coordinates, bitwise replay of the
-// fixed-point atomic image gradient, and bad inputs.
+// fixed-point atomic image gradient, accumulation, bitwise agreement of the kernel variants
+// and of their load paths, and bad inputs. Every test runs under each kernel variant the
+// device supports (lanes8, tiled, generic on lavapipe).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <map>
 #include <random>
 
 #include "engine/error.hpp"
 #include "engine/kernel.hpp"
+#include "engine/ops/elementwise.hpp"
 #include "engine/ops/warp.hpp"
 #include "tests/reference/warp_ref.hpp"
+#include "tests/support/kernel_variants.hpp"
 #include "tests/support/op_harness.hpp"
 #include "tests/support/test_env.hpp"
 
@@ -21,7 +27,10 @@ namespace epc {
 namespace {
 
 using test::HostTensor;
+using test::kernel_variants;
 using test::random_tensor;
+using test::ScopedKernelVariant;
+using test::variant_tag;
 
 // Coordinates over [-1.5, W + 0.5] x [-1.5, H + 0.5] (some samples partly or wholly outside),
 // with fractional parts kept in [0.1, 0.9] so that a finite-difference step never crosses an
@@ -90,14 +99,17 @@ TEST(GridSample, ForwardMatchesReference) {
   for (const auto& c : kGrid) {
     HostTensor image = random_tensor(Shape{c.N, c.C, c.H, c.W}, 1);
     HostTensor coords = random_coords(c.N, c.Ho, c.Wo, c.H, c.W, 2);
-    auto [y, valid] = run_with_valid(image, coords, false);
     std::vector<double> vref;
     auto yref = ref::grid_sample<double>(test::to_double(image.data), test::to_double(coords.data), c.N, c.C, c.H, c.W,
                                          c.Ho, c.Wo, false, &vref);
-    const std::string what = "grid_sample " + image.shape.str() + " at " + coords.shape.str();
-    // Four float products and sums of values in [-1, 1] with weights in [0, 1]: a few ulp.
-    test::expect_close(y, yref, 1e-6, 1e-6, what);
-    test::expect_close(valid, vref, 0, 0, what + " valid");
+    for (KernelVariant v : kernel_variants()) {
+      ScopedKernelVariant use(v);
+      auto [y, valid] = run_with_valid(image, coords, false);
+      const std::string what = "grid_sample " + image.shape.str() + " at " + coords.shape.str() + variant_tag(v);
+      // Four float products and sums of values in [-1, 1] with weights in [0, 1]: a few ulp.
+      test::expect_close(y, yref, 1e-6, 1e-6, what);
+      test::expect_close(valid, vref, 0, 0, what + " valid");
+    }
   }
 }
 
@@ -105,13 +117,16 @@ TEST(FlowWarp, ForwardMatchesReference) {
   for (const auto& c : {SampleCase{2, 3, 7, 9, 7, 9}, SampleCase{1, 4, 6, 8, 6, 8}, SampleCase{3, 5, 5, 3, 5, 3}}) {
     HostTensor image = random_tensor(Shape{c.N, c.C, c.H, c.W}, 3);
     HostTensor flow = random_flow(c.N, c.H, c.W, 2.0f, 4);
-    auto [y, valid] = run_with_valid(image, flow, true);
     std::vector<double> vref;
     auto yref = ref::grid_sample<double>(test::to_double(image.data), test::to_double(flow.data), c.N, c.C, c.H, c.W,
                                          c.H, c.W, true, &vref, true);
-    const std::string what = "flow_warp " + image.shape.str();
-    test::expect_close(y, yref, 1e-6, 1e-6, what);
-    test::expect_close(valid, vref, 0, 0, what + " valid");
+    for (KernelVariant v : kernel_variants()) {
+      ScopedKernelVariant use(v);
+      auto [y, valid] = run_with_valid(image, flow, true);
+      const std::string what = "flow_warp " + image.shape.str() + variant_tag(v);
+      test::expect_close(y, yref, 1e-6, 1e-6, what);
+      test::expect_close(valid, vref, 0, 0, what + " valid");
+    }
   }
 }
 
@@ -126,14 +141,19 @@ void check_backward(const SampleCase& c, bool flow, uint32_t seed) {
   HostTensor image = random_tensor(Shape{c.N, c.C, c.H, c.W}, seed);
   HostTensor coords = flow ? random_flow(c.N, c.H, c.W, 2.0f, seed + 1) : random_coords(c.N, c.Ho, c.Wo, c.H, c.W, seed + 1);
   HostTensor dy = random_tensor(Shape{c.N, c.C, c.Ho, c.Wo}, seed + 2);
-  auto r = test::run_op({image, coords}, flow ? warp_op() : grid_op(), &dy.data);
   auto ref = [&](const std::vector<std::vector<double>>& in) {
     return ref::grid_sample<double>(in[0], in[1], c.N, c.C, c.H, c.W, c.Ho, c.Wo, flow);
   };
-  const std::string what = std::string(flow ? "flow_warp " : "grid_sample ") + image.shape.str() + " " + coords.shape.str();
-  test::expect_close(r.grads[0], test::finite_difference(ref, {image, coords}, 0, dy.data), 1e-5, 1e-5, what + " dimage");
-  test::expect_close(r.grads[1], test::finite_difference(ref, {image, coords}, 1, dy.data), 1e-5, 1e-5,
-                     what + (flow ? " dflow" : " dcoords"));
+  const auto fi = test::finite_difference(ref, {image, coords}, 0, dy.data);
+  const auto fc = test::finite_difference(ref, {image, coords}, 1, dy.data);
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    auto r = test::run_op({image, coords}, flow ? warp_op() : grid_op(), &dy.data);
+    const std::string what = std::string(flow ? "flow_warp " : "grid_sample ") + image.shape.str() + " " +
+                             coords.shape.str() + variant_tag(v);
+    test::expect_close(r.grads[0], fi, 1e-5, 1e-5, what + " dimage");
+    test::expect_close(r.grads[1], fc, 1e-5, 1e-5, what + (flow ? " dflow" : " dcoords"));
+  }
 }
 
 TEST(GridSample, BackwardMatchesFiniteDifferences) {
@@ -153,13 +173,16 @@ TEST(GridSample, ManyToOneImageGradientIsExact) {
   HostTensor image = random_tensor(Shape{1, 2, 4, 4}, 50);
   HostTensor coords = random_tensor(Shape{1, 2, 16, 16}, 51, 1.1f, 1.9f);
   HostTensor dy = random_tensor(Shape{1, 2, 16, 16}, 52);
-  auto r = test::run_op({image, coords}, grid_op(), &dy.data, {true, false});
   auto ref = [&](const std::vector<std::vector<double>>& in) {
     return ref::grid_sample<double>(in[0], in[1], c.N, c.C, c.H, c.W, c.Ho, c.Wo, false);
   };
-  // 256 contributions per tap: fixed-point error <= 256 * 2^-30, float rounding of sums ~100.
-  test::expect_close(r.grads[0], test::finite_difference(ref, {image, coords}, 0, dy.data), 1e-5, 1e-6,
-                     "contended image gradient");
+  const auto fd = test::finite_difference(ref, {image, coords}, 0, dy.data);
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    auto r = test::run_op({image, coords}, grid_op(), &dy.data, {true, false});
+    // 256 contributions per tap: fixed-point error <= 256 * 2^-30, float rounding of sums ~100.
+    test::expect_close(r.grads[0], fd, 1e-5, 1e-6, "contended image gradient" + variant_tag(v));
+  }
 }
 
 // A smooth sub-pixel flow (zoom + swirl + a shift) over widths that are multiples of 4: the
@@ -189,22 +212,25 @@ TEST(FlowWarp, TiledPathMatchesReference) {
     const auto& c = k.c;
     HostTensor image = random_tensor(Shape{c.N, c.C, c.H, c.W}, 100);
     HostTensor flow = smooth_flow(c.N, c.H, c.W, k.shift, k.step);
-    auto [y, valid] = run_with_valid(image, flow, true);
     std::vector<double> vref;
     auto yref = ref::grid_sample<double>(test::to_double(image.data), test::to_double(flow.data), c.N, c.C, c.H, c.W,
                                          c.H, c.W, true, &vref, true);
-    const std::string what = "tiled flow_warp " + image.shape.str() + " shift " + std::to_string(k.shift);
-    test::expect_close(y, yref, 1e-6, 1e-6, what);
-    test::expect_close(valid, vref, 0, 0, what + " valid");
+    for (KernelVariant v : kernel_variants()) {
+      ScopedKernelVariant use(v);
+      auto [y, valid] = run_with_valid(image, flow, true);
+      const std::string what = "tiled flow_warp " + image.shape.str() + " shift " + std::to_string(k.shift) + variant_tag(v);
+      test::expect_close(y, yref, 1e-6, 1e-6, what);
+      test::expect_close(valid, vref, 0, 0, what + " valid");
+    }
   }
 }
 
-// The backward on the same smooth flows: the flow gradient takes the tiled kernel
+// The backward on the same smooth flows: under lanes8 the flow gradient takes the tiled kernel
 // (grid_sample_tile.comp, BWD) for blocks that fit and the general kernel's LIST mode for the
 // rest (the step); the image gradient goes through the gather over inverse tap lists, and,
 // with EPC_WARP_SCATTER set, through the fixed-point atomic scatter, which must give the same
-// bits. (A smooth flow puts a sample within h = 1e-5 of a cell border with probability
-// ~1e-4 per pixel; none of these do.)
+// bits (under tiled and generic both runs scatter). (A smooth flow puts a sample within
+// h = 1e-5 of a cell border with probability ~1e-4 per pixel; none of these do.)
 TEST(FlowWarp, TiledBackwardMatchesFiniteDifferences) {
   struct Case { SampleCase c; float shift; bool step; };
   const Case cases[] = {{{2, 3, 9, 20, 9, 20}, 0.4f, false}, {{1, 4, 7, 36, 7, 36}, -5.3f, false},
@@ -214,20 +240,26 @@ TEST(FlowWarp, TiledBackwardMatchesFiniteDifferences) {
     HostTensor image = random_tensor(Shape{c.N, c.C, c.H, c.W}, 120);
     HostTensor flow = smooth_flow(c.N, c.H, c.W, k.shift, k.step);
     HostTensor dy = random_tensor(Shape{c.N, c.C, c.H, c.W}, 121);
-    auto r = test::run_op({image, flow}, warp_op(), &dy.data);
     auto ref = [&](const std::vector<std::vector<double>>& in) {
       return ref::grid_sample<double>(in[0], in[1], c.N, c.C, c.H, c.W, c.H, c.W, true);
     };
-    const std::string what = "tiled flow_warp backward " + image.shape.str() + " shift " + std::to_string(k.shift);
-    test::expect_close(r.grads[0], test::finite_difference(ref, {image, flow}, 0, dy.data), 1e-5, 1e-5, what + " dimage");
-    test::expect_close(r.grads[1], test::finite_difference(ref, {image, flow}, 1, dy.data), 1e-5, 1e-5, what + " dflow");
-    setenv("EPC_WARP_SCATTER", "1", 1);
-    auto s = test::run_op({image, flow}, warp_op(), &dy.data);
-    unsetenv("EPC_WARP_SCATTER");
-    ASSERT_EQ(s.grads[0].size(), r.grads[0].size());
-    EXPECT_EQ(std::memcmp(s.grads[0].data(), r.grads[0].data(), r.grads[0].size() * sizeof(float)), 0)
-        << what << ": gather and scatter image gradients differ";
-    EXPECT_EQ(std::memcmp(s.grads[1].data(), r.grads[1].data(), r.grads[1].size() * sizeof(float)), 0) << what;
+    const auto fi = test::finite_difference(ref, {image, flow}, 0, dy.data);
+    const auto ff = test::finite_difference(ref, {image, flow}, 1, dy.data);
+    for (KernelVariant v : kernel_variants()) {
+      ScopedKernelVariant use(v);
+      auto r = test::run_op({image, flow}, warp_op(), &dy.data);
+      const std::string what =
+          "tiled flow_warp backward " + image.shape.str() + " shift " + std::to_string(k.shift) + variant_tag(v);
+      test::expect_close(r.grads[0], fi, 1e-5, 1e-5, what + " dimage");
+      test::expect_close(r.grads[1], ff, 1e-5, 1e-5, what + " dflow");
+      setenv("EPC_WARP_SCATTER", "1", 1);
+      auto s = test::run_op({image, flow}, warp_op(), &dy.data);
+      unsetenv("EPC_WARP_SCATTER");
+      ASSERT_EQ(s.grads[0].size(), r.grads[0].size());
+      EXPECT_EQ(std::memcmp(s.grads[0].data(), r.grads[0].data(), r.grads[0].size() * sizeof(float)), 0)
+          << what << ": gather and scatter image gradients differ";
+      EXPECT_EQ(std::memcmp(s.grads[1].data(), r.grads[1].data(), r.grads[1].size() * sizeof(float)), 0) << what;
+    }
   }
 }
 
@@ -236,7 +268,8 @@ TEST(FlowWarp, TiledBackwardMatchesFiniteDifferences) {
 // itself when the tensors exceed maxTexelBufferElements, lowered here with
 // EPC_MAX_TEXEL_ELEMENTS) run the same arithmetic: forward, validity and both gradients agree
 // bit for bit, on the tiled path (with blocks that go to the general kernel) and on the general
-// path (W % 4 != 0), for flow_warp and grid_sample.
+// path (W % 4 != 0), for flow_warp and grid_sample, under every variant (tiled and generic:
+// the per-pixel general kernel, texel or storage buffers by the same rule).
 void expect_same_bits(const std::vector<float>& a, const std::vector<float>& b, const std::string& what) {
   ASSERT_EQ(a.size(), b.size()) << what;
   EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(float)), 0) << what;
@@ -251,27 +284,30 @@ TEST(FlowWarp, TexelAndStorageBufferPathsAgreeBitwise) {
     HostTensor image = random_tensor(Shape{c.N, c.C, c.H, c.W}, 130);
     HostTensor coords = k.flow ? smooth_flow(c.N, c.H, c.W, 0.4f, true) : random_coords(c.N, c.Ho, c.Wo, c.H, c.W, 131);
     HostTensor dy = random_tensor(Shape{c.N, c.C, c.Ho, c.Wo}, 132);
-    const std::string what = std::string(k.flow ? "flow_warp " : "grid_sample ") + image.shape.str();
-    auto texel_requests = [] {
-      return test::ctx().kernels().requests("grid_sample_tile_texel") + test::ctx().kernels().requests("grid_sample_texel");
-    };
-    const size_t before = texel_requests();
-    auto fwd = run_with_valid(image, coords, k.flow);
-    auto bwd = test::run_op({image, coords}, k.flow ? warp_op() : grid_op(), &dy.data);
-    ASSERT_GT(texel_requests(), before) << what << ": the default path uses the texel kernels";
-    for (const auto& [var, val] : {std::pair{"EPC_WARP_SSBO", "1"}, std::pair{"EPC_MAX_TEXEL_ELEMENTS", "16"}}) {
-      setenv(var, val, 1);
-      const size_t texel_before = texel_requests();
-      auto f = run_with_valid(image, coords, k.flow);
-      auto b = test::run_op({image, coords}, k.flow ? warp_op() : grid_op(), &dy.data);
-      unsetenv(var);
-      const std::string w = what + " with " + var;
-      EXPECT_EQ(texel_requests(), texel_before) << w << ": no texel kernel is recorded";
-      expect_same_bits(f.first, fwd.first, w + ": output");
-      expect_same_bits(f.second, fwd.second, w + ": valid");
-      expect_same_bits(b.output, bwd.output, w + ": output (backward graph)");
-      expect_same_bits(b.grads[0], bwd.grads[0], w + ": d image");
-      expect_same_bits(b.grads[1], bwd.grads[1], w + ": d coords");
+    for (KernelVariant v : kernel_variants()) {
+      ScopedKernelVariant use(v);
+      const std::string what = std::string(k.flow ? "flow_warp " : "grid_sample ") + image.shape.str() + variant_tag(v);
+      auto texel_requests = [] {
+        return test::ctx().kernels().requests("grid_sample_tile_texel") + test::ctx().kernels().requests("grid_sample_texel");
+      };
+      const size_t before = texel_requests();
+      auto fwd = run_with_valid(image, coords, k.flow);
+      auto bwd = test::run_op({image, coords}, k.flow ? warp_op() : grid_op(), &dy.data);
+      ASSERT_GT(texel_requests(), before) << what << ": the default path uses the texel kernels";
+      for (const auto& [var, val] : {std::pair{"EPC_WARP_SSBO", "1"}, std::pair{"EPC_MAX_TEXEL_ELEMENTS", "16"}}) {
+        setenv(var, val, 1);
+        const size_t texel_before = texel_requests();
+        auto f = run_with_valid(image, coords, k.flow);
+        auto b = test::run_op({image, coords}, k.flow ? warp_op() : grid_op(), &dy.data);
+        unsetenv(var);
+        const std::string w = what + " with " + var;
+        EXPECT_EQ(texel_requests(), texel_before) << w << ": no texel kernel is recorded";
+        expect_same_bits(f.first, fwd.first, w + ": output");
+        expect_same_bits(f.second, fwd.second, w + ": valid");
+        expect_same_bits(b.output, bwd.output, w + ": output (backward graph)");
+        expect_same_bits(b.grads[0], bwd.grads[0], w + ": d image");
+        expect_same_bits(b.grads[1], bwd.grads[1], w + ": d coords");
+      }
     }
   }
 }
@@ -288,12 +324,15 @@ TEST(GridSample, TiledPathMatchesReference) {
         coords.data[size_t(((n * 2) * Ho + y) * Wo + x)] = 0.52f * float(x) - 0.8f + 0.03f * float(y) + 0.1f * float(n);
         coords.data[size_t(((n * 2 + 1) * Ho + y) * Wo + x)] = 0.75f * float(y) - 0.6f - 0.02f * float(x);
       }
-  auto [y, valid] = run_with_valid(image, coords, false);
   std::vector<double> vref;
   auto yref = ref::grid_sample<double>(test::to_double(image.data), test::to_double(coords.data), N, C, H, W, Ho, Wo,
                                        false, &vref);
-  test::expect_close(y, yref, 1e-6, 1e-6, "tiled grid_sample");
-  test::expect_close(valid, vref, 0, 0, "tiled grid_sample valid");
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    auto [y, valid] = run_with_valid(image, coords, false);
+    test::expect_close(y, yref, 1e-6, 1e-6, "tiled grid_sample" + variant_tag(v));
+    test::expect_close(valid, vref, 0, 0, "tiled grid_sample valid" + variant_tag(v));
+  }
 }
 
 TEST(FlowWarp, IntegerFlowShiftsExactly) {
@@ -308,17 +347,20 @@ TEST(FlowWarp, IntegerFlowShiftsExactly) {
       flow.data[size_t((n * 2) * H * W + p)] = 2.0f;
       flow.data[size_t((n * 2 + 1) * H * W + p)] = -1.0f;
     }
-  auto [y, valid] = run_with_valid(image, flow, true);
-  for (int64_t n = 0; n < N; ++n)
-    for (int64_t yy = 0; yy < H; ++yy)
-      for (int64_t x = 0; x < W; ++x) {
-        const bool inside = x + 2 <= W - 1 && yy - 1 >= 0;
-        EXPECT_EQ(valid[size_t((n * H + yy) * W + x)], inside ? 1.0f : 0.0f) << x << "," << yy;
-        for (int64_t c = 0; c < C; ++c) {
-          const float expect = inside ? image.data[size_t(((n * C + c) * H + yy - 1) * W + x + 2)] : 0.0f;
-          EXPECT_EQ(y[size_t(((n * C + c) * H + yy) * W + x)], expect) << x << "," << yy << "," << c;
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    auto [y, valid] = run_with_valid(image, flow, true);
+    for (int64_t n = 0; n < N; ++n)
+      for (int64_t yy = 0; yy < H; ++yy)
+        for (int64_t x = 0; x < W; ++x) {
+          const bool inside = x + 2 <= W - 1 && yy - 1 >= 0;
+          EXPECT_EQ(valid[size_t((n * H + yy) * W + x)], inside ? 1.0f : 0.0f) << x << "," << yy << variant_tag(v);
+          for (int64_t c = 0; c < C; ++c) {
+            const float expect = inside ? image.data[size_t(((n * C + c) * H + yy - 1) * W + x + 2)] : 0.0f;
+            EXPECT_EQ(y[size_t(((n * C + c) * H + yy) * W + x)], expect) << x << "," << yy << "," << c << variant_tag(v);
+          }
         }
-      }
+  }
 }
 
 TEST(GridSample, NonFiniteCoordinatesSampleZeroWithZeroGradient) {
@@ -335,22 +377,26 @@ TEST(GridSample, NonFiniteCoordinatesSampleZeroWithZeroGradient) {
     coords.data[size_t(P + i)] = pts[size_t(i)].second;
   }
   HostTensor image = random_tensor(Shape{1, 2, 4, 4}, 70);
-  auto [y, valid] = run_with_valid(image, coords, false);
   HostTensor dy = random_tensor(Shape{1, 2, 1, P}, 71);
-  auto r = test::run_op({image, coords}, grid_op(), &dy.data);
-  for (int64_t i = 0; i + 1 < P; ++i) {
-    EXPECT_EQ(valid[size_t(i)], 0.0f) << i;
-    for (int64_t c = 0; c < 2; ++c) EXPECT_EQ(r.output[size_t(c * P + i)], 0.0f) << i;
-    EXPECT_EQ(r.grads[1][size_t(i)], 0.0f) << i;
-    EXPECT_EQ(r.grads[1][size_t(P + i)], 0.0f) << i;
-  }
-  EXPECT_EQ(valid[size_t(P - 1)], 1.0f);
-  // Image gradient: only the taps of (1.5, 1.5), each with weight 1/4.
-  for (int64_t c = 0; c < 2; ++c)
-    for (int64_t q = 0; q < 16; ++q) {
-      const bool tap = (q / 4 == 1 || q / 4 == 2) && (q % 4 == 1 || q % 4 == 2);
-      EXPECT_NEAR(r.grads[0][size_t(c * 16 + q)], tap ? 0.25 * dy.data[size_t(c * P + P - 1)] : 0.0, 1e-7) << c << "," << q;
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    auto [y, valid] = run_with_valid(image, coords, false);
+    auto r = test::run_op({image, coords}, grid_op(), &dy.data);
+    for (int64_t i = 0; i + 1 < P; ++i) {
+      EXPECT_EQ(valid[size_t(i)], 0.0f) << i << variant_tag(v);
+      for (int64_t c = 0; c < 2; ++c) EXPECT_EQ(r.output[size_t(c * P + i)], 0.0f) << i << variant_tag(v);
+      EXPECT_EQ(r.grads[1][size_t(i)], 0.0f) << i << variant_tag(v);
+      EXPECT_EQ(r.grads[1][size_t(P + i)], 0.0f) << i << variant_tag(v);
     }
+    EXPECT_EQ(valid[size_t(P - 1)], 1.0f) << variant_tag(v);
+    // Image gradient: only the taps of (1.5, 1.5), each with weight 1/4.
+    for (int64_t c = 0; c < 2; ++c)
+      for (int64_t q = 0; q < 16; ++q) {
+        const bool tap = (q / 4 == 1 || q / 4 == 2) && (q % 4 == 1 || q % 4 == 2);
+        EXPECT_NEAR(r.grads[0][size_t(c * 16 + q)], tap ? 0.25 * dy.data[size_t(c * P + P - 1)] : 0.0, 1e-7)
+            << c << "," << q << variant_tag(v);
+      }
+  }
 }
 
 TEST(GridSample, NonFiniteUpstreamGradientPoisonsTheImageGradient) {
@@ -359,8 +405,11 @@ TEST(GridSample, NonFiniteUpstreamGradientPoisonsTheImageGradient) {
   HostTensor image = random_tensor(Shape{1, 1, 3, 3}, 80);
   HostTensor coords = random_coords(1, 2, 2, 3, 3, 81);
   std::vector<float> dy = {0.5f, std::numeric_limits<float>::quiet_NaN(), 0.25f, 1.0f};
-  auto r = test::run_op({image, coords}, grid_op(), &dy, {true, false});
-  for (float v : r.grads[0]) EXPECT_TRUE(std::isnan(v));
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    auto r = test::run_op({image, coords}, grid_op(), &dy, {true, false});
+    for (float x : r.grads[0]) EXPECT_TRUE(std::isnan(x)) << variant_tag(v);
+  }
 }
 
 TEST(GridSample, ReplaysAreBitwiseIdentical) {
@@ -369,10 +418,102 @@ TEST(GridSample, ReplaysAreBitwiseIdentical) {
   HostTensor image = random_tensor(Shape{2, 3, 5, 6}, 90);
   HostTensor coords = random_tensor(Shape{2, 2, 24, 24}, 91, 0.5f, 3.5f);
   HostTensor dy = random_tensor(Shape{2, 3, 24, 24}, 92);
-  test::expect_bitwise_replay({image, coords}, grid_op(), &dy.data, "grid_sample");
   HostTensor flow = random_flow(2, 5, 6, 3.0f, 93);
   HostTensor dyw = random_tensor(Shape{2, 3, 5, 6}, 94);
-  test::expect_bitwise_replay({image, flow}, warp_op(), &dyw.data, "flow_warp");
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    test::expect_bitwise_replay({image, coords}, grid_op(), &dy.data, "grid_sample" + variant_tag(v));
+    test::expect_bitwise_replay({image, flow}, warp_op(), &dyw.data, "flow_warp" + variant_tag(v));
+  }
+}
+
+// The variants run the same arithmetic per pixel (sampling, coordinate gradient: the same
+// expressions, channels in order) and the same integer sums for the image gradient (the
+// gather of lanes8 and the scatter of tiled / generic add the same fixed-point contributions,
+// in an order that integer addition does not see): forward, validity and both gradients have
+// the same bits under every variant. Cases: lanes8's tiled path with blocks that go to the
+// fallback (step), the general path (W % 4 != 0), grid_sample with a larger output, and a
+// non-finite coordinate.
+TEST(FlowWarp, VariantsAgreeBitwise) {
+  struct Case { SampleCase c; bool flow; };
+  const Case cases[] = {{{2, 3, 8, 16, 8, 16}, true}, {{1, 5, 7, 36, 7, 36}, true}, {{2, 3, 7, 9, 7, 9}, true},
+                        {{2, 3, 7, 9, 5, 11}, false}, {{1, 2, 8, 12, 11, 24}, false}};
+  for (const auto& k : cases) {
+    const auto& c = k.c;
+    HostTensor image = random_tensor(Shape{c.N, c.C, c.H, c.W}, 140);
+    HostTensor coords = k.flow ? smooth_flow(c.N, c.H, c.W, -1.3f, true) : random_coords(c.N, c.Ho, c.Wo, c.H, c.W, 141);
+    coords.data[3] = std::numeric_limits<float>::quiet_NaN();
+    HostTensor dy = random_tensor(Shape{c.N, c.C, c.Ho, c.Wo}, 142);
+    std::map<KernelVariant, std::pair<std::pair<std::vector<float>, std::vector<float>>, test::OpResult>> results;
+    for (KernelVariant v : kernel_variants()) {
+      ScopedKernelVariant use(v);
+      results[v] = {run_with_valid(image, coords, k.flow),
+                    test::run_op({image, coords}, k.flow ? warp_op() : grid_op(), &dy.data)};
+    }
+    const auto& [v0, r0] = *results.begin();
+    for (const auto& [v, r] : results) {
+      const std::string w = std::string(k.flow ? "flow_warp " : "grid_sample ") + image.shape.str() + ":" +
+                            variant_tag(v) + " vs" + variant_tag(v0);
+      expect_same_bits(r.first.first, r0.first.first, w + ": output");
+      expect_same_bits(r.first.second, r0.first.second, w + ": valid");
+      expect_same_bits(r.second.grads[0], r0.second.grads[0], w + ": d image");
+      expect_same_bits(r.second.grads[1], r0.second.grads[1], w + ": d coords");
+    }
+  }
+}
+
+// A second use of the same image and flow: the second backward adds into both gradients
+// (accumulate), so they are exactly twice those of one use (x + x = 2x in float, the fixed
+// point conversion writes then adds the same value).
+TEST(FlowWarp, SecondUseAccumulatesGradients) {
+  const SampleCase c{2, 3, 8, 16, 8, 16};
+  HostTensor image = random_tensor(Shape{c.N, c.C, c.H, c.W}, 150);
+  HostTensor flow = smooth_flow(c.N, c.H, c.W, 0.4f, true);
+  HostTensor dy = random_tensor(Shape{c.N, c.C, c.H, c.W}, 151);
+  auto twice = [](Graph& g, const std::vector<Tensor>& in) {
+    return ops::add(g, ops::flow_warp(g, in[0], in[1]), ops::flow_warp(g, in[0], in[1]));
+  };
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    auto once = test::run_op({image, flow}, warp_op(), &dy.data);
+    auto r = test::run_op({image, flow}, twice, &dy.data);
+    for (size_t which = 0; which < 2; ++which) {
+      std::vector<float> doubled = once.grads[which];
+      for (float& x : doubled) x *= 2.0f;
+      expect_same_bits(r.grads[which], doubled, std::string(which ? "d flow" : "d image") + " of two uses" + variant_tag(v));
+    }
+  }
+}
+
+// Which kernels each variant records for a flow_warp whose widths allow lanes8's tiled path:
+// lanes8 the tiled kernels and the gather over inverse tap lists (and the general kernels for
+// the fallback blocks); tiled and generic the per-pixel general kernels and the atomic
+// scatter, none of lanes8's own.
+TEST(FlowWarp, VariantsRecordTheirKernels) {
+  const std::vector<std::string> lanes8 = {"grid_sample_tile_texel", "grid_sample_bwd_count", "grid_sample_bwd_scan",
+                                           "grid_sample_bwd_transpose", "grid_sample_bwd_gather"};
+  const std::vector<std::string> gpu = {"grid_sample_bwd_prep", "grid_sample_bwd_image", "grid_sample_bwd_convert"};
+  const std::vector<std::string> both = {"grid_sample_texel", "grid_sample_bwd_coords"};
+  const SampleCase c{1, 3, 8, 16, 8, 16};
+  HostTensor image = random_tensor(Shape{c.N, c.C, c.H, c.W}, 160);
+  HostTensor flow = smooth_flow(c.N, c.H, c.W, 0.4f, false);
+  HostTensor dy = random_tensor(Shape{c.N, c.C, c.H, c.W}, 161);
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    std::map<std::string, size_t> before;
+    for (const auto* list : {&lanes8, &gpu, &both})
+      for (const auto& k : *list) before[k] = test::ctx().kernels().requests(k);
+    before["grid_sample_tile"] = test::ctx().kernels().requests("grid_sample_tile");
+    test::run_op({image, flow}, warp_op(), &dy.data);
+    std::vector<std::string> own = v == KernelVariant::Lanes8 ? lanes8 : gpu;
+    own.insert(own.end(), both.begin(), both.end());
+    for (const auto& [k, n] : before) {
+      if (std::find(own.begin(), own.end(), k) != own.end())
+        EXPECT_GT(test::ctx().kernels().requests(k), n) << k << " under" << variant_tag(v);
+      else
+        EXPECT_EQ(test::ctx().kernels().requests(k), n) << k << " under" << variant_tag(v);
+    }
+  }
 }
 
 void expect_error(const std::function<void()>& f, const std::vector<std::string>& parts) {
@@ -385,21 +526,24 @@ void expect_error(const std::function<void()>& f, const std::vector<std::string>
 }
 
 TEST(GridSample, BadInputsThrowAndRecordNothing) {
-  Graph g(test::ctx());
-  Tensor image = g.input(Shape{2, 3, 8, 8}, "image");
-  Tensor coords3 = g.input(Shape{2, 3, 4, 4}, "coords3");
-  Tensor coords_b = g.input(Shape{1, 2, 4, 4}, "coords_b");
-  Tensor rank3 = g.input(Shape{2, 4, 4}, "rank3");
-  Tensor flow_hw = g.input(Shape{2, 2, 8, 7}, "flow_hw");
-  const size_t before = g.rec().command_count();
-  expect_error([&] { ops::grid_sample(g, image, coords3); }, {"grid_sample", "[2, 3, 8, 8]", "[2, 3, 4, 4]"});
-  expect_error([&] { ops::grid_sample(g, image, coords_b); }, {"grid_sample", "[2, 3, 8, 8]", "[1, 2, 4, 4]"});
-  expect_error([&] { ops::grid_sample(g, image, rank3); }, {"grid_sample", "[2, 4, 4]"});
-  expect_error([&] { ops::flow_warp(g, image, flow_hw); }, {"flow_warp", "[2, 3, 8, 8]", "[2, 2, 8, 7]"});
-  expect_error([&] { ops::flow_warp(g, rank3, flow_hw); }, {"flow_warp", "[2, 4, 4]"});
-  EXPECT_THROW(ops::flow_warp(g, image, Tensor()), Error);
-  EXPECT_EQ(g.rec().command_count(), before);
-  EXPECT_FALSE(g.rec().poisoned());
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    Graph g(test::ctx());
+    Tensor image = g.input(Shape{2, 3, 8, 8}, "image");
+    Tensor coords3 = g.input(Shape{2, 3, 4, 4}, "coords3");
+    Tensor coords_b = g.input(Shape{1, 2, 4, 4}, "coords_b");
+    Tensor rank3 = g.input(Shape{2, 4, 4}, "rank3");
+    Tensor flow_hw = g.input(Shape{2, 2, 8, 7}, "flow_hw");
+    const size_t before = g.rec().command_count();
+    expect_error([&] { ops::grid_sample(g, image, coords3); }, {"grid_sample", "[2, 3, 8, 8]", "[2, 3, 4, 4]"});
+    expect_error([&] { ops::grid_sample(g, image, coords_b); }, {"grid_sample", "[2, 3, 8, 8]", "[1, 2, 4, 4]"});
+    expect_error([&] { ops::grid_sample(g, image, rank3); }, {"grid_sample", "[2, 4, 4]"});
+    expect_error([&] { ops::flow_warp(g, image, flow_hw); }, {"flow_warp", "[2, 3, 8, 8]", "[2, 2, 8, 7]"});
+    expect_error([&] { ops::flow_warp(g, rank3, flow_hw); }, {"flow_warp", "[2, 4, 4]"});
+    EXPECT_THROW(ops::flow_warp(g, image, Tensor()), Error);
+    EXPECT_EQ(g.rec().command_count(), before);
+    EXPECT_FALSE(g.rec().poisoned());
+  }
 }
 
 }  // namespace
