@@ -462,6 +462,27 @@ TEST(FlowWarp, VariantsAgreeBitwise) {
   }
 }
 
+// max |dy| below 2^-97: the fixed-point scale 2^e is capped at 2^126 (a float on the gather
+// path), on the scatter path too, so gather and scatter still agree bit for bit.
+TEST(GridSample, TinyUpstreamGradientGivesTheSameBitsOnEveryPath) {
+  HostTensor image = random_tensor(Shape{1, 3, 6, 8}, 170);
+  HostTensor coords = random_coords(1, 5, 9, 6, 8, 171);
+  HostTensor dy = random_tensor(Shape{1, 3, 5, 9}, 172);
+  for (float& x : dy.data) x *= 1e-33f;
+  std::vector<std::pair<std::string, std::vector<float>>> grads;
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    grads.emplace_back(variant_tag(v), test::run_op({image, coords}, grid_op(), &dy.data, {true, false}).grads[0]);
+    setenv("EPC_WARP_SCATTER", "1", 1);
+    grads.emplace_back(variant_tag(v) + " scatter", test::run_op({image, coords}, grid_op(), &dy.data, {true, false}).grads[0]);
+    unsetenv("EPC_WARP_SCATTER");
+  }
+  double mx = 0;
+  for (float x : grads[0].second) mx = std::max(mx, double(std::fabs(x)));
+  EXPECT_GT(mx, 0.0);
+  for (const auto& [name, gr] : grads) expect_same_bits(gr, grads[0].second, "d image:" + name + " vs" + grads[0].first);
+}
+
 // A second use of the same image and flow: the second backward adds into both gradients
 // (accumulate), so they are exactly twice those of one use (x + x = 2x in float, the fixed
 // point conversion writes then adds the same value).
