@@ -1,11 +1,15 @@
 // Flow-network ops: correlation (cost volume), grid_sample / flow_warp, resize, avg_pool.
 // "GB/s" is effective bandwidth: every input read once plus every output written once (the
 // gradient passes: upstream gradient and forward inputs read once, gradients written once).
+// The cases record the context's kernel variant (EPC_KERNELS=lanes8 | tiled | generic, default
+// the device's); the correlation and flow_warp cases also exist with a /lanes8, /tiled and
+// /generic suffix that records that variant, so that one run compares them.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
+#include <optional>
 #include <random>
 
 #include "apps/bench/bench_common.hpp"
@@ -79,6 +83,30 @@ void report_forward(Graph& g) {
     std::fprintf(stderr, "  %-40s %3zu calls %8.3f ms\n", row.op.c_str(), row.calls, row.ms);
 }
 
+// Records with kernel variant v (unset: the context's) while alive; the recorded graph keeps its
+// kernels afterwards. A variant the device cannot run skips the case.
+class RecordWith {
+ public:
+  RecordWith(benchmark::State& state, std::optional<KernelVariant> v) : saved_(ctx().kernel_variant()) {
+    if (!v) return;
+    const auto ok = ctx().supported_kernel_variants();
+    if (std::find(ok.begin(), ok.end(), *v) == ok.end()) {
+      state.SkipWithError((std::string("kernel variant ") + kernel_variant_name(*v) + " unsupported here").c_str());
+      skip_ = true;
+      return;
+    }
+    ctx().set_kernel_variant(*v);
+  }
+  ~RecordWith() { ctx().set_kernel_variant(saved_); }
+  RecordWith(const RecordWith&) = delete;
+  RecordWith& operator=(const RecordWith&) = delete;
+  bool skip() const { return skip_; }
+
+ private:
+  KernelVariant saved_;
+  bool skip_ = false;
+};
+
 Tensor seeded_loss(Graph& g, const Tensor& y) {
   Tensor w = g.alloc(y.shape(), "dy");
   fill_random(g.ctx(), w, 99);
@@ -116,61 +144,100 @@ BENCHMARK_CAPTURE(BM_Probe, store_image, 8u)->Name("probe/store_imagestore")->Us
 // --- correlation -------------------------------------------------------------------------
 const Shape kCorr{4, 96, 32, 104};
 
-void BM_Correlation(benchmark::State& state) {
+void BM_Correlation(benchmark::State& state, std::optional<KernelVariant> v) {
   Graph g(ctx(), forward_options());
   Tensor a = g.alloc(kCorr, "a"), b = g.alloc(kCorr, "b");
   fill_random(ctx(), a, 1);
   fill_random(ctx(), b, 2);
-  Tensor y = ops::correlation(g, a, b, 4);
+  Tensor y;
+  {
+    RecordWith rw(state, v);
+    if (rw.skip()) return;
+    y = ops::correlation(g, a, b, 4);
+  }
   run_timed(state, g, 2.0 * double(y.numel()) * double(kCorr[1]), double(a.bytes() + b.bytes() + y.bytes()));
   report_forward(g);
 }
-BENCHMARK(BM_Correlation)->Name("corr_d4/4x96x32x104")->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Correlation, default, std::nullopt)->Name("corr_d4/4x96x32x104")->UseManualTime()->Unit(benchmark::kMillisecond);
 
 // Forward + loss + backward for both inputs; bytes of the backward alone (dy, a, b read;
 // da, db written).
-void BM_CorrelationTrain(benchmark::State& state) {
+void BM_CorrelationTrain(benchmark::State& state, std::optional<KernelVariant> v) {
   Graph g(ctx(), GraphOptions{true});
   Tensor a = g.alloc(kCorr, "a"), b = g.alloc(kCorr, "b");
   fill_random(ctx(), a, 1);
   fill_random(ctx(), b, 2);
   a.set_requires_grad(true);
   b.set_requires_grad(true);
-  Tensor y = ops::correlation(g, a, b, 4);
-  g.backward(seeded_loss(g, y));
+  Tensor y;
+  {
+    RecordWith rw(state, v);
+    if (rw.skip()) return;
+    y = ops::correlation(g, a, b, 4);
+    g.backward(seeded_loss(g, y));
+  }
   run_timed(state, g, 3 * 2.0 * double(y.numel()) * double(kCorr[1]),
             double(y.bytes() + 4 * a.bytes()));
   report_backward(state, g, "correlation_bwd");
 }
-BENCHMARK(BM_CorrelationTrain)->Name("corr_d4_fwd+bwd/4x96x32x104")->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_CorrelationTrain, default, std::nullopt)
+    ->Name("corr_d4_fwd+bwd/4x96x32x104")->UseManualTime()->Unit(benchmark::kMillisecond);
 
 // --- warps -------------------------------------------------------------------------------
 const Shape kImage{4, 32, 128, 416};
 
-void BM_FlowWarp(benchmark::State& state) {
+void BM_FlowWarp(benchmark::State& state, std::optional<KernelVariant> v) {
   Graph g(ctx(), forward_options());
   Tensor im = g.alloc(kImage, "image"), flow = g.alloc(Shape{4, 2, 128, 416}, "flow");
   fill_random(ctx(), im, 1);
   fill_flow(ctx(), flow);
-  Tensor y = ops::flow_warp(g, im, flow);
+  Tensor y;
+  {
+    RecordWith rw(state, v);
+    if (rw.skip()) return;
+    y = ops::flow_warp(g, im, flow);
+  }
   run_timed(state, g, 8.0 * double(y.numel()), double(im.bytes() + flow.bytes() + y.bytes()));
   report_forward(g);
 }
-BENCHMARK(BM_FlowWarp)->Name("flow_warp/4x32x128x416")->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_FlowWarp, default, std::nullopt)->Name("flow_warp/4x32x128x416")->UseManualTime()->Unit(benchmark::kMillisecond);
 
-void BM_FlowWarpTrain(benchmark::State& state) {
+void BM_FlowWarpTrain(benchmark::State& state, std::optional<KernelVariant> v) {
   Graph g(ctx(), GraphOptions{true});
   Tensor im = g.alloc(kImage, "image"), flow = g.alloc(Shape{4, 2, 128, 416}, "flow");
   fill_random(ctx(), im, 1);
   fill_flow(ctx(), flow);
   im.set_requires_grad(true);
   flow.set_requires_grad(true);
-  Tensor y = ops::flow_warp(g, im, flow);
-  g.backward(seeded_loss(g, y));
+  Tensor y;
+  {
+    RecordWith rw(state, v);
+    if (rw.skip()) return;
+    y = ops::flow_warp(g, im, flow);
+    g.backward(seeded_loss(g, y));
+  }
   run_timed(state, g, 24.0 * double(y.numel()), double(3 * im.bytes() + 2 * flow.bytes() + y.bytes()));
   report_backward(state, g, "flow_warp_bwd");
 }
-BENCHMARK(BM_FlowWarpTrain)->Name("flow_warp_fwd+bwd/4x32x128x416")->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_FlowWarpTrain, default, std::nullopt)
+    ->Name("flow_warp_fwd+bwd/4x32x128x416")->UseManualTime()->Unit(benchmark::kMillisecond);
+
+// The same four cases under each kernel variant, one run comparing them (after the default
+// cases so that the names filtered by docs/kernels.md keep their meaning).
+const bool kVariantCases = [] {
+  for (KernelVariant v : {KernelVariant::Lanes8, KernelVariant::Tiled, KernelVariant::Generic}) {
+    const std::string tag = std::string("/") + kernel_variant_name(v);
+    benchmark::RegisterBenchmark(("corr_d4/4x96x32x104" + tag).c_str(), BM_Correlation, std::optional(v))
+        ->UseManualTime()->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("corr_d4_fwd+bwd/4x96x32x104" + tag).c_str(), BM_CorrelationTrain, std::optional(v))
+        ->UseManualTime()->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("flow_warp/4x32x128x416" + tag).c_str(), BM_FlowWarp, std::optional(v))
+        ->UseManualTime()->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("flow_warp_fwd+bwd/4x32x128x416" + tag).c_str(), BM_FlowWarpTrain, std::optional(v))
+        ->UseManualTime()->Unit(benchmark::kMillisecond);
+  }
+  return true;
+}();
 
 void BM_GridSample(benchmark::State& state) {
   // View synthesis style: a 3-channel image sampled at smooth projected coordinates, with the
