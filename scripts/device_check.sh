@@ -83,13 +83,38 @@ export EPC_DEVICE=$DEVICE
 say "device $DEVICE"
 
 # Tests on the GPU, validation on (the test executables turn it on). The discrete-memory
-# reruns are for CPU devices; on a GPU the default policy is the real thing.
-CTEST_ARGS=(--timeout 300 -j "$(nproc)" -LE discrete --output-junit "$OUT/tests.xml")
-[ $QUICK -eq 1 ] && CTEST_ARGS+=(-L fast)
-(cd "$BUILD_DIR" && step tests 300 ctest "${CTEST_ARGS[@]}")
-TESTS_RC=$?
-# The summary line: "97% tests passed, 3 tests failed out of 342".
-grep -E "tests passed|tests failed" "$LOG" | tail -1 > "$OUT/tests_summary.txt"
+# reruns are for CPU devices; on a GPU the default policy is the real thing. A build dir that
+# was configured in another folder (copied to this machine) has no usable CTest files: then
+# every test executable runs directly, one process each, with gtest's JSON report.
+SRC_OF_BUILD=$(sed -n 's/^CMAKE_HOME_DIRECTORY:INTERNAL=//p' "$BUILD_DIR/CMakeCache.txt" 2>/dev/null)
+if [ "$SRC_OF_BUILD" = "$(pwd)" ]; then
+  CTEST_ARGS=(--timeout 300 -j "$(nproc)" -LE discrete --output-junit "$OUT/tests.xml")
+  [ $QUICK -eq 1 ] && CTEST_ARGS+=(-L fast)
+  (cd "$BUILD_DIR" && step tests 300 ctest "${CTEST_ARGS[@]}")
+  TESTS_RC=$?
+  # The summary line: "97% tests passed, 3 tests failed out of 342".
+  grep -E "tests passed|tests failed" "$LOG" | tail -1 > "$OUT/tests_summary.txt"
+else
+  say "build configured in '$SRC_OF_BUILD': running the test executables directly"
+  mkdir -p "$OUT/gtest"
+  TESTS_RC=0
+  for t in "$BUILD_DIR"/tests/test_*; do
+    [ -x "$t" ] && [ -f "$t" ] || continue
+    name=$(basename "$t")
+    filter='*'
+    [ $QUICK -eq 1 ] && filter='*Variants*:*Memory*'
+    EPC_VALIDATION=1 step "tests_$name" 240 "$t" --gtest_filter="$filter" --gtest_output="json:$OUT/gtest/$name.json" || TESTS_RC=1
+  done
+  python3 - "$OUT" > "$OUT/tests_summary.txt" <<'EOF2'
+import glob, json, sys
+tests = failures = 0
+for f in glob.glob(sys.argv[1] + "/gtest/*.json"):
+    j = json.load(open(f))
+    tests += j.get("tests", 0)
+    failures += j.get("failures", 0) + j.get("errors", 0)
+print("%d%% tests passed, %d tests failed out of %d" % (100 * (tests - failures) // max(tests, 1), failures, tests))
+EOF2
+fi
 
 # Benchmarks, one JSON each. The conv shapes under every kernel variant the device supports.
 if [ $QUICK -eq 1 ]; then
@@ -124,6 +149,11 @@ m = re.search(r"(\d+) tests failed out of (\d+)", summary)
 result["tests"] = {"summary": summary}
 if m:
     result["tests"].update(failed=int(m.group(1)), total=int(m.group(2)))
+for f in sorted(glob.glob(os.path.join(out, "gtest", "*.json"))):
+    for suite in json.load(open(f)).get("testsuites", []):
+        for t in suite.get("testsuite", []):
+            if t.get("failures"):
+                result["tests"].setdefault("failed_names", []).append(suite["name"] + "." + t["name"])
 try:
     import xml.etree.ElementTree as ET
     root = ET.parse(os.path.join(out, "tests.xml")).getroot()
