@@ -42,10 +42,8 @@ function(epc_test name)
   endif()
 endfunction()
 
-# The discrete rerun: every engine and op test; from the nets, training and inference suites
-# the tests that cross the host/device boundary in their own way (checkpoints, resume, graph
-# inputs and outputs, one short run of every training stage, batched inference replays); the
-# gradient and convergence tests run the same transfers as the op tests, at minutes each.
+# The discrete rerun: every test that uses a Vulkan device (engine, ops, hmp, nets, training,
+# inference; the whole suite then fits CI's time about six times over).
 epc_test(test_engine LABELS "engine;fast" DISCRETE "*" SOURCES
   engine/test_context.cpp engine/test_memory.cpp engine/test_memory_policy.cpp engine/test_kernel_cache.cpp
   engine/test_recorder.cpp engine/test_graph.cpp engine/test_profiler.cpp engine/test_checkpoint.cpp)
@@ -54,12 +52,12 @@ file(GLOB EPC_OP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ops/test_*.
 epc_test(test_ops LABELS "ops" DISCRETE "*" SOURCES ${EPC_OP_TESTS})
 file(GLOB EPC_HMP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/hmp/test_*.cpp)
 if(EPC_HMP_TESTS)
-  epc_test(test_hmp LABELS "hmp" SOURCES ${EPC_HMP_TESTS})
+  epc_test(test_hmp LABELS "hmp" DISCRETE "*" SOURCES ${EPC_HMP_TESTS})
   target_link_libraries(test_hmp PRIVATE epc_hmp)
 endif()
 file(GLOB EPC_NET_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/nets/test_*.cpp)
 epc_test(test_nets LABELS "nets;slow" SOURCES ${EPC_NET_TESTS}
-  DISCRETE "Nets.OutputShapesAtTwoSizesAndWidths:Nets.InitialisationIsSeeded:Nets.CheckpointRoundTripOfAllThreeNets")
+  DISCRETE "*")
 target_link_libraries(test_nets PRIVATE epc_nets)
 # Data: no Vulkan device involved, so the plain gtest main (not epc_test_support's validating one).
 function(epc_data_test name lib labels)
@@ -73,7 +71,7 @@ file(GLOB EPC_DATA_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/data/test
 list(FILTER EPC_DATA_TESTS EXCLUDE REGEX "test_synth")
 epc_data_test(test_data epc_data "data;fast" ${EPC_DATA_TESTS})
 epc_data_test(test_data_video epc_data_video "data" data/video/test_video.cpp)
-epc_test(test_synth LABELS "data;synth;fast" SOURCES data/test_synth_gt.cpp data/test_synth_files.cpp)
+epc_test(test_synth LABELS "data;synth;fast" DISCRETE "*" SOURCES data/test_synth_gt.cpp data/test_synth_files.cpp)
 target_link_libraries(test_synth PRIVATE epc_data)
 target_compile_definitions(test_synth PRIVATE EPC_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
 epc_test(test_training LABELS "training;slow" DISCRETE "*" SOURCES engine/test_train_convnet.cpp)
@@ -90,7 +88,7 @@ endif()
 # Inference: the pipeline on lavapipe, and the epc-infer -> epc-eval command lines end to end.
 file(GLOB EPC_INFER_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/infer/test_*.cpp)
 if(EPC_INFER_TESTS AND TARGET epc_infer)
-  epc_test(test_infer LABELS "infer" SOURCES ${EPC_INFER_TESTS} DISCRETE "PipelineTest.BatchedReplaysMatchOneByOne")
+  epc_test(test_infer LABELS "infer" SOURCES ${EPC_INFER_TESTS} DISCRETE "*")
   target_link_libraries(test_infer PRIVATE epc_infer)
   target_compile_definitions(test_infer PRIVATE EPC_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
   foreach(app infer eval synth)
@@ -105,7 +103,7 @@ endif()
 file(GLOB EPC_TRAIN_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/train/test_*.cpp)
 if(EPC_TRAIN_TESTS AND TARGET epc_train)
   epc_test(test_train LABELS "train;slow" SOURCES ${EPC_TRAIN_TESTS}
-    DISCRETE "Train.ShortRunOfEveryStageLowersItsLoss:Train.ResumeIsBitwiseExactAcrossAStageBoundary:Train.NonFiniteLossStopsNamingTheTermAndKeepsTheLastGoodCheckpoint:StageGraph.FlowStageStackedAndSeparatePassesAgree")
+    DISCRETE "*")
   target_link_libraries(test_train PRIVATE epc_train)
   target_compile_definitions(test_train PRIVATE EPC_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
                                                 EPC_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs")

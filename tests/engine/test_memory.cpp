@@ -141,17 +141,15 @@ TEST(Memory, GraphInputsAndOutputsGetTheirCopiesOnlyWithoutMapping) {
   }
 }
 
-TEST(Memory, ReadOfATensorNotFetchedIsRefusedWithoutMapping) {
+TEST(Memory, ReadOfATensorNotFetchedIsRefusedOnEveryDevice) {
+  // Also where tensor memory is host-mapped: code that forgot fetch() would work on a CPU
+  // device and fail on the first discrete GPU.
   Context& c = test::ctx();
   Graph g(c);
   Tensor x = g.input(Shape{4}, "x");
   Tensor y = ops::relu(g, x);
   g.set_input(x, std::vector<float>(4, 1.0f));
   g.run();
-  if (c.allocator().policy().device_host_mapped) {
-    EXPECT_EQ(g.read(y), std::vector<float>(4, 1.0f));  // mapped memory forgives a missing fetch()
-    return;
-  }
   try {
     g.read(y);
     FAIL() << "read of a tensor that was not fetched";
