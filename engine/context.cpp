@@ -325,6 +325,11 @@ Context::~Context() {
   if (instance_) vkDestroyInstance(instance_, nullptr);
 }
 
+std::string Context::summary() const {
+  return info_.name + " (" + info_.type_name() + "; kernels " + kernel_variant_name(kernel_variant_) + "; memory " +
+         memory_mode_name(allocator_->policy().mode) + ")";
+}
+
 void Context::set_kernel_variant(KernelVariant v) {
   if (std::string why = kernel_variant_unsupported(subgroups_, v); !why.empty())
     throw Error("kernel variant " + std::string(kernel_variant_name(v)) + " cannot run on device '" + info_.name +

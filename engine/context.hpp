@@ -75,6 +75,8 @@ class Context {
   VkQueue queue() const { return queue_; }
   uint32_t queue_family() const { return queue_family_; }
   const DeviceInfo& info() const { return info_; }
+  // "NAME (TYPE; kernels VARIANT; memory MODE)": what the apps print at start.
+  std::string summary() const;
   const VkPhysicalDeviceLimits& limits() const { return properties_.limits; }
   const VkPhysicalDeviceProperties& properties() const { return properties_; }
   bool validation_enabled() const { return validation_; }

@@ -121,7 +121,7 @@ int main(int argc, char** argv) {
     if (!quiet)
       std::printf("epc-infer: %zu frames (%s) at %ldx%ld, batch %d, on %s\n", inputs.emitted(),
                   epc::infer::input_kind_name(inputs.kind).c_str(), long(cfg.width), long(cfg.height), po.batch,
-                  ctx.info().name.c_str());
+                  ctx.summary().c_str());
     const epc::infer::RunSummary s = pipeline.run(inputs);
     if (!quiet)
       std::printf("epc-infer: %zu frames in %.1f s (%.1f ms/frame: depth %.1f, flow+motion %.1f, writing %.1f) -> %s\n",

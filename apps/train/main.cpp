@@ -38,7 +38,7 @@ int main(int argc, char** argv) {
     epc::ContextOptions co = epc::ContextOptions::from_env();
     if (device >= 0) co.device = uint32_t(device);
     epc::Context ctx(co);
-    if (!quiet) std::printf("epc-train: %s on %s\n", config.name.c_str(), ctx.info().name.c_str());
+    if (!quiet) std::printf("epc-train: %s on %s\n", config.name.c_str(), ctx.summary().c_str());
     epc::train::TrainOptions o;
     o.data_dir = data_dir;
     o.out_dir = out_dir;

@@ -199,6 +199,21 @@ void check_generic_grid(Context& ctx, uint32_t y, const char* op) {
     throw Error(std::string(op) + ": " + std::to_string(y) + " channel groups exceed the device's workgroup count limit");
 }
 
+// The generic kernels' grid (x pixels, y channel groups) once per batch of images that fits
+// the z limit of the grid.
+void record_generic(Graph& g, const char* op, const Kernel& k, const std::vector<Binding>& bindings, const ConvPush& c,
+                    uint32_t flags, std::array<uint32_t, 2> groups, const OpCost& cost) {
+  const uint32_t per = images_per_dispatch(g.ctx(), 1);
+  for (uint32_t n0 = 0; n0 < c.N; n0 += per) {
+    ConvPush push = c;
+    push.flags = flags;
+    push.n0 = n0;
+    const uint32_t images = std::min(per, c.N - n0);
+    const double share = double(images) / c.N;
+    g.rec().dispatch(op, k, bindings, push, {groups[0], groups[1], images}, {cost.flops * share, cost.bytes * share});
+  }
+}
+
 // ---- conv2d_bwd_weight_direct: tile choice ------------------------------------------------
 
 struct WeightTile {
@@ -450,16 +465,7 @@ void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& 
   const uint32_t gy = div_up(c.OC, kGenericOcBlock);
   check_generic_grid(g.ctx(), gy, "conv2d");
   const Kernel& k = g.ctx().kernels().get("conv2d", 4, {kGenericOcBlock});
-  const uint32_t per = images_per_dispatch(g.ctx(), 1);
-  for (uint32_t n0 = 0; n0 < c.N; n0 += per) {
-    ConvPush push = c;
-    push.flags = flags;
-    push.n0 = n0;
-    const uint32_t images = std::min(per, c.N - n0);
-    const double share = double(images) / c.N;
-    g.rec().dispatch("conv2d", k, bindings, push, {generic_groups_x(int64_t(c.OH) * c.OW), gy, images},
-                     {cost.flops * share, cost.bytes * share});
-  }
+  record_generic(g, "conv2d", k, bindings, c, flags, {generic_groups_x(int64_t(c.OH) * c.OW), gy}, cost);
 }
 
 void record_backward_data(Graph& g, const ConvPush& c, const Tensor& dy, const Tensor& w, const Tensor& dx,
@@ -479,16 +485,7 @@ void record_backward_data(Graph& g, const ConvPush& c, const Tensor& dy, const T
   }
   check_generic_grid(g.ctx(), c.C, "conv2d_bwd_data");
   const Kernel& k = g.ctx().kernels().get("conv2d_bwd_data", 3);
-  const uint32_t per = images_per_dispatch(g.ctx(), 1);
-  for (uint32_t n0 = 0; n0 < c.N; n0 += per) {
-    ConvPush push = c;
-    push.flags = flags;
-    push.n0 = n0;
-    const uint32_t images = std::min(per, c.N - n0);
-    const double share = double(images) / c.N;
-    g.rec().dispatch("conv2d_bwd_data", k, bindings, push, {generic_groups_x(int64_t(c.H) * c.W), c.C, images},
-                     {cost.flops * share, cost.bytes * share});
-  }
+  record_generic(g, "conv2d_bwd_data", k, bindings, c, flags, {generic_groups_x(int64_t(c.H) * c.W), c.C}, cost);
 }
 
 // Every variant writes one slice per split of a partial buffer (also for a single split: the
