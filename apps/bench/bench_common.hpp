@@ -20,10 +20,6 @@ void fill_random(Context& c, const Tensor& t, uint32_t seed);
 // from its staging buffer at every replay, so an upload to the tensor itself would be lost).
 void fill_input(Graph& g, const Tensor& input, uint32_t seed);
 
-}  // namespace epc::bench
-
-namespace epc::bench {
-
 // Prints which kernel each conv2d pass records for representative layers on this device.
 void print_variant_table(Context& c);
 

@@ -23,6 +23,7 @@ namespace epc {
 namespace {
 
 using test::HostTensor;
+using test::expect_error;
 using test::kernel_variants;
 using test::random_tensor;
 using test::ScopedKernelVariant;
@@ -275,15 +276,6 @@ TEST(Correlation, TexelAndStorageBufferPathsAgreeBitwise) {
       EXPECT_EQ(texel_requests(), texel_before) << "with " << var << " no texel kernel is recorded";
       expect_same_bits(out, ref, "correlation " + s.str() + " with " + var);
     }
-  }
-}
-
-void expect_error(const std::function<void()>& f, const std::vector<std::string>& parts) {
-  try {
-    f();
-    ADD_FAILURE() << "accepted";
-  } catch (const Error& e) {
-    for (const auto& p : parts) EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
   }
 }
 

@@ -27,6 +27,7 @@ namespace epc {
 namespace {
 
 using test::HostTensor;
+using test::expect_error;
 using test::kernel_variants;
 using test::random_tensor;
 using test::ScopedKernelVariant;
@@ -534,15 +535,6 @@ TEST(FlowWarp, VariantsRecordTheirKernels) {
       else
         EXPECT_EQ(test::ctx().kernels().requests(k), n) << k << " under" << variant_tag(v);
     }
-  }
-}
-
-void expect_error(const std::function<void()>& f, const std::vector<std::string>& parts) {
-  try {
-    f();
-    ADD_FAILURE() << "accepted";
-  } catch (const Error& e) {
-    for (const auto& p : parts) EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
   }
 }
 

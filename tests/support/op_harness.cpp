@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "engine/error.hpp"
 #include "engine/ops/elementwise.hpp"
 #include "engine/ops/reduce.hpp"
 #include "tests/support/test_env.hpp"
@@ -104,6 +105,15 @@ void expect_close(const std::vector<float>& actual, const std::vector<double>& e
   }
   EXPECT_EQ(bad, 0u) << what << ": " << bad << " of " << actual.size() << " elements off; worst at " << worst
                      << ": got " << actual[worst] << ", expected " << expected[worst];
+}
+
+void expect_error(const std::function<void()>& f, const std::vector<std::string>& parts) {
+  try {
+    f();
+    ADD_FAILURE() << "accepted";
+  } catch (const Error& e) {
+    for (const auto& p : parts) EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace epc::test

@@ -57,6 +57,9 @@ std::vector<double> to_double(const std::vector<float>& v);
 std::vector<double> finite_difference(const ReferenceOp& ref, const std::vector<HostTensor>& inputs, size_t which,
                                       const std::vector<float>& dy, double h = 1e-5);
 
+// Expects f to throw an Error whose message contains every one of `parts`.
+void expect_error(const std::function<void()>& f, const std::vector<std::string>& parts);
+
 // Element-wise |a - b| <= atol + rtol * |b|, reporting the worst element.
 void expect_close(const std::vector<float>& actual, const std::vector<double>& expected, double atol, double rtol,
                   const std::string& what);
