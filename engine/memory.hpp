@@ -124,7 +124,6 @@ class Allocator {
   void reserve_first_block();
 
   // True under the unified policy: tensors are host-mapped (Tensor::host_ptr is non-null).
-  bool device_memory_is_host_visible() const { return policy_.device_host_mapped; }
   const MemoryPolicy& policy() const { return policy_; }
   // One line for --list-devices: the policy, its memory types and the heaps.
   const std::string& describe() const { return policy_.description; }

@@ -89,7 +89,6 @@ TEST(Memory, PolicyFollowsTheEnvironmentAndMapsTensorsOnlyWhenUnified) {
     EXPECT_EQ(p.mode, MemoryMode::Unified);
   }
   EXPECT_EQ(p.device_host_mapped, p.mode == MemoryMode::Unified);
-  EXPECT_EQ(c.allocator().device_memory_is_host_visible(), p.device_host_mapped);
   Tensor t = Tensor::empty(c, Shape{16}, "t");
   EXPECT_EQ(t.host_ptr() != nullptr, p.device_host_mapped);
   EXPECT_NE(c.allocator().describe().find(memory_mode_name(p.mode)), std::string::npos) << c.allocator().describe();
