@@ -2,6 +2,7 @@
 // CPU configuration (width 0.25, 384x128, batch 4) and the paper's (full width, 832x256,
 // batch 4). `epc-bench --describe depth|motion|flow` prints the layers.
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 #include <random>
 
@@ -69,9 +70,12 @@ void BM_Net(benchmark::State& state, Net which, Size size, bool backward) {
   c.allocator().reset_peak();
   const auto before = c.allocator().stats().in_use;
   ParameterSet ps(c);
-  Graph g(c);
+  // EPC_NET_PROFILE set: every dispatch is timed and the per-op table of the last replay printed.
+  const bool profile = std::getenv("EPC_NET_PROFILE") != nullptr;
+  Graph g(c, GraphOptions{profile});
   record(g, ps, which, size, backward);
   run_graph(state, g, 0, 0);
+  if (profile) std::fprintf(stderr, "%s", Recorder::format_profile(g.profile()).c_str());
   state.counters["peak_MiB"] = double(c.allocator().stats().peak_in_use - before) / double(1 << 20);
   state.counters["params_M"] = double(ps.count()) * 1e-6;
 }
