@@ -233,8 +233,11 @@ void Recorder::copy(const std::string& op, VkBuffer src, VkDeviceSize src_offset
                     VkDeviceSize dst_offset, VkDeviceSize bytes) {
   require_recording(op);
   track({{{src, src_offset, src_offset + bytes}, false}, {{dst, dst_offset, dst_offset + bytes}, true}});
+  const OpCost cost{0, 2.0 * double(bytes)};
+  timestamp(true, op, cost);
   VkBufferCopy region{src_offset, dst_offset, bytes};
   vkCmdCopyBuffer(cmd_, src, dst, 1, &region);
+  timestamp(false, op, cost);
   ++commands_;
 }
 

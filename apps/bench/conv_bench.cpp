@@ -11,6 +11,7 @@
 #include <sys/resource.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -44,6 +45,14 @@ const ConvCase kCases[] = {
     // conv_transpose2d k4 s2 16->8 (output 4x8x128x256) as the conv2d it is the transpose
     // of: its forward is this conv's bwd_data pass, its input gradient this conv's forward.
     {"4x4s2_8-16/4x128x256", 4, 8, 128, 256, 16, 4, Conv2dParams::square(2, 1)},
+    // Small FlowNet (width 0.25, 384x128): the 1/4-resolution estimator's densest layer, its
+    // flow prediction head, the context network's, the upsampling of the 1/32 features (as
+    // this conv's bwd_data) and the pyramid's first layer.
+    {"3x3_205-32/4x32x96", 4, 205, 32, 96, 32, 3, Conv2dParams::square(1, 1)},
+    {"3x3_205-2/4x32x96", 4, 205, 32, 96, 2, 3, Conv2dParams::square(1, 1)},
+    {"3x3_8-2/4x32x96", 4, 8, 32, 96, 2, 3, Conv2dParams::square(1, 1)},
+    {"4x4s2_2-221/4x16x48", 4, 2, 16, 48, 221, 4, Conv2dParams::square(2, 1)},
+    {"3x3s2_3-4/4x128x384", 4, 3, 128, 384, 4, 3, Conv2dParams::square(2, 1)},
 };
 
 // "<variant>: <kernel and tile>", e.g. "lanes8: direct q2 r4 p16 sg4", "tiled: tiled bm64 bn128 bk8 t8x8".
@@ -119,11 +128,34 @@ void bench_conv_transpose(benchmark::State& state) {
   run_graph(state, g, 2 * macs, double(x.bytes() + w.bytes() + b.bytes() + y.bytes()));
 }
 
+// EPC_CONV_CASE="N,C,H,W,OC,K,stride,pad[,dilation]" adds the case "custom" (any layer of a
+// profile), e.g. EPC_CONV_CASE=4,205,32,96,32,3,1,1 epc-bench --benchmark_filter=custom
+std::vector<ConvCase> all_cases() {
+  std::vector<ConvCase> cases(std::begin(kCases), std::end(kCases));
+  const char* e = std::getenv("EPC_CONV_CASE");
+  if (!e || !*e) return cases;
+  long long n, ch, h, w, oc, k;
+  int stride, pad, dilation = 1;
+  if (std::sscanf(e, "%lld,%lld,%lld,%lld,%lld,%lld,%d,%d,%d", &n, &ch, &h, &w, &oc, &k, &stride, &pad, &dilation) < 8) {
+    std::fprintf(stderr, "epc-bench: EPC_CONV_CASE wants N,C,H,W,OC,K,stride,pad[,dilation], not '%s'\n", e);
+    std::exit(2);
+  }
+  static std::string label;
+  label = "custom/" + std::to_string(k) + "x" + std::to_string(k) + "s" + std::to_string(stride) + "d" +
+          std::to_string(dilation) + "_" + std::to_string(ch) + "-" + std::to_string(oc) + "/" + std::to_string(n) +
+          "x" + std::to_string(h) + "x" + std::to_string(w);
+  Conv2dParams p = Conv2dParams::square(stride, pad);
+  p.dilation_h = p.dilation_w = dilation;
+  cases.push_back({label.c_str(), n, ch, h, w, oc, k, p});
+  return cases;
+}
+
 const int kRegistered = [] {
   const std::pair<const char*, Conv2dPass> passes[] = {{"conv2d_fwd/", Conv2dPass::Forward},
                                                        {"conv2d_bwd_data/", Conv2dPass::BackwardData},
                                                        {"conv2d_bwd_weight/", Conv2dPass::BackwardWeight}};
-  for (const ConvCase& k : kCases)
+  static const std::vector<ConvCase> cases = all_cases();
+  for (const ConvCase& k : cases)
     for (const auto& [prefix, pass] : passes)
       benchmark::RegisterBenchmark((std::string(prefix) + k.label).c_str(),
                                    [&k, pass = pass](benchmark::State& s) { bench_pass(s, k, pass); })

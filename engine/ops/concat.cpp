@@ -27,6 +27,18 @@ void copy_channels(Graph& g, const char* op, const Tensor& src, int64_t src_c0, 
                    {div_up(div_up(push.HW, 16), 64), uint32_t(count), uint32_t(s[0])}, {0, (2.0 + accumulate) * bytes});
 }
 
+// dst[n, dst_c0 + c] = src[n, src_c0 + c] for c < count as one buffer copy per image: a
+// memcpy on CPU devices, the copy engine's path elsewhere; ~5x faster than channel_copy on
+// lavapipe, whose per-lane buffer accesses are loops.
+void copy_channels_by_transfer(Graph& g, const char* op, const Tensor& src, int64_t src_c0, const Tensor& dst,
+                               int64_t dst_c0, int64_t count) {
+  const auto& s = src.shape();
+  const VkDeviceSize plane = VkDeviceSize(s[2] * s[3]) * sizeof(float), bytes = plane * VkDeviceSize(count);
+  for (int64_t n = 0; n < s[0]; ++n)
+    g.rec().copy(op, src.buffer(), src.offset() + plane * VkDeviceSize(n * s[1] + src_c0), dst.buffer(),
+                 dst.offset() + plane * VkDeviceSize(n * dst.shape()[1] + dst_c0), bytes);
+}
+
 }  // namespace
 
 Tensor concat_channels(Graph& g, const std::vector<Tensor>& inputs) {
@@ -48,7 +60,7 @@ Tensor concat_channels(Graph& g, const std::vector<Tensor>& inputs) {
   std::vector<int64_t> offsets;
   for (const Tensor& t : inputs) {
     offsets.push_back(at);
-    copy_channels(g, "concat_channels", t, 0, y, at, t.shape()[1], false);
+    copy_channels_by_transfer(g, "concat_channels", t, 0, y, at, t.shape()[1]);
     at += t.shape()[1];
   }
   bool any = false;
@@ -59,7 +71,10 @@ Tensor concat_channels(Graph& g, const std::vector<Tensor>& inputs) {
       for (size_t i = 0; i < inputs.size(); ++i) {
         if (!inputs[i].requires_grad()) continue;
         GradTarget dx = gg.grad_target(inputs[i]);
-        copy_channels(gg, "concat_channels_bwd", dy, offsets[i], dx.grad, 0, inputs[i].shape()[1], dx.accumulate);
+        if (dx.accumulate)
+          copy_channels(gg, "concat_channels_bwd", dy, offsets[i], dx.grad, 0, inputs[i].shape()[1], true);
+        else
+          copy_channels_by_transfer(gg, "concat_channels_bwd", dy, offsets[i], dx.grad, 0, inputs[i].shape()[1]);
       }
     });
   }
@@ -77,7 +92,7 @@ Tensor slice_channels(Graph& g, const Tensor& x, int64_t first, int64_t count) {
   g.ctx().kernels().get("channel_copy", 2);
   g.ctx().kernels().get("fill", 1);
   Tensor y = g.alloc(Shape{s[0], count, s[2], s[3]}, "slice(" + x.name() + ")");
-  copy_channels(g, "slice_channels", x, first, y, 0, count, false);
+  copy_channels_by_transfer(g, "slice_channels", x, first, y, 0, count);
   if (g.needs_grad({x})) {
     g.record_backward("slice_channels", {y}, [=](Graph& gg) {
       GradTarget dx = gg.grad_target(x);

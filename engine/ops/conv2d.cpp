@@ -1,5 +1,6 @@
 #include "engine/ops/conv2d.hpp"
 
+#include <cstdio>
 #include <algorithm>
 #include <array>
 #include <cstdlib>
@@ -43,7 +44,7 @@ constexpr uint32_t kGenericOcBlock = 8;
 // Register budget of the direct kernels: unrolled FMAs per input channel and tile sizes.
 // Bigger tiles than these ran no faster on lavapipe but took LLVM several times longer to
 // compile (pipeline creation on lavapipe compiles the unrolled code: 1-2 s at these sizes).
-constexpr uint32_t kMaxUnrolledFmas = 4096;
+constexpr uint32_t kMaxUnrolledFmas = 8192;
 constexpr uint32_t kMaxTileCols = 48;
 constexpr uint32_t kMaxTileRows = 40;
 constexpr uint32_t kMaxWeightAccumulators = 640;
@@ -116,6 +117,7 @@ DirectTile direct_tile(const ConvPush& c, bool transposed) {
   t.Q = out_c > 8 ? 2 : 1;
   t.P = out_w >= 12 ? 16 : 8;
   t.R = out_h >= 4 ? 4 : (out_h >= 2 ? 2 : 1);
+  if (const char* e = std::getenv("EPC_DIRECT_TUNE"); e && *e) std::sscanf(e, "%u,%u,%u", &t.Q, &t.R, &t.P);
   if (transposed) {  // tiles aligned to the stride, so that which taps reach a pixel is static
     t.R = std::max<uint32_t>(1, t.R / c.SH) * c.SH;
     t.P = std::max<uint32_t>(1, t.P / c.SW) * c.SW;
@@ -446,6 +448,16 @@ void record_tiled(Graph& g, const Plan& plan, const char* shader, const char* op
 
 // ---- the four passes --------------------------------------------------------------------
 
+// The profiler's row name of a pass: the op, and with EPC_PROFILE_SHAPES set also the layer
+// shape, so that `--profile` tables break the convolutions down by layer.
+std::string profile_name(const char* op, const ConvPush& c) {
+  static const bool by_shape = std::getenv("EPC_PROFILE_SHAPES") != nullptr;
+  if (!by_shape) return op;
+  char s[128];
+  std::snprintf(s, sizeof s, "%s %ux%us%u %u->%u %ux%u", op, c.KH, c.KW, c.SH, c.C, c.OC, c.OH, c.OW);
+  return s;
+}
+
 void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& w, const Tensor& b,
                     const Tensor& y, bool accumulate) {
   const OpCost cost{2 * conv_macs(c), double(x.bytes() + w.bytes() + y.bytes() * (accumulate ? 2 : 1) +
@@ -453,7 +465,7 @@ void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& 
   const uint32_t flags = (b.defined() ? kHasBias : 0) | (accumulate ? kAccumulate : 0);
   const Plan plan = plan_pass(g.ctx(), Conv2dPass::Forward, c);
   if (plan.impl == Impl::Direct) {
-    record_direct(g, plan.direct, c, false, x, w, b, y, flags, "conv2d", cost);
+    record_direct(g, plan.direct, c, false, x, w, b, y, flags, profile_name("conv2d", c).c_str(), cost);
     return;
   }
   const std::vector<Binding> bindings = {{x, Access::Read}, {w, Access::Read}, {b.defined() ? b : w, Access::Read},
@@ -474,7 +486,7 @@ void record_backward_data(Graph& g, const ConvPush& c, const Tensor& dy, const T
   const uint32_t flags = accumulate ? kAccumulate : 0;
   const Plan plan = plan_pass(g.ctx(), Conv2dPass::BackwardData, c);
   if (plan.impl == Impl::Direct) {
-    record_direct(g, plan.direct, c, true, dy, w, Tensor(), dx, flags, "conv2d_bwd_data", cost);
+    record_direct(g, plan.direct, c, true, dy, w, Tensor(), dx, flags, profile_name("conv2d_bwd_data", c).c_str(), cost);
     return;
   }
   const std::vector<Binding> bindings = {{dy, Access::Read}, {w, Access::Read},
@@ -516,7 +528,7 @@ void record_backward_weight(Graph& g, const ConvPush& c, const Tensor& dy, const
   push.split_rows = plan.split_rows;
   push.splits = plan.splits;
   push.count = uint32_t(total);
-  g.rec().dispatch("conv2d_bwd_weight", *k, {{dy, Access::Read}, {x, Access::Read}, {part, Access::Write}}, push,
+  g.rec().dispatch(profile_name("conv2d_bwd_weight", c), *k, {{dy, Access::Read}, {x, Access::Read}, {part, Access::Write}}, push,
                    groups, {2 * conv_macs(c), double(dy.bytes() + x.bytes() + part.bytes())});
   g.rec().dispatch("conv2d_bwd_weight_reduce", reduce,
                    {{part, Access::Read}, {dw, accumulate ? Access::ReadWrite : Access::Write}}, push,
