@@ -44,7 +44,7 @@ constexpr uint32_t kGenericOcBlock = 8;
 // Register budget of the direct kernels: unrolled FMAs per input channel and tile sizes.
 // Bigger tiles than these ran no faster on lavapipe but took LLVM several times longer to
 // compile (pipeline creation on lavapipe compiles the unrolled code: 1-2 s at these sizes).
-constexpr uint32_t kMaxUnrolledFmas = 8192;
+constexpr uint32_t kMaxUnrolledFmas = 4096;
 constexpr uint32_t kMaxTileCols = 48;
 constexpr uint32_t kMaxTileRows = 40;
 constexpr uint32_t kMaxWeightAccumulators = 640;
@@ -117,7 +117,6 @@ DirectTile direct_tile(const ConvPush& c, bool transposed) {
   t.Q = out_c > 8 ? 2 : 1;
   t.P = out_w >= 12 ? 16 : 8;
   t.R = out_h >= 4 ? 4 : (out_h >= 2 ? 2 : 1);
-  if (const char* e = std::getenv("EPC_DIRECT_TUNE"); e && *e) std::sscanf(e, "%u,%u,%u", &t.Q, &t.R, &t.P);
   if (transposed) {  // tiles aligned to the stride, so that which taps reach a pixel is static
     t.R = std::max<uint32_t>(1, t.R / c.SH) * c.SH;
     t.P = std::max<uint32_t>(1, t.P / c.SW) * c.SW;
