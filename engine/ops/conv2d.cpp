@@ -1,8 +1,8 @@
 #include "engine/ops/conv2d.hpp"
 
-#include <cstdio>
 #include <algorithm>
 #include <array>
+#include <cstdio>
 #include <cstdlib>
 #include <tuple>
 
@@ -166,6 +166,15 @@ uint32_t images_per_dispatch(Context& ctx, uint32_t per_image) {
   return std::max<uint32_t>(1, ctx.limits().maxComputeWorkGroupCount[2] / std::max<uint32_t>(1, per_image));
 }
 
+// The lanes8 kernels read their two inputs through R32F texel buffers where both fit the
+// texel limits (on lavapipe an 8-lane texel fetch is one gather, a storage-buffer load a
+// per-lane loop: 1.2-1.5x faster on the FlowNet decoder layers, the same elsewhere), else
+// through storage buffers (also forced with EPC_CONV_SSBO=1). Same arithmetic, same bits.
+bool use_texel(Context& ctx, const Tensor& a, const Tensor& b) {
+  return !detail::env_flag("EPC_CONV_SSBO") && texel_buffer_fits(ctx, a, TexelFormat::R32F) &&
+         texel_buffer_fits(ctx, b, TexelFormat::R32F);
+}
+
 // Forward (transposed = false) or backward data (true) through conv2d_direct.
 void record_direct(Graph& g, const DirectTile& t, const ConvPush& c, bool transposed, const Tensor& src,
                    const Tensor& w, const Tensor& bias, const Tensor& dst, uint32_t flags, const char* op,
@@ -173,9 +182,12 @@ void record_direct(Graph& g, const DirectTile& t, const ConvPush& c, bool transp
   const std::vector<uint32_t> spec = {8 * t.SG, t.Q,  t.R,  t.P,   c.KH,  c.KW,  c.SH, c.SW, c.DH,
                                       c.DW,     t.SG, uint32_t(transposed), t.IR, t.IC,  t.E0H, t.E0W,
                                       uint32_t((flags & kAccumulate) != 0)};
-  const Kernel& k = g.ctx().kernels().get("conv2d_direct", 4, spec);
-  const std::vector<Binding> bindings = {{src, Access::Read},
-                                         {w, Access::Read},
+  const bool texel = use_texel(g.ctx(), src, w);
+  const TexelFormat f = texel ? TexelFormat::R32F : TexelFormat::None;
+  const Kernel& k = texel ? g.ctx().kernels().get("conv2d_direct_texel", 4, spec, 0b0011)
+                          : g.ctx().kernels().get("conv2d_direct", 4, spec);
+  const std::vector<Binding> bindings = {{src, Access::Read, f},
+                                         {w, Access::Read, f},
                                          {bias.defined() ? bias : w, Access::Read},
                                          {dst, (flags & kAccumulate) ? Access::ReadWrite : Access::Write}};
   const uint32_t per = images_per_dispatch(g.ctx(), t.ocwgs);
@@ -508,10 +520,16 @@ void record_backward_weight(Graph& g, const ConvPush& c, const Tensor& dy, const
   // Pipelines first, then the partial buffer and the two dispatches.
   const Kernel* k = nullptr;
   std::array<uint32_t, 3> groups{};
+  TexelFormat f = TexelFormat::None;
   if (plan.impl == Impl::Direct) {
     const WeightTile& t = plan.weight;
-    k = &g.ctx().kernels().get("conv2d_bwd_weight_direct", 3,
-                               {8, t.OCB, t.P, c.KH, c.KW, c.SH, c.SW, c.DH, c.DW, t.KYL, t.IC});
+    const std::vector<uint32_t> spec = {8, t.OCB, t.P, c.KH, c.KW, c.SH, c.SW, c.DH, c.DW, t.KYL, t.IC};
+    if (use_texel(g.ctx(), dy, x)) {
+      f = TexelFormat::R32F;
+      k = &g.ctx().kernels().get("conv2d_bwd_weight_direct_texel", 3, spec, 0b011);
+    } else {
+      k = &g.ctx().kernels().get("conv2d_bwd_weight_direct", 3, spec);
+    }
     groups = {t.groups_x, t.groups_y, plan.splits};
   } else if (plan.impl == Impl::Tiled) {
     k = &g.ctx().kernels().get("conv2d_tiled_bwd_weight", 3, plan.spec);
@@ -527,7 +545,8 @@ void record_backward_weight(Graph& g, const ConvPush& c, const Tensor& dy, const
   push.split_rows = plan.split_rows;
   push.splits = plan.splits;
   push.count = uint32_t(total);
-  g.rec().dispatch(profile_name("conv2d_bwd_weight", c), *k, {{dy, Access::Read}, {x, Access::Read}, {part, Access::Write}}, push,
+  g.rec().dispatch(profile_name("conv2d_bwd_weight", c), *k,
+                   {{dy, Access::Read, f}, {x, Access::Read, f}, {part, Access::Write}}, push,
                    groups, {2 * conv_macs(c), double(dy.bytes() + x.bytes() + part.bytes())});
   g.rec().dispatch("conv2d_bwd_weight_reduce", reduce,
                    {{part, Access::Read}, {dw, accumulate ? Access::ReadWrite : Access::Write}}, push,

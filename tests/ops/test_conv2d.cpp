@@ -347,6 +347,41 @@ TEST_P(Conv2dBackward, EveryKernelMatchesReference) {
 INSTANTIATE_TEST_SUITE_P(Shapes, Conv2dBackward, ::testing::ValuesIn(kBackwardCases),
                          case_name);
 
+// The lanes8 kernels' texel-buffer loads (their default where the tensors fit the texel
+// limits) and their storage-buffer loads (forced with EPC_CONV_SSBO=1, and taken by
+// themselves past maxTexelBufferElements, lowered here with EPC_MAX_TEXEL_ELEMENTS) run the
+// same arithmetic in the same order: the same bits in every pass.
+TEST(Conv2dVariants, TexelAndStorageBufferPathsAgreeBitwise) {
+  if (!supports(KernelVariant::Lanes8)) GTEST_SKIP() << "device has no 8-lane subgroups: no lanes8 kernels";
+  ScopedKernelVariant use(KernelVariant::Lanes8);
+  auto texel_requests = [] {
+    auto& kc = test::ctx().kernels();
+    return kc.requests("conv2d_direct_texel") + kc.requests("conv2d_bwd_weight_direct_texel");
+  };
+  for (const Case* k : {&kBackwardCases[0], &kForwardCases[9]}) {
+    const HostTensor x = random_tensor(k->x_shape(), 41), w = random_tensor(k->w_shape(), 42);
+    const HostTensor b = random_tensor(Shape{k->OC}, 43), dy = random_tensor(k->y_shape(), 44);
+    auto passes = [&] {
+      return std::vector<std::vector<float>>{
+          run_pass(*k, Conv2dPass::Forward, &x, &w, &b, nullptr, k->y_shape()),
+          run_pass(*k, Conv2dPass::BackwardData, nullptr, &w, nullptr, &dy, k->x_shape()),
+          run_pass(*k, Conv2dPass::BackwardWeight, &x, nullptr, nullptr, &dy, k->w_shape())};
+    };
+    const size_t before = texel_requests();
+    const auto ref = passes();
+    ASSERT_GE(texel_requests(), before + 3) << "the default path of " << k->name << " is the texel kernels";
+    for (const auto& [var, val] : {std::pair{"EPC_CONV_SSBO", "1"}, std::pair{"EPC_MAX_TEXEL_ELEMENTS", "16"}}) {
+      setenv(var, val, 1);
+      const size_t texel_before = texel_requests();
+      const auto out = passes();
+      unsetenv(var);
+      EXPECT_EQ(texel_requests(), texel_before) << "with " << var << " no texel kernel is recorded";
+      for (size_t i = 0; i < out.size(); ++i)
+        EXPECT_EQ(out[i], ref[i]) << k->name << " pass " << i << " with " << var;
+    }
+  }
+}
+
 // ---- autograd: accumulation, repeatability, profiler costs -------------------------------
 
 struct TwoConvGraph {

@@ -1,0 +1,85 @@
+// The body of conv2d_bwd_weight_direct.comp and conv2d_bwd_weight_direct_texel.comp (see
+// there); the including shader declares bindings 0 (dy) and 1 (x) and LOAD_DY(i), LOAD_X(i).
+#include "conv2d_push.glsl"
+layout(local_size_x_id = 0) in;
+layout(constant_id = 1) const uint OCB = 32;  // output channels per invocation
+layout(constant_id = 2) const uint P = 8;     // output pixels per step (multiple of 8)
+layout(constant_id = 3) const uint KH_ = 3;
+layout(constant_id = 4) const uint KW_ = 3;
+layout(constant_id = 5) const uint SH_ = 1;
+layout(constant_id = 6) const uint SW_ = 1;
+layout(constant_id = 7) const uint DH_ = 1;
+layout(constant_id = 8) const uint DW_ = 1;
+layout(constant_id = 9) const uint KYL = 0u;   // 1: kernel rows spread over lanes
+layout(constant_id = 10) const uint IC = 10u;  // x columns per step: (P-1)*SW + (KW-1)*DW + 1
+const uint KHL = KYL != 0u ? KH_ : 1u;  // kernel rows per lane index
+const uint RL = KYL != 0u ? 1u : KH_;   // kernel rows per invocation
+const uint NS = P / 8u;
+
+layout(std430, binding = 2) writeonly buffer Part { float part[]; };  // [splits][OC*C*KH*KW]
+
+void main() {
+  const uint lane = gl_SubgroupInvocationID;
+  const uint j = gl_GlobalInvocationID.x;
+  const uint c = j / KHL, kyl = j % KHL;
+  const uint cc = min(c, pc.C - 1u);
+  const uint obase = gl_WorkGroupID.y * OCB;
+  const uint row0 = gl_WorkGroupID.z * pc.split_rows;
+  const uint row1 = min(row0 + pc.split_rows, pc.N * pc.OH);
+  const uint ohw = pc.OH * pc.OW;
+
+  float acc[OCB * RL * KW_];
+  [[unroll]] for (uint i = 0u; i < OCB * RL * KW_; ++i) acc[i] = 0.0;
+  for (uint row = row0; row < row1; ++row) {
+    const uint n = row / pc.OH, oy = row % pc.OH;
+    const uint xbase = (n * pc.C + cc) * pc.H * pc.W;
+    int iy[RL];
+    bool row_ok[RL];
+    [[unroll]] for (uint kr = 0u; kr < RL; ++kr) {
+      const uint ky = KYL != 0u ? kyl : kr;
+      iy[kr] = int(oy * SH_ + ky * DH_) - pc.PH;
+      row_ok[kr] = iy[kr] >= 0 && iy[kr] < int(pc.H);
+    }
+    for (uint ox0 = 0u; ox0 < pc.OW; ox0 += P) {
+      float seg[OCB * NS];
+      [[unroll]] for (uint o = 0u; o < OCB; ++o) {
+        const uint oc = obase + o;
+        [[unroll]] for (uint s = 0u; s < NS; ++s) {
+          const uint ox = ox0 + s * 8u + lane;
+          const bool ok = oc < pc.OC && ox < pc.OW;
+          const float v = LOAD_DY(ok ? (n * pc.OC + oc) * ohw + oy * pc.OW + ox : 0u);
+          seg[o * NS + s] = ok ? v : 0.0;
+        }
+      }
+      const int ix0 = int(ox0 * SW_) - pc.PW;
+      float xr[RL * IC];
+      [[unroll]] for (uint kr = 0u; kr < RL; ++kr)
+        [[unroll]] for (uint i = 0u; i < IC; ++i) {
+          const int ix = ix0 + int(i);
+          const bool ok = row_ok[kr] && ix >= 0 && ix < int(pc.W);
+          const float v = LOAD_X(ok ? xbase + uint(iy[kr]) * pc.W + uint(ix) : 0u);
+          xr[kr * IC + i] = ok ? v : 0.0;
+        }
+      [[unroll]] for (uint o = 0u; o < OCB; ++o)
+        [[unroll]] for (uint p = 0u; p < P; ++p) {
+          const float g = subgroupShuffle(seg[o * NS + p / 8u], p % 8u);
+          [[unroll]] for (uint kr = 0u; kr < RL; ++kr)
+            [[unroll]] for (uint kx = 0u; kx < KW_; ++kx)
+              acc[(o * RL + kr) * KW_ + kx] += g * xr[kr * IC + p * SW_ + kx * DW_];
+        }
+    }
+  }
+
+  if (c >= pc.C) return;
+  const uint total = pc.OC * pc.C * KH_ * KW_;
+  const uint out0 = gl_WorkGroupID.z * total;
+  [[unroll]] for (uint o = 0u; o < OCB; ++o) {
+    const uint oc = obase + o;
+    if (oc >= pc.OC) continue;
+    [[unroll]] for (uint kr = 0u; kr < RL; ++kr) {
+      const uint ky = KYL != 0u ? kyl : kr;
+      [[unroll]] for (uint kx = 0u; kx < KW_; ++kx)
+        part[out0 + ((oc * pc.C + c) * KH_ + ky) * KW_ + kx] = acc[(o * RL + kr) * KW_ + kx];
+    }
+  }
+}

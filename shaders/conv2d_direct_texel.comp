@@ -1,0 +1,12 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_control_flow_attributes : require
+#extension GL_KHR_shader_subgroup_basic : require
+#extension GL_KHR_shader_subgroup_shuffle : require
+// conv2d_direct.comp with the input and the weights read through R32F uniform texel buffers:
+// on lavapipe a texel fetch of 8 lanes is one gather, a storage-buffer load a per-lane loop.
+layout(binding = 0) uniform samplerBuffer src_t;  // x (MODE 0) or dy (MODE 1)
+layout(binding = 1) uniform samplerBuffer w_t;
+#define LOAD_SRC(i) texelFetch(src_t, int(i)).x
+#define LOAD_W(i) texelFetch(w_t, int(i)).x
+#include "conv2d_direct.glsl"
