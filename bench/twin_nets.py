@@ -264,7 +264,23 @@ FLOW_SCALE = 20.0  # PWC-Net predicts flow / 20
 
 def correlation(a, b, max_displacement=4):
     """ops::correlation (kernel 1, stride 1): a, b [N,C,H,W] -> [N,(2d+1)^2,H,W],
-    out[n, (dy+d)*(2d+1) + (dx+d), y, x] = mean_c a[n,c,y,x] * b[n,c,y+dy,x+dx], b zero outside."""
+    out[n, (dy+d)*(2d+1) + (dx+d), y, x] = mean_c a[n,c,y,x] * b[n,c,y+dy,x+dx], b zero outside.
+    Plain PyTorch: b padded by d, then per vertical displacement the 2d+1 horizontal ones as an
+    unfold (a view) multiplied with a and averaged over the channels. (A loop over all 81
+    displacements with one multiply each was 1.5-3x slower, forward and backward, at the
+    paper-size level-2 shape 4x32x64x208.)"""
+    d = max_displacement
+    h = a.shape[2]
+    bp = F.pad(b, (d, d, d, d))
+    rows = []
+    for dy in range(2 * d + 1):
+        bu = bp[:, :, dy:dy + h, :].unfold(3, 2 * d + 1, 1)  # [N,C,H,W,2d+1]: b[n,c,y+dy-d,x+dx-d]
+        rows.append((a.unsqueeze(-1) * bu).mean(1).permute(0, 3, 1, 2))  # [N,2d+1,H,W], dx minor
+    return torch.cat(rows, 1)
+
+
+def correlation_reference(a, b, max_displacement=4):
+    """The same, one displacement at a time (for checking correlation())."""
     d = max_displacement
     h, w = a.shape[2], a.shape[3]
     bp = F.pad(b, (d, d, d, d))
