@@ -221,7 +221,7 @@ def main():
     ap.add_argument("--threads", type=int, default=nproc(), help="torch.set_num_threads (default: nproc)")
     ap.add_argument("--warmup", type=int, default=1)
     ap.add_argument("--reps-small", type=int, default=5, help="repetitions per small-size case")
-    ap.add_argument("--reps-paper", type=int, default=3, help="repetitions per paper-size case")
+    ap.add_argument("--reps-paper", type=int, default=2, help="repetitions per paper-size case")
     ap.add_argument("--reps-conv", type=int, default=5, help="repetitions per conv case")
     ap.add_argument("--epc-bench", default=None, help="epc-bench binary: check the twins layer by layer first")
     ap.add_argument("--out", default=None, help="write the JSON here (default: stdout)")
