@@ -415,3 +415,28 @@ def run(model, net, xs, trace=None):
     if net == "motion":
         return model(xs[0], xs[1:], trace)["mask"][0]
     return model(xs[0], xs[1], trace)["full"]
+
+
+def _self_test():
+    """python3 bench/twin_nets.py: the correlation and the warp against their definitions."""
+    g = torch.Generator().manual_seed(0)
+    a, b = torch.randn(2, 5, 7, 9, generator=g), torch.randn(2, 5, 7, 9, generator=g)
+    r = correlation(a, b)
+    assert r.shape == (2, 81, 7, 9)
+    assert torch.allclose(r, correlation_reference(a, b), atol=1e-6)
+    for n, y, x, dy, dx in ((0, 0, 0, -4, -4), (1, 3, 4, 2, -3), (0, 6, 8, 0, 0), (1, 6, 2, 1, 4)):
+        inside = 0 <= y + dy < 7 and 0 <= x + dx < 9
+        want = (a[n, :, y, x] * b[n, :, y + dy, x + dx]).mean() if inside else torch.tensor(0.0)
+        assert torch.allclose(r[n, (dy + 4) * 9 + (dx + 4), y, x], want, atol=1e-6)
+    img = torch.arange(12.0).reshape(1, 1, 3, 4)
+    flow = torch.zeros(1, 2, 3, 4)
+    flow[:, 0] = 1.0  # one pixel to the right: img[y, x + 1], 0 past the last column
+    assert torch.equal(flow_warp(img, flow)[0, 0], torch.tensor([[1.0, 2, 3, 0], [5, 6, 7, 0], [9, 10, 11, 0]]))
+    flow[:, 0], flow[:, 1] = 0.5, -0.25  # bilinear; the row above the image reads 0
+    w = flow_warp(img, flow)[0, 0]
+    assert abs(w[0, 0].item() - 0.75 * 0.5 * (0 + 1)) < 1e-6 and abs(w[1, 3].item() - 0.75 * 0.5 * 7 - 0.25 * 0.5 * 3) < 1e-6
+    print("twin_nets: correlation and flow_warp match their definitions")
+
+
+if __name__ == "__main__":
+    _self_test()
