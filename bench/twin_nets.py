@@ -267,7 +267,7 @@ def correlation(a, b, max_displacement=4):
     out[n, (dy+d)*(2d+1) + (dx+d), y, x] = mean_c a[n,c,y,x] * b[n,c,y+dy,x+dx], b zero outside.
     Plain PyTorch: b padded by d, then per vertical displacement the 2d+1 horizontal ones as an
     unfold (a view) multiplied with a and averaged over the channels. (A loop over all 81
-    displacements with one multiply each was 1.5-3x slower, forward and backward, at the
+    displacements with one multiply each was 3x slower forward and 1.9x backward at the
     paper-size level-2 shape 4x32x64x208.)"""
     d = max_displacement
     h = a.shape[2]
