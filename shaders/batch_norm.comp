@@ -1,15 +1,18 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_control_flow_attributes : require
 // y = (x - mean[c]) * invstd[c] * gamma[c] + beta[c]. Grid (chunks of the plane, C, N): each
 // invocation owns 16 consecutive values of one (n, c) plane, so no index division.
 #include "epc.glsl"
 #include "batch_norm.glsl"
 layout(local_size_x = BN_LOCAL) in;
 layout(std430, binding = 0) readonly buffer X { float x[]; };
+layout(std430, binding = 0) readonly buffer X4 { vec4 x4[]; };
 layout(std430, binding = 1) readonly buffer Stats { float stats[]; };
 layout(std430, binding = 2) readonly buffer Gamma { float gamma[]; };
 layout(std430, binding = 3) readonly buffer Beta { float beta[]; };
 layout(std430, binding = 4) writeonly buffer Y { float y[]; };
+layout(std430, binding = 4) writeonly buffer Y4 { vec4 y4[]; };
 void main() {
   uint c = gl_WorkGroupID.y, n = gl_WorkGroupID.z;
   uint begin = (gl_WorkGroupID.x * BN_LOCAL + gl_LocalInvocationID.x) * EW_CHUNK;
@@ -17,5 +20,10 @@ void main() {
   float scale = stats[2u * c + 1u] * gamma[c];
   float shift = beta[c] - stats[2u * c] * scale;
   uint base = (n * pc.C + c) * pc.HW;
+  if (base % 4u == 0u && begin + EW_CHUNK <= pc.HW) {  // whole aligned chunk: vec4 loads and stores
+    [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k)
+      y4[(base + begin) / 4u + k] = x4[(base + begin) / 4u + k] * scale + shift;
+    return;
+  }
   for (uint i = begin; i < min(begin + EW_CHUNK, pc.HW); ++i) y[base + i] = x[base + i] * scale + shift;
 }

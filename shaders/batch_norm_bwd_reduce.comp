@@ -5,7 +5,9 @@
 #include "batch_norm.glsl"
 layout(local_size_x = BN_LOCAL) in;
 layout(std430, binding = 0) readonly buffer X { float x[]; };
+layout(std430, binding = 0) readonly buffer X4 { vec4 x4[]; };
 layout(std430, binding = 1) readonly buffer DY { float dy[]; };
+layout(std430, binding = 1) readonly buffer DY4 { vec4 dy4[]; };
 layout(std430, binding = 2) readonly buffer Stats { float stats[]; };
 layout(std430, binding = 3) writeonly buffer Part { float part[]; };  // [C][N][Q][2]
 void main() {
@@ -15,11 +17,24 @@ void main() {
   uint begin = q * pc.L, end = min(begin + pc.L, pc.HW);
   uint base = (n * pc.C + c) * pc.HW;
   float mean = stats[2u * c], invstd = stats[2u * c + 1u];
+  // In index order, through aligned vec4 loads between a scalar head and tail (as the stats).
+  const uint a = bn_aligned(base, begin, end);
   float s = 0.0, sx = 0.0;
-  for (uint i = begin; i < end; ++i) {
-    float g = dy[base + i];
-    s += g;
-    sx += g * (x[base + i] - mean) * invstd;
+  uint i = begin;
+  for (; i < a; ++i) {
+    s += dy[base + i];
+    sx += dy[base + i] * (x[base + i] - mean) * invstd;
+  }
+  for (; i + 4u <= end; i += 4u) {
+    const vec4 g = dy4[(base + i) / 4u], xh = (x4[(base + i) / 4u] - mean);
+    s += g.x; sx += g.x * xh.x * invstd;
+    s += g.y; sx += g.y * xh.y * invstd;
+    s += g.z; sx += g.z * xh.z * invstd;
+    s += g.w; sx += g.w * xh.w * invstd;
+  }
+  for (; i < end; ++i) {
+    s += dy[base + i];
+    sx += dy[base + i] * (x[base + i] - mean) * invstd;
   }
   part[2u * j] = s;
   part[2u * j + 1u] = sx;

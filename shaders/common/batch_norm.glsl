@@ -11,4 +11,7 @@ layout(push_constant) uniform BnPush {
   uint flags;         // bit 0: accumulate dx, bit 1: accumulate dgamma, bit 2: accumulate dbeta
 } pc;
 #define BN_LOCAL 64
+
+// First index >= begin (and <= end) of plane `base` whose element is 16-byte aligned.
+uint bn_aligned(uint base, uint begin, uint end) { return min(end, (base + begin + 3u) / 4u * 4u - base); }
 #endif
