@@ -117,6 +117,14 @@ DirectTile direct_tile(const ConvPush& c, bool transposed) {
   t.Q = out_c > 8 ? 2 : 1;
   t.P = out_w >= 12 ? 16 : 8;
   t.R = out_h >= 4 ? 4 : (out_h >= 2 ? 2 : 1);
+  // Upconvolutions (the input gradient of a k = 2s conv, e.g. 4x4 stride 2: every pixel takes
+  // the same KH/SH x KW/SW of the KH x KW taps): each pixel has few FMAs per loaded weight, so
+  // more pixels and fewer channels per invocation. Q1 R8 took 0.67-0.92 of the Q2 R4 time on
+  // DepthNet's 512->256 and 64->32 layers; it did not help 3x3 or 7x7 stride 2 (0.99-1.08).
+  if (transposed && c.SH * c.SW > 1 && c.KH % c.SH == 0 && c.KW % c.SW == 0 && out_h >= 8) {
+    t.Q = 1;
+    t.R = 8;
+  }
   if (transposed) {  // tiles aligned to the stride, so that which taps reach a pixel is static
     t.R = std::max<uint32_t>(1, t.R / c.SH) * c.SH;
     t.P = std::max<uint32_t>(1, t.P / c.SW) * c.SW;
