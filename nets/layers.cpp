@@ -19,6 +19,7 @@ int64_t count(const Tensor& t) { return t.defined() ? t.numel() : 0; }
 int64_t count(const std::optional<ops::BatchNorm2d>& bn) { return bn ? bn->gamma.numel() + bn->beta.numel() : 0; }
 
 Tensor finish(Graph& g, Tensor y, const std::optional<ops::BatchNorm2d>& bn, Act act, bool training) {
+  if (bn && act == Act::Relu) return ops::batch_norm2d(g, y, *bn, training, /*relu=*/true);  // one pass
   if (bn) y = ops::batch_norm2d(g, y, *bn, training);
   return activate(g, y, act);
 }

@@ -16,6 +16,9 @@ layout(std430, binding = 3) readonly buffer Gamma { float gamma[]; };
 layout(std430, binding = 4) readonly buffer Coef { float coef[]; };
 layout(std430, binding = 5) buffer DX { float dx[]; };
 layout(std430, binding = 5) buffer DX4 { vec4 dx4[]; };
+layout(std430, binding = 6) readonly buffer Y { float y[]; };  // the fused relu's output (RELU)
+layout(std430, binding = 6) readonly buffer Y4 { vec4 y4[]; };
+layout(constant_id = 1) const bool RELU = false;
 void main() {
   uint c = gl_WorkGroupID.y, n = gl_WorkGroupID.z;
   uint begin = (gl_WorkGroupID.x * BN_LOCAL + gl_LocalInvocationID.x) * EW_CHUNK;
@@ -28,14 +31,14 @@ void main() {
     [[unroll]] for (uint q = 0u; q < EW_CHUNK / 4u; ++q) {
       const uint v = (base + begin) / 4u + q;
       const vec4 xhat = (x4[v] - mean) * invstd;
-      const vec4 g = k * (dy4[v] - m_dy - xhat * m_dyx);
+      const vec4 g = k * ((RELU ? relu_mask(dy4[v], y4[v]) : dy4[v]) - m_dy - xhat * m_dyx);
       dx4[v] = (pc.flags & 1u) != 0u ? dx4[v] + g : g;
     }
     return;
   }
   for (uint i = begin; i < min(begin + EW_CHUNK, pc.HW); ++i) {
     float xhat = (x[base + i] - mean) * invstd;
-    float g = k * (dy[base + i] - m_dy - xhat * m_dyx);
+    float g = k * ((RELU ? relu_mask(dy[base + i], y[base + i]) : dy[base + i]) - m_dy - xhat * m_dyx);
     dx[base + i] = (pc.flags & 1u) != 0u ? dx[base + i] + g : g;
   }
 }

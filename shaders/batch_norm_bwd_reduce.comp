@@ -10,6 +10,10 @@ layout(std430, binding = 1) readonly buffer DY { float dy[]; };
 layout(std430, binding = 1) readonly buffer DY4 { vec4 dy4[]; };
 layout(std430, binding = 2) readonly buffer Stats { float stats[]; };
 layout(std430, binding = 3) writeonly buffer Part { float part[]; };  // [C][N][Q][2]
+layout(std430, binding = 4) readonly buffer Y { float y[]; };  // the fused relu's output (RELU)
+layout(std430, binding = 4) readonly buffer Y4 { vec4 y4[]; };
+layout(constant_id = 0) const bool RELU = false;
+float grad(uint i) { return RELU ? relu_mask(dy[i], y[i]) : dy[i]; }
 void main() {
   uint j = flat_invocation(BN_LOCAL);
   if (j >= pc.C * pc.N * pc.Q) return;
@@ -22,19 +26,20 @@ void main() {
   float s = 0.0, sx = 0.0;
   uint i = begin;
   for (; i < a; ++i) {
-    s += dy[base + i];
-    sx += dy[base + i] * (x[base + i] - mean) * invstd;
+    s += grad(base + i);
+    sx += grad(base + i) * (x[base + i] - mean) * invstd;
   }
   for (; i + 4u <= end; i += 4u) {
-    const vec4 g = dy4[(base + i) / 4u], xh = (x4[(base + i) / 4u] - mean);
+    const uint v = (base + i) / 4u;
+    const vec4 g = RELU ? relu_mask(dy4[v], y4[v]) : dy4[v], xh = (x4[v] - mean);
     s += g.x; sx += g.x * xh.x * invstd;
     s += g.y; sx += g.y * xh.y * invstd;
     s += g.z; sx += g.z * xh.z * invstd;
     s += g.w; sx += g.w * xh.w * invstd;
   }
   for (; i < end; ++i) {
-    s += dy[base + i];
-    sx += dy[base + i] * (x[base + i] - mean) * invstd;
+    s += grad(base + i);
+    sx += grad(base + i) * (x[base + i] - mean) * invstd;
   }
   part[2u * j] = s;
   part[2u * j + 1u] = sx;

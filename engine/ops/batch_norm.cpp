@@ -29,7 +29,7 @@ void check_vector(const Tensor& t, int64_t c, const char* what, const Tensor& x)
 
 }  // namespace
 
-Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool training) {
+Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool training, bool relu) {
   Graph::OpScope scope(g, "batch_norm2d");
   detail::require_defined(x, "batch_norm2d", "input");
   if (x.shape().rank() != 4) throw Error("batch_norm2d: input must be [N,C,H,W], got " + x.shape().str());
@@ -58,13 +58,13 @@ Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool train
   KernelCache& kc = g.ctx().kernels();
   const Kernel& k_stats = kc.get("batch_norm_stats", 2);
   const Kernel& k_final = kc.get("batch_norm_finalize", 4, {uint32_t(training)});
-  const Kernel& k_apply = kc.get("batch_norm", 5);
-  const Kernel& k_bwd_reduce = kc.get("batch_norm_bwd_reduce", 4);
+  const Kernel& k_apply = kc.get("batch_norm", 5, {uint32_t(relu)});
+  const Kernel& k_bwd_reduce = kc.get("batch_norm_bwd_reduce", 5, {uint32_t(relu)});
   const Kernel& k_bwd_params = kc.get("batch_norm_bwd_params", 4);
-  const Kernel& k_bwd_data = kc.get("batch_norm_bwd_data", 6, {uint32_t(training)});
+  const Kernel& k_bwd_data = kc.get("batch_norm_bwd_data", 7, {uint32_t(training), uint32_t(relu)});
 
   Tensor stats = g.alloc(Shape{C, 2}, "batch_norm2d.stats");
-  Tensor y = g.alloc(x.shape(), "batch_norm2d(" + x.name() + ")");
+  Tensor y = g.alloc(x.shape(), std::string(relu ? "relu(batch_norm2d(" : "batch_norm2d(") + x.name() + (relu ? "))" : ")"));
   const double n = double(x.numel());
   if (training) {
     Tensor part = g.alloc(Shape{int64_t(chunks), 3}, "batch_norm2d.partials");
@@ -91,7 +91,9 @@ Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool train
       Tensor part = gg.alloc(Shape{int64_t(chunks), 2}, "batch_norm2d.bwd_partials");
       Tensor coef = gg.alloc(Shape{C, 2}, "batch_norm2d.bwd_coef");
       gg.rec().dispatch("batch_norm2d_bwd", k_bwd_reduce,
-                        {{x, Access::Read}, {dy, Access::Read}, {stats, Access::Read}, {part, Access::Write}}, push,
+                        {{x, Access::Read}, {dy, Access::Read}, {stats, Access::Read}, {part, Access::Write},
+                         {relu ? y : dy, Access::Read}},
+                        push,
                         detail::grid(chunks), {4 * n, 2 * double(x.bytes())});
       BnPush bp = push;
       // Gradients nobody asked for go to scratch tensors.
@@ -111,7 +113,8 @@ Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool train
         bp.flags = dx.accumulate ? kAccDx : 0;
         gg.rec().dispatch("batch_norm2d_bwd", k_bwd_data,
                           {{x, Access::Read}, {dy, Access::Read}, {stats, Access::Read}, {bn.gamma, Access::Read},
-                           {coef, Access::Read}, {dx.grad, dx.accumulate ? Access::ReadWrite : Access::Write}},
+                           {coef, Access::Read}, {dx.grad, dx.accumulate ? Access::ReadWrite : Access::Write},
+                           {relu ? y : dy, Access::Read}},
                           bp, plane_grid, {6 * n, (3.0 + dx.accumulate) * double(x.bytes())});
       }
     });

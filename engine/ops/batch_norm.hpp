@@ -15,6 +15,9 @@ struct BatchNorm2d {
 
 // training: normalise with the batch statistics and update the running averages (every
 // replay of the graph); otherwise normalise with the running averages.
-Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool training);
+// relu: y = relu(batch_norm(x)) in the same pass, bitwise what ops::relu of the unfused output
+// gives, forward and backward (the relu gradient masks dy inside the batch-norm backward), with
+// neither the intermediate tensor nor the two extra passes over it.
+Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool training, bool relu = false);
 
 }  // namespace epc::ops

@@ -12,6 +12,10 @@ layout(push_constant) uniform BnPush {
 } pc;
 #define BN_LOCAL 64
 
+// The backward of a fused relu: dy times relu'(x) = (y > 0 ? 1 : 0), as unary_bwd computes it.
+float relu_mask(float dy, float y) { return dy * (y > 0.0 ? 1.0 : 0.0); }
+vec4 relu_mask(vec4 dy, vec4 y) { return dy * vec4(greaterThan(y, vec4(0.0))); }
+
 // First index >= begin (and <= end) of plane `base` whose element is 16-byte aligned.
 uint bn_aligned(uint base, uint begin, uint end) { return min(end, (base + begin + 3u) / 4u * 4u - base); }
 #endif

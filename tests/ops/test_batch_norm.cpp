@@ -93,6 +93,32 @@ TEST(BatchNorm, ReplaysAreBitwiseIdentical) {
   test::expect_bitwise_replay({x, gamma, beta}, bn_op(true), &dy.data, "batch_norm2d training");
 }
 
+// The fused relu gives the bits of batch_norm2d followed by ops::relu: output, dx, dgamma, dbeta,
+// on a vec4-aligned shape and one that takes the scalar head and tail of every plane.
+TEST(BatchNorm, FusedReluMatchesBatchNormThenReluBitwise) {
+  for (bool training : {true, false})
+    for (const Shape& s : {Shape{2, 3, 8, 8}, Shape{3, 2, 5, 7}}) {
+      HostTensor x = test::random_tensor(s, 85, -2.f, 2.f);
+      HostTensor gamma = test::random_tensor(Shape{s[1]}, 86, 0.5f, 1.5f), beta = test::random_tensor(Shape{s[1]}, 87);
+      HostTensor dy = test::random_tensor(s, 88);
+      auto op = [training](bool fused) -> test::DeviceOp {
+        return [=](Graph& g, const std::vector<Tensor>& in) {
+          const int64_t C = in[0].shape()[1];
+          ops::BatchNorm2d bn{in[1], in[2], g.alloc(Shape{C}, "rm"), g.alloc(Shape{C}, "rv")};
+          ops::fill(g, bn.running_mean, 0.25f);
+          ops::fill(g, bn.running_var, 2.0f);
+          return fused ? ops::batch_norm2d(g, in[0], bn, training, true)
+                       : ops::relu(g, ops::batch_norm2d(g, in[0], bn, training));
+        };
+      };
+      auto fused = test::run_op({x, gamma, beta}, op(true), &dy.data);
+      auto plain = test::run_op({x, gamma, beta}, op(false), &dy.data);
+      const std::string what = std::string(training ? "train " : "eval ") + s.str();
+      EXPECT_EQ(fused.output, plain.output) << what;
+      for (size_t i = 0; i < 3; ++i) EXPECT_EQ(fused.grads[i], plain.grads[i]) << what << " gradient " << i;
+    }
+}
+
 TEST(BatchNorm, BadInputsThrowAndRecordNothing) {
   Graph g(test::ctx());
   Tensor x = g.input(Shape{2, 3, 4, 4}, "x");
