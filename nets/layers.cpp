@@ -8,6 +8,8 @@
 namespace epc::nets {
 namespace {
 
+constexpr float kLeakySlope = 0.1f;  // PWC-Net's
+
 std::optional<ops::BatchNorm2d> make_bn(const Scope& s, int64_t c, bool enabled) {
   if (!enabled) return std::nullopt;
   Scope bn = s / "bn";
@@ -30,7 +32,7 @@ Tensor activate(Graph& g, const Tensor& x, Act act) {
   switch (act) {
     case Act::None: return x;
     case Act::Relu: return ops::relu(g, x);
-    case Act::LeakyRelu: return ops::leaky_relu(g, x, 0.1f);
+    case Act::LeakyRelu: return ops::leaky_relu(g, x, kLeakySlope);
     case Act::Sigmoid: return ops::sigmoid(g, x);
   }
   return x;
@@ -55,7 +57,8 @@ ConvBlock::ConvBlock(const Scope& s, int64_t cin, int64_t cout, int k, int strid
 }
 
 Tensor ConvBlock::operator()(Graph& g, const Tensor& x, bool training, Trace* trace) const {
-  Tensor y = finish(g, ops::conv2d(g, x, weight, bias, p), bn, act, training);
+  Tensor y = !bn && act == Act::LeakyRelu ? ops::conv2d_leaky_relu(g, x, weight, bias, p, kLeakySlope)
+                                          : finish(g, ops::conv2d(g, x, weight, bias, p), bn, act, training);
   if (trace) trace->push_back({name, y.shape(), param_count()});
   return y;
 }

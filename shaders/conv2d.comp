@@ -40,7 +40,7 @@ void main() {
       if (oc >= pc.OC) break;
       const float b = (pc.flags & CONV_HAS_BIAS) != 0u ? bias[oc] : 0.0;
       const uint i = ((n * pc.OC + oc) * pc.OH + oy) * pc.OW + ox;
-      y[i] = (pc.flags & CONV_ACCUMULATE) != 0u ? y[i] + acc[j] + b : acc[j] + b;
+      y[i] = conv_activate((pc.flags & CONV_ACCUMULATE) != 0u ? y[i] + acc[j] + b : acc[j] + b);
     }
   }
 }

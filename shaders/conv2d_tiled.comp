@@ -108,7 +108,7 @@ void main() {
       const uint i = ybase[j] + m * OHW;
       float v = acc[r * (TN / 4u) + j / 4u][j % 4u] + b;
       if ((pc.flags & CONV_ACCUMULATE) != 0u) v += y[i];
-      y[i] = v;
+      y[i] = conv_activate(v);
     }
   }
 }

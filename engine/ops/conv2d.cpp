@@ -4,10 +4,12 @@
 #include <array>
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
 #include <tuple>
 
 #include "engine/context.hpp"
 #include "engine/kernel.hpp"
+#include "engine/ops/elementwise.hpp"
 #include "engine/ops/op_common.hpp"
 
 // Kernels (shaders/conv2d*.comp; see docs in each shader), by kernel variant
@@ -36,9 +38,10 @@ struct ConvPush {  // shaders/common/conv2d_push.glsl
   int32_t PH, PW;
   uint32_t DH, DW, flags;
   uint32_t split_rows, splits, n0, count;
+  float slope;
 };
 static_assert(sizeof(ConvPush) <= kMaxPushConstantBytes);
-constexpr uint32_t kHasBias = 1, kAccumulate = 2;
+constexpr uint32_t kHasBias = 1, kAccumulate = 2, kLeakyRelu = 4;
 
 constexpr uint32_t kGenericOcBlock = 8;
 // Register budget of the direct kernels: unrolled FMAs per input channel and tile sizes.
@@ -477,11 +480,12 @@ std::string profile_name(const char* op, const ConvPush& c) {
   return s;
 }
 
+// leaky: y = leaky_relu(conv + b) with c.slope (not with accumulate).
 void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& w, const Tensor& b,
-                    const Tensor& y, bool accumulate) {
+                    const Tensor& y, bool accumulate, bool leaky = false) {
   const OpCost cost{2 * conv_macs(c), double(x.bytes() + w.bytes() + y.bytes() * (accumulate ? 2 : 1) +
                                              (b.defined() ? b.bytes() : 0))};
-  const uint32_t flags = (b.defined() ? kHasBias : 0) | (accumulate ? kAccumulate : 0);
+  const uint32_t flags = (b.defined() ? kHasBias : 0) | (accumulate ? kAccumulate : 0) | (leaky ? kLeakyRelu : 0);
   const Plan plan = plan_pass(g.ctx(), Conv2dPass::Forward, c);
   if (plan.impl == Impl::Direct) {
     record_direct(g, plan.direct, c, false, x, w, b, y, flags, profile_name("conv2d", c).c_str(), cost);
@@ -658,18 +662,36 @@ std::string conv2d_variant(Context& ctx, Conv2dPass pass, const Shape& xs, const
 
 }  // namespace detail
 
-Tensor conv2d(Graph& g, const Tensor& x, const Tensor& w, const Tensor& b, const Conv2dParams& p) {
-  Graph::OpScope scope(g, "conv2d");
-  detail::require_defined(x, "conv2d", "input");
-  detail::require_defined(w, "conv2d", "weight");
+namespace {
+
+// conv2d, with the leaky relu of slope `*leaky` applied in its epilogue when given.
+Tensor conv2d_impl(Graph& g, const Tensor& x, const Tensor& w, const Tensor& b, const Conv2dParams& p,
+                   std::optional<float> leaky) {
+  const char* op = leaky ? "conv2d_leaky_relu" : "conv2d";
+  Graph::OpScope scope(g, op);
+  detail::require_defined(x, op, "input");
+  detail::require_defined(w, op, "weight");
+  if (leaky && !(*leaky > 0.0f && *leaky <= 1.0f))
+    throw Error(std::string(op) + ": the negative slope must be in (0, 1], got " + std::to_string(*leaky));
   const Shape out = conv2d_output_shape(x.shape(), w.shape(), p);
   check_bias(b, x.shape(), w.shape(), p);
-  const ConvPush c = make_push(x.shape(), w.shape(), out, p);
-  Tensor y = g.alloc(out, "conv2d(" + x.name() + ")");
-  record_forward(g, c, x, w, b, y, false);
+  ConvPush c = make_push(x.shape(), w.shape(), out, p);
+  c.slope = leaky.value_or(0.0f);
+  if (leaky) g.ctx().kernels().get("unary_bwd", 4, {uint32_t(Unary::LeakyRelu)});  // before recording
+  Tensor y = g.alloc(out, std::string(op) + "(" + x.name() + ")");
+  record_forward(g, c, x, w, b, y, false, leaky.has_value());
   if (g.needs_grad({x, w, b})) {
-    g.record_backward("conv2d", {y}, [=](Graph& gg) {
-      const Tensor dy = gg.grad(y);
+    g.record_backward(op, {y}, [=](Graph& gg) {
+      Tensor dy = gg.grad(y);
+      if (leaky) {  // dy * leaky_relu'(z), read off y (same sign as z for a positive slope): unary_bwd's bits
+        Tensor dz = gg.alloc(out, "conv2d_leaky_relu.dz");
+        const uint32_t n = uint32_t(y.numel());
+        struct { uint32_t n; float a, b; uint32_t accumulate; } push{n, *leaky, 0.0f, 0};
+        gg.rec().dispatch("leaky_relu_bwd", gg.ctx().kernels().get("unary_bwd", 4, {uint32_t(Unary::LeakyRelu)}),
+                          {{y, Access::Read}, {y, Access::Read}, {dy, Access::Read}, {dz, Access::Write}}, push,
+                          detail::ew_grid(n), {double(n), 3.0 * double(y.bytes())});
+        dy = dz;
+      }
       if (x.requires_grad()) {
         const GradTarget dx = gg.grad_target(x);
         record_backward_data(gg, c, dy, w, dx.grad, dx.accumulate);
@@ -685,6 +707,17 @@ Tensor conv2d(Graph& g, const Tensor& x, const Tensor& w, const Tensor& b, const
     });
   }
   return y;
+}
+
+}  // namespace
+
+Tensor conv2d(Graph& g, const Tensor& x, const Tensor& w, const Tensor& b, const Conv2dParams& p) {
+  return conv2d_impl(g, x, w, b, p, std::nullopt);
+}
+
+Tensor conv2d_leaky_relu(Graph& g, const Tensor& x, const Tensor& w, const Tensor& b, const Conv2dParams& p,
+                         float negative_slope) {
+  return conv2d_impl(g, x, w, b, p, negative_slope);
 }
 
 }  // namespace epc::ops

@@ -19,6 +19,10 @@ Shape conv2d_output_shape(const Shape& x, const Shape& w, const Conv2dParams& p)
 
 // y = conv(x, w) + b; x [N,C,H,W], w [OC,C,KH,KW], b [OC] or undefined.
 Tensor conv2d(Graph& g, const Tensor& x, const Tensor& w, const Tensor& b, const Conv2dParams& p);
+// leaky_relu(conv2d(x, w, b), negative_slope) with the activation in the convolution's
+// epilogue: the bits of the two ops, without the intermediate tensor and its pass.
+Tensor conv2d_leaky_relu(Graph& g, const Tensor& x, const Tensor& w, const Tensor& b, const Conv2dParams& p,
+                         float negative_slope);
 
 namespace detail {
 

@@ -114,7 +114,7 @@ void main() {
         if (ox >= out_w) continue;
         float v = acc[(q * R + r) * P + p] + b;
         if (ACCUMULATE != 0u) v += dst[base + ox];
-        dst[base + ox] = v;
+        dst[base + ox] = conv_activate(v);
       }
     }
   }

@@ -13,7 +13,10 @@ layout(push_constant) uniform ConvPush {
   uint splits;              // weight and bias gradients: number of splits (partial sums)
   uint n0;                  // first batch image of this dispatch (forward, backward data)
   uint count;               // elements per split (conv2d_bwd_weight_reduce)
+  float slope;              // CONV_LEAKY_RELU's negative slope
 } pc;
 const uint CONV_HAS_BIAS = 1u;    // add bias[oc] (forward)
 const uint CONV_ACCUMULATE = 2u;  // add to the output instead of overwriting it
+const uint CONV_LEAKY_RELU = 4u;  // forward: y = leaky_relu(conv + bias), as unary_ops writes it
+float conv_activate(float v) { return (pc.flags & CONV_LEAKY_RELU) != 0u ? (v > 0.0 ? v : pc.slope * v) : v; }
 #endif

@@ -382,6 +382,30 @@ TEST(Conv2dVariants, TexelAndStorageBufferPathsAgreeBitwise) {
   }
 }
 
+// conv2d_leaky_relu gives the bits of conv2d followed by leaky_relu, forward and every gradient,
+// under every kernel variant; its slope is checked.
+TEST(Conv2dLeakyRelu, MatchesConvThenLeakyReluBitwise) {
+  const Case& k = kBackwardCases[0];
+  const HostTensor x = random_tensor(k.x_shape(), 51), w = random_tensor(k.w_shape(), 52);
+  const HostTensor b = random_tensor(Shape{k.OC}, 53), dy = random_tensor(k.y_shape(), 54);
+  auto op = [&k](bool fused) -> test::DeviceOp {
+    return [&k, fused](Graph& g, const std::vector<Tensor>& in) {
+      return fused ? ops::conv2d_leaky_relu(g, in[0], in[1], in[2], k.p, 0.1f)
+                   : ops::leaky_relu(g, ops::conv2d(g, in[0], in[1], in[2], k.p), 0.1f);
+    };
+  };
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    const auto fused = test::run_op({x, w, b}, op(true), &dy.data);
+    const auto plain = test::run_op({x, w, b}, op(false), &dy.data);
+    EXPECT_EQ(fused.output, plain.output) << variant_tag(v);
+    for (size_t i = 0; i < 3; ++i) EXPECT_EQ(fused.grads[i], plain.grads[i]) << variant_tag(v) << " gradient " << i;
+  }
+  Graph g(test::ctx());
+  Tensor xi = g.input(k.x_shape(), "x"), wi = g.input(k.w_shape(), "w");
+  test::expect_error([&] { ops::conv2d_leaky_relu(g, xi, wi, Tensor(), k.p, 0.0f); }, {"conv2d_leaky_relu", "slope"});
+}
+
 // ---- autograd: accumulation, repeatability, profiler costs -------------------------------
 
 struct TwoConvGraph {
