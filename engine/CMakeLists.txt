@@ -5,6 +5,7 @@ add_library(epc_engine STATIC
   error.cpp
   context.cpp
   memory.cpp
+  memory_plan.cpp
   tensor.cpp
   kernel.cpp
   kernel_variant.cpp

@@ -1,19 +1,35 @@
 #include "engine/graph.hpp"
 
 #include <algorithm>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
+#include <map>
 
 #include "engine/context.hpp"
 #include "engine/error.hpp"
 #include "engine/memory.hpp"
+#include "engine/memory_plan.hpp"
 #include "engine/ops/elementwise.hpp"
 #include "engine/parameters.hpp"
 
 namespace epc {
 
+namespace {
+
+bool reuse_allowed_by_env() {
+  const char* s = std::getenv("EPC_MEMORY_REUSE");
+  if (!s || !*s || std::strcmp(s, "1") == 0) return true;
+  if (std::strcmp(s, "0") == 0) return false;
+  throw Error(std::string("EPC_MEMORY_REUSE must be 0 or 1, not '") + s + "'");
+}
+
+}  // namespace
+
 Graph::Graph(Context& ctx, GraphOptions options)
-    : ctx_(ctx), rec_(std::make_unique<Recorder>(ctx, RecorderOptions{options.profile})) {}
+    : ctx_(ctx),
+      reuse_(options.memory_reuse && reuse_allowed_by_env()),
+      rec_(std::make_unique<Recorder>(ctx, RecorderOptions{options.profile})) {}
 
 Graph::~Graph() = default;
 
@@ -25,10 +41,12 @@ Graph::OpScope::~OpScope() {
     g_.rec().poison(std::string("op '") + op_ + "' failed after recording part of its work");
 }
 
-Tensor Graph::alloc(const Shape& shape, const std::string& name) { return Tensor::empty(ctx_, shape, name); }
+Tensor Graph::alloc(const Shape& shape, const std::string& name) {
+  return reuse_ ? Tensor::unbound(ctx_, shape, name) : Tensor::empty(ctx_, shape, name);
+}
 
 Tensor Graph::input(const Shape& shape, const std::string& name) {
-  Tensor t = alloc(shape, name);
+  Tensor t = Tensor::empty(ctx_, shape, name);  // the host writes it between replays
   Transfer tr{t, nullptr};
   if (!t.host_ptr()) {
     tr.staging = ctx_.allocator().allocate(t.bytes(), MemoryKind::Upload, name + " (upload staging)");
@@ -125,8 +143,76 @@ void Graph::backward(const Tensor& loss) {
   tape_.clear();  // closures hold tensors; the recording keeps what it needs alive
 }
 
+// The lifetime of a storage (a tensor and its views) is the first to the last command that
+// binds it. A storage may share memory only if nothing but this graph can reach it: every
+// reference to it and to its tensors is one of the recording's bindings or of the gradient
+// table (so no handle outside, no fetch(), no closure), and its first command does not read it
+// (a read first would see the previous replay's or the host's values).
+void Graph::bind_memory() {
+  struct Storage {
+    std::shared_ptr<Allocation> storage;
+    size_t first = 0, last = 0;
+    bool read_first = false;
+    std::vector<std::shared_ptr<TensorImpl>> tensors;
+  };
+  std::vector<Storage> storages;
+  std::map<const Allocation*, size_t> index;
+  std::map<const TensorImpl*, long> refs;  // references held by the recording and the gradient table
+  auto note = [&](const std::shared_ptr<TensorImpl>& impl) -> Storage* {
+    const auto at = index.find(impl->storage.get());
+    if (at == index.end()) return nullptr;
+    Storage& s = storages[at->second];
+    if (refs[impl.get()]++ == 0) s.tensors.push_back(impl);
+    return &s;
+  };
+  rec_->for_each_binding([&](size_t command, const Binding& b) {
+    const auto& impl = b.tensor.shared();
+    if (!impl->storage || !impl->storage->unbound()) return;
+    if (index.emplace(impl->storage.get(), storages.size()).second)
+      storages.push_back({impl->storage, command, command, false, {}});
+    Storage& s = *note(impl);
+    s.last = command;
+    if (command == s.first && b.access != Access::Write) s.read_first = true;
+  });
+  for (const auto& [id, st] : grads_)
+    if (st.grad.defined() && st.grad.impl()->storage) note(st.grad.shared());
+
+  std::vector<Lifetime> lifetimes;
+  std::vector<Allocation*> placed;
+  for (Storage& s : storages) {
+    // Holders of the storage: its tensors and `s.storage`; of each tensor: `refs` and `s.tensors`.
+    bool reachable = s.storage.use_count() > long(s.tensors.size()) + 1;
+    for (const auto& impl : s.tensors) reachable |= impl.use_count() > refs[impl.get()] + 1;
+    if (reachable || s.read_first) {
+      s.storage->bind_alone();
+      ++memory_.kept_tensors;
+      memory_.kept_bytes += s.storage->size();
+    } else {
+      lifetimes.push_back({s.storage->size(), s.first, s.last});
+      placed.push_back(s.storage.get());
+    }
+  }
+  if (lifetimes.empty()) return;
+  Allocator& allocator = ctx_.allocator();
+  const MemoryPlan plan = plan_memory(lifetimes, allocator.alignment(), allocator.max_arena_bytes());
+  std::vector<std::shared_ptr<Allocation>> arenas;
+  for (size_t a = 0; a < plan.arena_bytes.size(); ++a) {
+    arenas.push_back(allocator.arena(plan.arena_bytes[a], "graph arena " + std::to_string(a) + " (" +
+                                                              std::to_string(lifetimes.size()) + " tensors)"));
+    memory_.arena_bytes += plan.arena_bytes[a];
+  }
+  for (size_t i = 0; i < placed.size(); ++i) {
+    placed[i]->bind_shared(arenas[plan.placements[i].arena], plan.placements[i].offset);
+    memory_.shared_bytes += lifetimes[i].bytes;
+  }
+  memory_.shared_tensors = placed.size();
+  memory_.arenas = arenas.size();
+}
+
 void Graph::finish() {
   if (rec_->finished()) return;
+  tape_.clear();  // unreached closures hold tensors that nothing will read
+  if (reuse_ && !rec_->poisoned()) bind_memory();
   for (auto& [id, tr] : outputs_) {
     if (tr.device.host_ptr()) continue;
     tr.staging = ctx_.allocator().allocate(tr.device.bytes(), MemoryKind::Download,

@@ -23,6 +23,18 @@ class ParameterSet;
 
 struct GraphOptions {
   bool profile = false;  // timestamp every dispatch; Graph::profile() after run()
+  // Activations and gradients whose lifetimes in the step do not overlap share memory
+  // (docs/engine.md, "Memory reuse"). EPC_MEMORY_REUSE=0 turns it off for every graph.
+  bool memory_reuse = true;
+};
+
+// What finish() did with the graph's own tensors (those of alloc(), op outputs, gradients).
+struct GraphMemory {
+  size_t shared_tensors = 0, kept_tensors = 0;  // placed in the arenas / given memory of their own
+  uint64_t shared_bytes = 0;                    // the shared ones' sizes summed: the need without reuse
+  uint64_t arena_bytes = 0;                     // what they occupy
+  uint64_t kept_bytes = 0;
+  size_t arenas = 0;
 };
 
 // Where a backward closure puts the gradient of one input: write it, or add to it.
@@ -51,7 +63,9 @@ class Graph {
   void fetch(const Tensor& t);
   std::vector<float> read(const Tensor& t);
 
-  // A fresh activation (or gradient) tensor, owned by this step.
+  // A fresh activation (or gradient) tensor, owned by this step. With memory reuse its memory
+  // is bound by finish(): shared with tensors of disjoint lifetimes unless the host can still
+  // reach it (fetched, or a handle to it held outside the graph) or its first command reads it.
   Tensor alloc(const Shape& shape, const std::string& name);
 
   // Makes the parameters' gradients the views of the set's gradient buckets, so that the
@@ -76,6 +90,8 @@ class Graph {
   void wait();
   void run() { submit(); wait(); }
   std::vector<OpProfile> profile() const { return rec_->profile(); }
+  bool memory_reuse() const { return reuse_; }
+  const GraphMemory& memory() const { return memory_; }
 
   // Guards one op: if the op throws after recording part of its commands, the graph is
   // poisoned so that it can no longer run, instead of replaying a half-recorded op.
@@ -105,7 +121,11 @@ class Graph {
     std::shared_ptr<class Allocation> staging;
   };
 
+  void bind_memory();
+
   Context& ctx_;
+  bool reuse_;
+  GraphMemory memory_;
   std::unique_ptr<Recorder> rec_;
   std::vector<Entry> tape_;
   std::map<uint64_t, GradState> grads_;

@@ -223,7 +223,28 @@ HeapBudgets query_heap_budgets(VkPhysicalDevice pd) {
 }
 
 Allocation::~Allocation() {
-  if (owner_) owner_->release(kind_, block_, offset_, size_);
+  if (owner_ && state_ == State::Owned) owner_->release(kind_, block_, offset_, size_);
+}
+
+void Allocation::bind_to(std::shared_ptr<Allocation> backing, VkDeviceSize offset) {
+  if (offset + size_ > backing->size()) throw Error("'" + what_ + "' placed outside its arena");
+  buffer_ = backing->buffer();
+  offset_ = backing->offset() + offset;
+  mapped_ = backing->mapped() ? static_cast<char*>(backing->mapped()) + offset : nullptr;
+  backing_ = std::move(backing);
+}
+
+void Allocation::bind_alone() {
+  if (state_ != State::Unbound) return;
+  bind_to(owner_->allocate(size_, kind_, what_), 0);
+  state_ = State::Alone;
+}
+
+void Allocation::bind_shared(std::shared_ptr<Allocation> arena, VkDeviceSize offset) {
+  if (state_ != State::Unbound) throw Error("'" + what_ + "' is bound already");
+  if (offset % owner_->alignment() != 0) throw Error("'" + what_ + "' placed at a misaligned offset");
+  bind_to(std::move(arena), offset);
+  state_ = State::Shared;
 }
 
 Allocator::Allocator(Context& ctx, AllocatorOptions options) : ctx_(ctx), options_(options) {
@@ -407,12 +428,37 @@ void Allocator::reserve_first_block() {
   if (device_.blocks.empty()) add_block(device_, kMinBlock, "first block of tensor memory");
 }
 
-std::shared_ptr<Allocation> Allocator::allocate(VkDeviceSize bytes, MemoryKind kind, const std::string& what) {
+void Allocator::check_range(VkDeviceSize bytes, const std::string& what) const {
   if (bytes == 0) throw Error("tensor '" + what + "' has zero size");
   const VkDeviceSize range = ctx_.limits().maxStorageBufferRange;
   if (bytes > range)
     throw Error("tensor '" + what + "' needs " + format_bytes(bytes) + ", over this device's maxStorageBufferRange of " +
                 format_bytes(range) + "; split it (e.g. a smaller batch)");
+}
+
+std::shared_ptr<Allocation> Allocator::allocate(VkDeviceSize bytes, MemoryKind kind, const std::string& what) {
+  check_range(bytes, what);
+  return place(bytes, kind, what);
+}
+
+std::shared_ptr<Allocation> Allocator::unbound(VkDeviceSize bytes, const std::string& what) {
+  check_range(bytes, what);
+  auto a = std::shared_ptr<Allocation>(new Allocation());
+  a->state_ = Allocation::State::Unbound;
+  a->owner_ = this;
+  a->size_ = align_up(bytes, alignment_);
+  a->what_ = what;
+  return a;
+}
+
+VkDeviceSize Allocator::max_arena_bytes() const { return align_down(std::min(kMaxBlock, max_allocation_), alignment_); }
+
+std::shared_ptr<Allocation> Allocator::arena(VkDeviceSize bytes, const std::string& what) {
+  if (bytes == 0) throw Error("arena '" + what + "' has zero size");
+  return place(bytes, MemoryKind::Device, what);
+}
+
+std::shared_ptr<Allocation> Allocator::place(VkDeviceSize bytes, MemoryKind kind, const std::string& what) {
   const VkDeviceSize size = align_up(bytes, alignment_);
   std::lock_guard lock(mutex_);
   Pool& p = pool(kind);

@@ -85,15 +85,30 @@ class Allocation {
   // Host pointer to the first byte, or nullptr when the pool is not host-mapped.
   void* mapped() const { return mapped_; }
 
+  // A graph's activations start unbound (Allocator::unbound): no memory until the graph's
+  // memory plan places them in an arena shared with tensors of disjoint lifetimes
+  // (bind_shared), or gives them memory of their own (bind_alone: also on the first use of
+  // their address before that, e.g. an upload).
+  bool unbound() const { return state_ == State::Unbound; }
+  bool shared() const { return state_ == State::Shared; }
+  void bind_alone();
+  void bind_shared(std::shared_ptr<Allocation> arena, VkDeviceSize offset);
+  const std::string& what() const { return what_; }
+
  private:
   friend class Allocator;
   Allocation() = default;
+  void bind_to(std::shared_ptr<Allocation> backing, VkDeviceSize offset);
+  enum class State { Owned, Unbound, Alone, Shared };
+  State state_ = State::Owned;
   class Allocator* owner_ = nullptr;
   MemoryKind kind_ = MemoryKind::Device;
   size_t block_ = 0;
   VkBuffer buffer_ = VK_NULL_HANDLE;
   VkDeviceSize offset_ = 0, size_ = 0;
   void* mapped_ = nullptr;
+  std::shared_ptr<Allocation> backing_;  // the memory of a bound unbound allocation
+  std::string what_;
 };
 
 struct MemoryStats {
@@ -119,6 +134,12 @@ class Allocator {
 
   // `what` names the tensor in error messages (out of memory, over the device limits).
   std::shared_ptr<Allocation> allocate(VkDeviceSize bytes, MemoryKind kind, const std::string& what);
+  // Tensor memory bound later (see Allocation::unbound); checked against the limits now.
+  std::shared_ptr<Allocation> unbound(VkDeviceSize bytes, const std::string& what);
+  // Tensor memory that only sub-ranges of are bound, so not limited by maxStorageBufferRange;
+  // at most max_arena_bytes().
+  std::shared_ptr<Allocation> arena(VkDeviceSize bytes, const std::string& what);
+  VkDeviceSize max_arena_bytes() const;
   // Reserves the first block of tensor memory now, so that a device that cannot allocate it
   // fails while the device is being chosen rather than at the first tensor.
   void reserve_first_block();
@@ -151,6 +172,8 @@ class Allocator {
   };
 
   void release(MemoryKind kind, size_t block, VkDeviceSize offset, VkDeviceSize size);
+  void check_range(VkDeviceSize bytes, const std::string& what) const;
+  std::shared_ptr<Allocation> place(VkDeviceSize bytes, MemoryKind kind, const std::string& what);
   size_t add_block(Pool& pool, VkDeviceSize min_size, const std::string& what);
   bool try_block(Pool& pool, uint32_t type, VkDeviceSize size, VkResult& result);
   Pool& pool(MemoryKind kind);

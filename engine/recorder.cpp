@@ -16,6 +16,7 @@ namespace {
 constexpr uint32_t kSetsPerPool = 256;
 constexpr uint32_t kMaxBindings = 16;
 constexpr uint32_t kQueriesPerPool = 1024;
+static_assert(kMaxPushConstantBytes == 128, "Recorder::Command holds 128 bytes of push constants");
 
 bool overlaps(VkBuffer b, VkDeviceSize lo, VkDeviceSize hi, VkBuffer b2, VkDeviceSize lo2, VkDeviceSize hi2) {
   return b == b2 && lo < hi2 && lo2 < hi;
@@ -35,7 +36,7 @@ bool texel_buffer_fits(const Context& ctx, const Tensor& t, TexelFormat format) 
   VkDeviceSize max_texels = lim.maxTexelBufferElements;
   if (const char* s = std::getenv("EPC_MAX_TEXEL_ELEMENTS"); s && *s)  // tests: the fallbacks at small sizes
     max_texels = std::min<VkDeviceSize>(max_texels, std::strtoull(s, nullptr, 10));
-  return t.offset() % lim.minTexelBufferOffsetAlignment == 0 && t.bytes() % tb == 0 && t.bytes() > 0 &&
+  return t.offset_in_storage() % lim.minTexelBufferOffsetAlignment == 0 && t.bytes() % tb == 0 && t.bytes() > 0 &&
          t.bytes() / tb <= max_texels;
 }
 
@@ -167,13 +168,14 @@ void Recorder::dispatch(const std::string& op, const Kernel& kernel, const std::
     if (groups[i] == 0 || groups[i] > lim.maxComputeWorkGroupCount[i])
       throw Error(op + ": workgroup count " + std::to_string(groups[i]) + " in dimension " + std::to_string(i) +
                   " outside 1.." + std::to_string(lim.maxComputeWorkGroupCount[i]));
-  std::vector<Use> uses;
-  std::vector<VkDescriptorBufferInfo> infos(bindings.size());
-  std::vector<VkBufferView> views(bindings.size(), VK_NULL_HANDLE);
   for (size_t i = 0; i < bindings.size(); ++i) {
     const Tensor& t = bindings[i].tensor;
     if (!t.defined()) throw Error(op + ": binding " + std::to_string(i) + " is an undefined tensor");
-    const VkDeviceSize off = t.offset();
+    if (t.impl()->storage && t.impl()->storage->shared())
+      throw Error(op + ": tensor '" + t.name() +
+                  "' is an intermediate of a finished graph, its memory reused by other tensors there; fetch() it or "
+                  "keep a handle to it while that graph is recorded to use it elsewhere");
+    const VkDeviceSize off = t.offset_in_storage();
     const bool uniform_texel = (kernel.texel_bindings >> i) & 1u, storage_texel = (kernel.image_bindings >> i) & 1u;
     const TexelFormat tf = bindings[i].texel;
     if ((uniform_texel || storage_texel) != (tf != TexelFormat::None))
@@ -185,18 +187,58 @@ void Recorder::dispatch(const std::string& op, const Kernel& kernel, const std::
         throw Error(op + ": binding " + std::to_string(i) + " ('" + t.name() + "') is a uniform texel buffer: read-only");
       if (!texel_buffer_fits(ctx_, t, tf))
         throw Error(op + ": tensor '" + t.name() + "' (" + std::to_string(t.bytes()) + " bytes at byte " + std::to_string(off) +
-                    ") cannot be bound as a texel buffer (alignment " + std::to_string(lim.minTexelBufferOffsetAlignment) +
+                    " of its storage) cannot be bound as a texel buffer (alignment " +
+                    std::to_string(lim.minTexelBufferOffsetAlignment) +
                     ", at most maxTexelBufferElements = " + std::to_string(lim.maxTexelBufferElements) + " texels)");
     } else if (off % lim.minStorageBufferOffsetAlignment != 0) {
       throw Error(op + ": tensor '" + t.name() + "' starts at byte " + std::to_string(off) +
-                  ", not a multiple of minStorageBufferOffsetAlignment");
+                  " of its storage, not a multiple of minStorageBufferOffsetAlignment");
     }
+  }
+  Command c;
+  c.op = op;
+  c.kernel = &kernel;
+  c.bindings = bindings;
+  if (push_bytes) std::memcpy(c.push.data(), push, push_bytes);  // all 128 bytes are pushed, the rest zero
+  c.groups = groups;
+  c.cost = cost;
+  commands_.push_back(std::move(c));
+  ++dispatches_;
+}
+
+void Recorder::copy(const std::string& op, VkBuffer src, VkDeviceSize src_offset, VkBuffer dst,
+                    VkDeviceSize dst_offset, VkDeviceSize bytes) {
+  require_recording(op);
+  Command c;
+  c.op = op;
+  c.src = src;
+  c.dst = dst;
+  c.src_offset = src_offset;
+  c.dst_offset = dst_offset;
+  c.bytes = bytes;
+  c.cost = {0, 2.0 * double(bytes)};
+  commands_.push_back(std::move(c));
+}
+
+void Recorder::for_each_binding(const std::function<void(size_t command, const Binding&)>& f) const {
+  for (size_t i = 0; i < commands_.size(); ++i)
+    for (const Binding& b : commands_[i].bindings) f(i, b);
+}
+
+void Recorder::emit_dispatch(const Command& c) {
+  const Kernel& kernel = *c.kernel;
+  const auto& bindings = c.bindings;
+  std::vector<Use> uses;
+  std::vector<VkDescriptorBufferInfo> infos(bindings.size());
+  std::vector<VkBufferView> views(bindings.size(), VK_NULL_HANDLE);
+  for (size_t i = 0; i < bindings.size(); ++i) {
+    const Tensor& t = bindings[i].tensor;
+    const VkDeviceSize off = t.offset();
     infos[i] = {t.buffer(), off, t.bytes()};
-    if (tf != TexelFormat::None) views[i] = buffer_view(t, tf);  // cached; owned by the recording
+    if (bindings[i].texel != TexelFormat::None) views[i] = buffer_view(t, bindings[i].texel);  // cached; owned by the recording
     if (bindings[i].access != Access::Write) uses.push_back({{t.buffer(), off, off + t.bytes()}, false});
     if (bindings[i].access != Access::Read) uses.push_back({{t.buffer(), off, off + t.bytes()}, true});
   }
-  // Everything that can fail is checked; from here on, commands go into the buffer.
   VkDescriptorSet set = allocate_set(kernel.set_layout, kernel.bindings);
   std::vector<VkWriteDescriptorSet> writes(bindings.size());
   for (size_t i = 0; i < bindings.size(); ++i) {
@@ -215,34 +257,31 @@ void Recorder::dispatch(const std::string& op, const Kernel& kernel, const std::
   }
   vkUpdateDescriptorSets(ctx_.device(), uint32_t(writes.size()), writes.data(), 0, nullptr);
   track(uses);
-  timestamp(true, op, cost);
+  timestamp(true, c.op, c.cost);
   vkCmdBindPipeline(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, kernel.pipeline);
   vkCmdBindDescriptorSets(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, kernel.layout, 0, 1, &set, 0, nullptr);
   // The layout declares 128 bytes; push all of them so that no byte a shader reads is unset.
-  alignas(16) uint8_t block[kMaxPushConstantBytes] = {};
-  if (push_bytes) std::memcpy(block, push, push_bytes);
-  vkCmdPushConstants(cmd_, kernel.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, kMaxPushConstantBytes, block);
-  vkCmdDispatch(cmd_, groups[0], groups[1], groups[2]);
-  timestamp(false, op, cost);
-  for (const Binding& b : bindings) keep_alive_.push_back(b.tensor);
-  ++dispatches_;
-  ++commands_;
+  vkCmdPushConstants(cmd_, kernel.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, kMaxPushConstantBytes, c.push.data());
+  vkCmdDispatch(cmd_, c.groups[0], c.groups[1], c.groups[2]);
+  timestamp(false, c.op, c.cost);
 }
 
-void Recorder::copy(const std::string& op, VkBuffer src, VkDeviceSize src_offset, VkBuffer dst,
-                    VkDeviceSize dst_offset, VkDeviceSize bytes) {
-  require_recording(op);
-  track({{{src, src_offset, src_offset + bytes}, false}, {{dst, dst_offset, dst_offset + bytes}, true}});
-  const OpCost cost{0, 2.0 * double(bytes)};
-  timestamp(true, op, cost);
-  VkBufferCopy region{src_offset, dst_offset, bytes};
-  vkCmdCopyBuffer(cmd_, src, dst, 1, &region);
-  timestamp(false, op, cost);
-  ++commands_;
+void Recorder::emit_copy(const Command& c) {
+  track({{{c.src, c.src_offset, c.src_offset + c.bytes}, false}, {{c.dst, c.dst_offset, c.dst_offset + c.bytes}, true}});
+  timestamp(true, c.op, c.cost);
+  VkBufferCopy region{c.src_offset, c.dst_offset, c.bytes};
+  vkCmdCopyBuffer(cmd_, c.src, c.dst, 1, &region);
+  timestamp(false, c.op, c.cost);
 }
 
 void Recorder::finish() {
   require_recording("finish");
+  try {
+    for (const Command& c : commands_) c.kernel ? emit_dispatch(c) : emit_copy(c);
+  } catch (const std::exception& e) {
+    poison(std::string("writing the command buffer failed: ") + e.what());
+    throw;
+  }
   VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
   mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
   mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT;

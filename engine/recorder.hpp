@@ -1,11 +1,15 @@
 #pragma once
-// Recorder: records dispatches and copies into one reusable command buffer. It knows which
-// buffer ranges each command reads and writes, and puts a barrier in only where a command
-// touches a range in a conflicting way (read-after-write, write-after-read,
-// write-after-write) since the last barrier. Finished, the command buffer is replayed as
-// often as wanted; with profiling on, each dispatch is bracketed by timestamp queries.
+// Recorder: records dispatches and copies into one reusable command buffer. Commands are
+// checked when recorded and written into the command buffer by finish(), once every tensor
+// has its memory (a graph binds its activations by liveness first, docs/engine.md). It knows
+// which buffer ranges each command reads and writes, and puts a barrier in only where a
+// command touches a range in a conflicting way (read-after-write, write-after-read,
+// write-after-write) since the last barrier; ranges are the bound memory, so tensors sharing
+// memory are ordered too. Finished, the command buffer is replayed as often as wanted; with
+// profiling on, each dispatch is bracketed by timestamp queries.
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <tuple>
 #include <string>
@@ -80,8 +84,11 @@ class Recorder {
   void copy(const std::string& op, VkBuffer src, VkDeviceSize src_offset, VkBuffer dst, VkDeviceSize dst_offset,
             VkDeviceSize bytes);
 
-  // Ends recording (adds the barrier that makes results visible to the host).
+  // Writes the commands into the command buffer and ends it (with the barrier that makes
+  // results visible to the host).
   void finish();
+  // Every tensor binding recorded so far, with the index of its command, in recording order.
+  void for_each_binding(const std::function<void(size_t command, const Binding&)>& f) const;
   bool finished() const { return finished_; }
   // Marks the recording unusable: a failure happened part-way through recording an op.
   void poison(const std::string& why);
@@ -93,8 +100,8 @@ class Recorder {
   bool in_flight() const { return in_flight_; }
 
   size_t dispatch_count() const { return dispatches_; }
-  size_t barrier_count() const { return barriers_; }
-  size_t command_count() const { return commands_; }
+  size_t barrier_count() const { return barriers_; }  // placed by finish()
+  size_t command_count() const { return commands_.size(); }
   // Per-op times of the last replay, in order of first appearance; empty unless profiling.
   std::vector<OpProfile> profile() const;
   static std::string format_profile(const std::vector<OpProfile>& rows);
@@ -108,10 +115,23 @@ class Recorder {
     Range range;
     bool write;
   };
+  // One recorded command: a dispatch (kernel set) or a copy between raw buffer ranges.
+  struct Command {
+    std::string op;
+    const Kernel* kernel = nullptr;
+    std::vector<Binding> bindings;
+    std::array<uint8_t, 128> push{};
+    std::array<uint32_t, 3> groups{};
+    OpCost cost;
+    VkBuffer src = VK_NULL_HANDLE, dst = VK_NULL_HANDLE;
+    VkDeviceSize src_offset = 0, dst_offset = 0, bytes = 0;
+  };
   void require_recording(const std::string& op) const;
   void track(const std::vector<Use>& uses);
   VkDescriptorSet allocate_set(VkDescriptorSetLayout layout, uint32_t bindings);
   void timestamp(bool before, const std::string& op, OpCost cost);
+  void emit_dispatch(const Command& c);
+  void emit_copy(const Command& c);
 
   Context& ctx_;
   RecorderOptions options_;
@@ -119,15 +139,15 @@ class Recorder {
   VkFence fence_ = VK_NULL_HANDLE;
   std::vector<VkDescriptorPool> pools_;
   uint32_t sets_left_in_pool_ = 0;
+  std::vector<Command> commands_;  // kept with the recording: they hold the tensors it touches
   std::vector<Range> pending_reads_, pending_writes_;
-  size_t dispatches_ = 0, barriers_ = 0, commands_ = 0;
+  size_t dispatches_ = 0, barriers_ = 0;
   bool finished_ = false, in_flight_ = false;
   std::string poison_reason_;
-  std::vector<Tensor> keep_alive_;
   // Buffer views of texel bindings, one per (buffer, offset, range, format), destroyed with
   // the recording.
   std::map<std::tuple<VkBuffer, VkDeviceSize, VkDeviceSize, int>, VkBufferView> views_;
-  VkBufferView buffer_view(const Tensor& t, TexelFormat format);  // every tensor a command touches lives as long as the recording
+  VkBufferView buffer_view(const Tensor& t, TexelFormat format);
 
   struct Timed {
     std::string op;

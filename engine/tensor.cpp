@@ -62,6 +62,16 @@ Tensor Tensor::empty(Context& ctx, const Shape& shape, const std::string& name) 
   return Tensor(std::move(impl));
 }
 
+Tensor Tensor::unbound(Context& ctx, const Shape& shape, const std::string& name) {
+  if (shape.numel() == 0) throw Error("tensor '" + name + "' of shape " + shape.str() + " is empty");
+  auto impl = std::make_shared<TensorImpl>();
+  impl->storage = ctx.allocator().unbound(VkDeviceSize(shape.numel()) * sizeof(float), name);
+  impl->shape = shape;
+  impl->name = name;
+  impl->id = next_tensor_id();
+  return Tensor(std::move(impl));
+}
+
 Tensor Tensor::view(const Tensor& base, int64_t float_offset, const Shape& shape, const std::string& name) {
   if (!base.defined() || !base.impl_->storage) throw Error("view '" + name + "' of a tensor without storage");
   const VkDeviceSize off = base.impl_->offset + VkDeviceSize(float_offset) * sizeof(float);
@@ -77,16 +87,33 @@ Tensor Tensor::view(const Tensor& base, int64_t float_offset, const Shape& shape
   return Tensor(std::move(impl));
 }
 
-VkBuffer Tensor::buffer() const {
-  if (!impl_ || !impl_->storage) throw Error("tensor '" + (impl_ ? impl_->name : std::string("?")) + "' has no storage");
-  return impl_->storage->buffer();
+namespace {
+
+Allocation& bound_storage(const TensorImpl* impl) {
+  if (!impl || !impl->storage) throw Error("tensor '" + (impl ? impl->name : std::string("?")) + "' has no storage");
+  impl->storage->bind_alone();  // a no-op unless unbound
+  return *impl->storage;
 }
 
-VkDeviceSize Tensor::offset() const { return impl_->storage->offset() + impl_->offset; }
+// The host never touches memory shared by tensors of disjoint lifetimes: what it finds there
+// depends on when it looks. Graph::read serves fetched tensors, which are never shared.
+void require_own_memory(const TensorImpl* impl, const char* what) {
+  if (impl && impl->storage && impl->storage->shared())
+    throw Error(std::string(what) + " '" + impl->name +
+                "': its memory is reused by other tensors of its graph; fetch() it before the graph is finished");
+}
+
+}  // namespace
+
+VkBuffer Tensor::buffer() const { return bound_storage(impl_.get()).buffer(); }
+
+VkDeviceSize Tensor::offset() const { return bound_storage(impl_.get()).offset() + impl_->offset; }
 
 float* Tensor::host_ptr() const {
-  if (!impl_ || !impl_->storage || !impl_->storage->mapped()) return nullptr;
-  return reinterpret_cast<float*>(static_cast<char*>(impl_->storage->mapped()) + impl_->offset);
+  if (!impl_ || !impl_->storage) return nullptr;
+  require_own_memory(impl_.get(), "host access to");
+  void* mapped = bound_storage(impl_.get()).mapped();
+  return mapped ? reinterpret_cast<float*>(static_cast<char*>(mapped) + impl_->offset) : nullptr;
 }
 
 namespace {
@@ -125,6 +152,7 @@ void copy_now(Context& ctx, VkBuffer src, VkDeviceSize src_off, VkBuffer dst, Vk
 }  // namespace
 
 void Tensor::upload(Context& ctx, std::span<const float> values) const {
+  require_own_memory(impl_.get(), "upload to");
   if (int64_t(values.size()) != numel())
     throw Error("upload to '" + name() + "' " + shape().str() + ": got " + std::to_string(values.size()) +
                 " values, expected " + std::to_string(numel()));
@@ -138,6 +166,7 @@ void Tensor::upload(Context& ctx, std::span<const float> values) const {
 }
 
 std::vector<float> Tensor::download(Context& ctx) const {
+  require_own_memory(impl_.get(), "download of");
   std::vector<float> out(static_cast<size_t>(numel()));
   if (const float* p = host_ptr()) {
     std::memcpy(out.data(), p, bytes());

@@ -53,6 +53,9 @@ class Tensor {
 
   // A new tensor in device memory; contents undefined.
   static Tensor empty(Context& ctx, const Shape& shape, const std::string& name);
+  // The same with its memory bound later: by its graph's memory plan (Graph::alloc), or on the
+  // first use of its address (buffer(), offset(), host_ptr(), upload, download).
+  static Tensor unbound(Context& ctx, const Shape& shape, const std::string& name);
   // A view of `numel(shape)` floats starting `float_offset` floats into `base`'s storage.
   static Tensor view(const Tensor& base, int64_t float_offset, const Shape& shape, const std::string& name);
 
@@ -68,6 +71,10 @@ class Tensor {
   VkBuffer buffer() const;
   VkDeviceSize offset() const;  // bytes into buffer()
   float* host_ptr() const;      // nullptr unless tensor memory is host-mapped (the unified policy)
+  // Bytes into its storage, known before the storage is bound. Storages start at multiples of
+  // Allocator::alignment(), which the storage- and texel-buffer offset alignments divide, so
+  // this decides whether a binding of the tensor is aligned.
+  VkDeviceSize offset_in_storage() const { return impl_->offset; }
 
   // Immediate transfers (wait for the device); for setup and tests, not inside a step.
   void upload(Context& ctx, std::span<const float> values) const;

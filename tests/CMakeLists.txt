@@ -46,7 +46,8 @@ endfunction()
 # inference; the whole suite then fits CI's time about six times over).
 epc_test(test_engine LABELS "engine;fast" DISCRETE "*" SOURCES
   engine/test_context.cpp engine/test_memory.cpp engine/test_memory_policy.cpp engine/test_kernel_cache.cpp
-  engine/test_recorder.cpp engine/test_graph.cpp engine/test_profiler.cpp engine/test_checkpoint.cpp)
+  engine/test_recorder.cpp engine/test_graph.cpp engine/test_profiler.cpp engine/test_checkpoint.cpp
+  engine/test_memory_plan.cpp engine/test_memory_reuse.cpp)
 target_link_libraries(test_engine PRIVATE nlohmann_json::nlohmann_json)
 file(GLOB EPC_OP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ops/test_*.cpp)
 epc_test(test_ops LABELS "ops" DISCRETE "*" SOURCES ${EPC_OP_TESTS})

@@ -9,68 +9,83 @@
 #include "engine/error.hpp"
 #include "engine/graph.hpp"
 #include "engine/kernel.hpp"
+#include "engine/memory.hpp"
 #include "engine/ops/elementwise.hpp"
 #include "tests/support/test_env.hpp"
 
 namespace epc {
 namespace {
 
+// Barriers are placed when the recording is finished, once every tensor has its memory.
+// Without host-mapped memory the download copy of a fetched tensor reads it: one more.
+size_t download_barrier() { return test::ctx().allocator().policy().device_host_mapped ? 0 : 1; }
+
 TEST(Recorder, ReadAfterWriteGetsABarrier) {
   Graph g(test::ctx());
   Tensor a = g.alloc(Shape{64}, "a");
   ops::fill(g, a, 2.0f);
-  EXPECT_EQ(g.rec().barrier_count(), 0u);
   Tensor b = ops::exp(g, a);  // reads what fill wrote
-  EXPECT_EQ(g.rec().barrier_count(), 1u);
   g.fetch(b);
+  g.finish();
+  EXPECT_EQ(g.rec().barrier_count(), 1u + download_barrier());
   g.run();
   EXPECT_FLOAT_EQ(g.read(b)[0], std::exp(2.0f));
 }
 
 TEST(Recorder, IndependentDispatchesShareNoBarrier) {
-  Graph g(test::ctx());
-  Tensor a = g.alloc(Shape{64}, "a"), b = g.alloc(Shape{64}, "b"), c = g.alloc(Shape{64}, "c");
-  ops::fill(g, a, 1.0f);
-  ops::fill(g, b, 2.0f);
-  ops::fill(g, c, 3.0f);
-  EXPECT_EQ(g.rec().dispatch_count(), 3u);
-  EXPECT_EQ(g.rec().barrier_count(), 0u);
-  // Two readers of the same tensor do not conflict either.
-  Tensor x = ops::exp(g, a);  // RAW on a: one barrier
-  Tensor y = ops::tanh(g, a);
-  EXPECT_EQ(g.rec().barrier_count(), 1u);
-  g.run();
-  (void)x;
-  (void)y;
+  auto barriers = [](bool read_twice) {
+    Graph g(test::ctx());
+    Tensor a = g.alloc(Shape{64}, "a"), b = g.alloc(Shape{64}, "b"), c = g.alloc(Shape{64}, "c");
+    ops::fill(g, a, 1.0f);
+    ops::fill(g, b, 2.0f);
+    ops::fill(g, c, 3.0f);
+    EXPECT_EQ(g.rec().dispatch_count(), 3u);
+    Tensor x, y;
+    if (read_twice) {
+      x = ops::exp(g, a);  // RAW on a: one barrier
+      y = ops::tanh(g, a);  // two readers of the same tensor do not conflict
+    }
+    g.run();
+    return g.rec().barrier_count();
+  };
+  EXPECT_EQ(barriers(false), 0u);
+  EXPECT_EQ(barriers(true), 1u);
 }
 
 TEST(Recorder, WriteAfterReadAndWriteAfterWriteGetBarriers) {
-  Graph g(test::ctx());
-  Tensor a = g.alloc(Shape{64}, "a"), b = g.alloc(Shape{64}, "b");
-  ops::fill(g, a, 1.0f);
-  ops::fill(g, a, 2.0f);  // WAW
-  EXPECT_EQ(g.rec().barrier_count(), 1u);
-  Tensor y = ops::exp(g, b);  // reads b: no conflict with the pending write of a
-  EXPECT_EQ(g.rec().barrier_count(), 1u);
-  ops::fill(g, b, 0.0f);  // WAR on b
-  EXPECT_EQ(g.rec().barrier_count(), 2u);
-  g.run();
-  (void)y;
+  auto barriers = [](int commands) {
+    Graph g(test::ctx());
+    Tensor a = g.alloc(Shape{64}, "a"), b = g.alloc(Shape{64}, "b"), y;
+    ops::fill(g, b, 0.5f);
+    ops::fill(g, a, 1.0f);
+    if (commands > 0) ops::fill(g, a, 2.0f);  // WAW
+    if (commands > 1) y = ops::exp(g, b);      // RAW on b: its fill is still pending
+    if (commands > 2) ops::fill(g, b, 0.0f);   // WAR on b
+    g.run();
+    return g.rec().barrier_count();
+  };
+  EXPECT_EQ(barriers(0), 0u);
+  EXPECT_EQ(barriers(1), 1u);
+  EXPECT_EQ(barriers(2), 1u);  // the WAW's barrier came before and ordered b's fill too
+  EXPECT_EQ(barriers(3), 2u);
 }
 
 TEST(Recorder, DisjointViewsOfOneBufferAreIndependent) {
-  Graph g(test::ctx());
-  Tensor base = g.alloc(Shape{128}, "base");
-  Tensor lo = Tensor::view(base, 0, Shape{64}, "lo"), hi = Tensor::view(base, 64, Shape{64}, "hi");
-  ASSERT_EQ(lo.buffer(), hi.buffer());
-  ops::fill(g, lo, 1.0f);
-  ops::fill(g, hi, 2.0f);
-  EXPECT_EQ(g.rec().barrier_count(), 0u);
-  ops::fill(g, base, 3.0f);  // overlaps both
-  EXPECT_EQ(g.rec().barrier_count(), 1u);
-  g.fetch(base);
-  g.run();
-  EXPECT_EQ(g.read(base)[100], 3.0f);
+  auto barriers = [](bool whole) {
+    Graph g(test::ctx());
+    Tensor base = g.alloc(Shape{128}, "base");
+    Tensor lo = Tensor::view(base, 0, Shape{64}, "lo"), hi = Tensor::view(base, 64, Shape{64}, "hi");
+    ops::fill(g, lo, 1.0f);
+    ops::fill(g, hi, 2.0f);
+    if (whole) ops::fill(g, base, 3.0f);  // overlaps both
+    g.fetch(base);
+    g.run();
+    EXPECT_EQ(g.read(base)[100], whole ? 3.0f : 2.0f);
+    EXPECT_EQ(lo.buffer(), hi.buffer());
+    return g.rec().barrier_count() - download_barrier();
+  };
+  EXPECT_EQ(barriers(false), 0u);
+  EXPECT_EQ(barriers(true), 1u);
 }
 
 TEST(Recorder, FinishedRecordingsRejectNewWork) {
