@@ -197,7 +197,10 @@ void Recorder::dispatch(const std::string& op, const Kernel& kernel, const std::
   }
   Command c;
   c.op = op;
-  c.kernel = &kernel;
+  c.pipeline = kernel.pipeline;
+  c.layout = kernel.layout;
+  c.set_layout = kernel.set_layout;
+  c.image_bindings = kernel.image_bindings;
   c.bindings = bindings;
   if (push_bytes) std::memcpy(c.push.data(), push, push_bytes);  // all 128 bytes are pushed, the rest zero
   c.groups = groups;
@@ -226,7 +229,6 @@ void Recorder::for_each_binding(const std::function<void(size_t command, const B
 }
 
 void Recorder::emit_dispatch(const Command& c) {
-  const Kernel& kernel = *c.kernel;
   const auto& bindings = c.bindings;
   std::vector<Use> uses;
   std::vector<VkDescriptorBufferInfo> infos(bindings.size());
@@ -239,7 +241,7 @@ void Recorder::emit_dispatch(const Command& c) {
     if (bindings[i].access != Access::Write) uses.push_back({{t.buffer(), off, off + t.bytes()}, false});
     if (bindings[i].access != Access::Read) uses.push_back({{t.buffer(), off, off + t.bytes()}, true});
   }
-  VkDescriptorSet set = allocate_set(kernel.set_layout, kernel.bindings);
+  VkDescriptorSet set = allocate_set(c.set_layout, uint32_t(bindings.size()));
   std::vector<VkWriteDescriptorSet> writes(bindings.size());
   for (size_t i = 0; i < bindings.size(); ++i) {
     writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
@@ -247,7 +249,7 @@ void Recorder::emit_dispatch(const Command& c) {
     writes[i].dstBinding = uint32_t(i);
     writes[i].descriptorCount = 1;
     if (bindings[i].texel != TexelFormat::None) {
-      writes[i].descriptorType = (kernel.image_bindings >> i) & 1u ? VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER
+      writes[i].descriptorType = (c.image_bindings >> i) & 1u ? VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER
                                                                   : VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
       writes[i].pTexelBufferView = &views[i];
     } else {
@@ -258,10 +260,10 @@ void Recorder::emit_dispatch(const Command& c) {
   vkUpdateDescriptorSets(ctx_.device(), uint32_t(writes.size()), writes.data(), 0, nullptr);
   track(uses);
   timestamp(true, c.op, c.cost);
-  vkCmdBindPipeline(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, kernel.pipeline);
-  vkCmdBindDescriptorSets(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, kernel.layout, 0, 1, &set, 0, nullptr);
+  vkCmdBindPipeline(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, c.pipeline);
+  vkCmdBindDescriptorSets(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, c.layout, 0, 1, &set, 0, nullptr);
   // The layout declares 128 bytes; push all of them so that no byte a shader reads is unset.
-  vkCmdPushConstants(cmd_, kernel.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, kMaxPushConstantBytes, c.push.data());
+  vkCmdPushConstants(cmd_, c.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, kMaxPushConstantBytes, c.push.data());
   vkCmdDispatch(cmd_, c.groups[0], c.groups[1], c.groups[2]);
   timestamp(false, c.op, c.cost);
 }
@@ -277,7 +279,7 @@ void Recorder::emit_copy(const Command& c) {
 void Recorder::finish() {
   require_recording("finish");
   try {
-    for (const Command& c : commands_) c.kernel ? emit_dispatch(c) : emit_copy(c);
+    for (const Command& c : commands_) c.pipeline ? emit_dispatch(c) : emit_copy(c);
   } catch (const std::exception& e) {
     poison(std::string("writing the command buffer failed: ") + e.what());
     throw;

@@ -115,10 +115,14 @@ class Recorder {
     Range range;
     bool write;
   };
-  // One recorded command: a dispatch (kernel set) or a copy between raw buffer ranges.
+  // One recorded command: a dispatch (pipeline set) or a copy between raw buffer ranges. The
+  // kernel's handles, not the Kernel: ops may pass copies that die before finish().
   struct Command {
     std::string op;
-    const Kernel* kernel = nullptr;
+    VkPipeline pipeline = VK_NULL_HANDLE;
+    VkPipelineLayout layout = VK_NULL_HANDLE;
+    VkDescriptorSetLayout set_layout = VK_NULL_HANDLE;
+    uint32_t image_bindings = 0;
     std::vector<Binding> bindings;
     std::array<uint8_t, 128> push{};
     std::array<uint32_t, 3> groups{};

@@ -47,6 +47,8 @@ class StageGraph {
   Stage stage() const { return stage_; }
   // Per-op times of the last run, slowest first (needs profile = true).
   std::vector<OpProfile> profile() const;
+  // How the step's own tensors were placed (memory reuse), once it has run.
+  const GraphMemory& memory() const { return g_.memory(); }
 
  private:
   struct Inputs;

@@ -15,6 +15,7 @@
 #include "data/loader.hpp"
 #include "data/maps.hpp"
 #include "engine/error.hpp"
+#include "engine/memory.hpp"
 #include "engine/ops/concat.hpp"
 #include "eval/depth_metrics.hpp"
 #include "train/stage_graph.hpp"
@@ -244,8 +245,23 @@ class Progress {
   bool quiet_, tty_;
 };
 
-void write_profile(const StageGraph& graph, const fs::path& file) {
+double mib(uint64_t bytes) { return double(bytes) / double(1 << 20); }
+
+// One line: the peak of tensor memory in use while the stage ran, and how the step's own
+// tensors were placed (docs/engine.md, "Memory reuse").
+std::string memory_line(const MemoryStats& stats, const GraphMemory& m) {
+  char buf[400];
+  std::snprintf(buf, sizeof buf,
+                "device memory: peak %.1f MiB in use (this stage, with the model and optimizer); the step's "
+                "tensors: %zu sharing %zu arena(s) of %.1f MiB (%.1f MiB without reuse), %zu kept apart (%.1f MiB)",
+                mib(stats.peak_in_use), m.shared_tensors, m.arenas, mib(m.arena_bytes), mib(m.shared_bytes),
+                m.kept_tensors, mib(m.kept_bytes));
+  return buf;
+}
+
+void write_profile(const StageGraph& graph, const std::string& memory, const fs::path& file) {
   std::ofstream out(file);
+  out << memory << "\n";
   const auto rows = graph.profile();
   double total = 0;
   for (const auto& r : rows) total += r.ms;
@@ -375,6 +391,7 @@ TrainResult train(Context& ctx, const TrainConfig& config, const TrainOptions& o
     Adam& adam = s == Stage::Flow ? flow_adam : geometry_adam;
     progress.message(std::string("stage ") + stage_name(s) + ": recording the step graph");
     std::unique_ptr<StageGraph> graph_holder;
+    ctx.allocator().reset_peak();
     try {
       graph_holder = std::make_unique<StageGraph>(ctx, model, config, s, adam, options.profile, true);
     } catch (const Error& e) {
@@ -427,7 +444,11 @@ TrainResult train(Context& ctx, const TrainConfig& config, const TrainOptions& o
         }
         log << line.dump() << "\n" << std::flush;
         if (first_window) result.first_loss = window_sum[0].second;
-        if (first_window && options.profile) write_profile(graph, options.out_dir / (std::string("profile_") + stage_name(s) + ".txt"));
+        if (first_window && options.profile) {
+          const std::string memory = memory_line(ctx.allocator().stats(), graph.memory());
+          progress.message(std::string("stage ") + stage_name(s) + ": " + memory);
+          write_profile(graph, memory, options.out_dir / (std::string("profile_") + stage_name(s) + ".txt"));
+        }
         result.last_loss = window_sum[0].second;
         first_window = false;
         progress.update(s, step, steps, rate, window_sum, true);
