@@ -146,13 +146,15 @@ void Graph::backward(const Tensor& loss) {
 // The lifetime of a storage (a tensor and its views) is the first to the last command that
 // binds it. A storage may share memory only if nothing but this graph can reach it: every
 // reference to it and to its tensors is one of the recording's bindings or of the gradient
-// table (so no handle outside, no fetch(), no closure), and its first command does not read it
-// (a read first would see the previous replay's or the host's values).
+// table (so no handle outside, no fetch(), no closure), and its first command writes it (one
+// that only reads would expect the previous replay's values). A first command that reads and
+// writes (a partial write bound read-write, an accumulation) counts as a write: before it the
+// contents are undefined (Tensor::empty) with or without reuse.
 void Graph::bind_memory() {
   struct Storage {
     std::shared_ptr<Allocation> storage;
     size_t first = 0, last = 0;
-    bool read_first = false;
+    bool written_first = false;
     std::vector<std::shared_ptr<TensorImpl>> tensors;
   };
   std::vector<Storage> storages;
@@ -172,7 +174,7 @@ void Graph::bind_memory() {
       storages.push_back({impl->storage, command, command, false, {}});
     Storage& s = *note(impl);
     s.last = command;
-    if (command == s.first && b.access != Access::Write) s.read_first = true;
+    if (command == s.first) s.written_first |= b.access != Access::Read;
   });
   for (const auto& [id, st] : grads_)
     if (st.grad.defined() && st.grad.impl()->storage) note(st.grad.shared());
@@ -183,7 +185,7 @@ void Graph::bind_memory() {
     // Holders of the storage: its tensors and `s.storage`; of each tensor: `refs` and `s.tensors`.
     bool reachable = s.storage.use_count() > long(s.tensors.size()) + 1;
     for (const auto& impl : s.tensors) reachable |= impl.use_count() > refs[impl.get()] + 1;
-    if (reachable || s.read_first) {
+    if (reachable || !s.written_first) {
       s.storage->bind_alone();
       ++memory_.kept_tensors;
       memory_.kept_bytes += s.storage->size();
