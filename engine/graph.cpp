@@ -207,6 +207,17 @@ void Graph::bind_memory() {
     placed[i]->bind_shared(arenas[plan.placements[i].arena], plan.placements[i].offset);
     memory_.shared_bytes += lifetimes[i].bytes;
   }
+  std::vector<std::pair<size_t, int64_t>> events;  // (command, +bytes at the first use, -bytes after the last)
+  for (const Lifetime& l : lifetimes) {
+    events.push_back({l.first, int64_t(l.bytes)});
+    events.push_back({l.last + 1, -int64_t(l.bytes)});
+  }
+  std::sort(events.begin(), events.end());  // at one command the ends (negative) come first
+  int64_t live = 0;
+  for (const auto& [command, bytes] : events) {
+    live += bytes;
+    memory_.peak_live_bytes = std::max(memory_.peak_live_bytes, uint64_t(live));
+  }
   memory_.shared_tensors = placed.size();
   memory_.arenas = arenas.size();
 }

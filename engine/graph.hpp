@@ -33,6 +33,7 @@ struct GraphMemory {
   size_t shared_tensors = 0, kept_tensors = 0;  // placed in the arenas / given memory of their own
   uint64_t shared_bytes = 0;                    // the shared ones' sizes summed: the need without reuse
   uint64_t arena_bytes = 0;                     // what they occupy
+  uint64_t peak_live_bytes = 0;                 // their most bytes live at one command: the least possible
   uint64_t kept_bytes = 0;
   size_t arenas = 0;
 };

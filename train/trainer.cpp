@@ -251,11 +251,17 @@ double mib(uint64_t bytes) { return double(bytes) / double(1 << 20); }
 // tensors were placed (docs/engine.md, "Memory reuse").
 std::string memory_line(const MemoryStats& stats, const GraphMemory& m) {
   char buf[400];
+  if (m.shared_tensors + m.kept_tensors == 0) {
+    std::snprintf(buf, sizeof buf, "device memory: peak %.1f MiB in use (this stage, with the model and optimizer); "
+                  "no memory reuse", mib(stats.peak_in_use));
+    return buf;
+  }
   std::snprintf(buf, sizeof buf,
                 "device memory: peak %.1f MiB in use (this stage, with the model and optimizer); the step's "
-                "tensors: %zu sharing %zu arena(s) of %.1f MiB (%.1f MiB without reuse), %zu kept apart (%.1f MiB)",
+                "tensors: %zu sharing %zu arena(s) of %.1f MiB (%.1f MiB without reuse, at most %.1f MiB live at "
+                "once), %zu kept apart (%.1f MiB)",
                 mib(stats.peak_in_use), m.shared_tensors, m.arenas, mib(m.arena_bytes), mib(m.shared_bytes),
-                m.kept_tensors, mib(m.kept_bytes));
+                mib(m.peak_live_bytes), m.kept_tensors, mib(m.kept_bytes));
   return buf;
 }
 

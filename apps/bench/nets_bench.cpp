@@ -78,6 +78,10 @@ void BM_Net(benchmark::State& state, Net which, Size size, bool backward) {
   if (profile) std::fprintf(stderr, "%s", Recorder::format_profile(g.profile()).c_str());
   state.counters["peak_MiB"] = double(c.allocator().stats().peak_in_use - before) / double(1 << 20);
   state.counters["params_M"] = double(ps.count()) * 1e-6;
+  state.counters["barriers"] = double(g.rec().barrier_count());  // memory reuse adds write-after-read ones
+  // The shared tensors' arenas and the least any placement of them could take.
+  state.counters["arena_MiB"] = double(g.memory().arena_bytes) / double(1 << 20);
+  state.counters["live_MiB"] = double(g.memory().peak_live_bytes) / double(1 << 20);
 }
 
 void register_nets() {

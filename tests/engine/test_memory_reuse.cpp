@@ -96,6 +96,8 @@ TEST(MemoryReuse, TrainingGivesTheSameBitsWithAndWithoutReuse) {
   EXPECT_EQ(off.memory.shared_tensors, 0u);
   EXPECT_GT(on.memory.shared_tensors, 10u);
   EXPECT_LT(on.memory.arena_bytes, on.memory.shared_bytes / 2) << "the step's tensors barely shared memory";
+  EXPECT_GE(on.memory.arena_bytes, on.memory.peak_live_bytes);
+  EXPECT_LE(double(on.memory.arena_bytes), 1.1 * double(on.memory.peak_live_bytes));
   EXPECT_GE(on.barriers, off.barriers);  // reused bytes may need more ordering, never less
 }
 
