@@ -69,6 +69,13 @@ void Recorder::require_recording(const std::string& op) const {
   if (poisoned()) throw Error(op + ": the recording is unusable (" + poison_reason_ + ")");
 }
 
+void Recorder::require_unshared(const std::string& op, const Tensor& t) const {
+  if (t.impl()->storage && t.impl()->storage->shared())
+    throw Error(op + ": tensor '" + t.name() +
+                "' is an intermediate of a finished graph, its memory reused by other tensors there; fetch() it or "
+                "keep a handle to it while that graph is recorded to use it elsewhere");
+}
+
 void Recorder::poison(const std::string& why) {
   if (poison_reason_.empty()) poison_reason_ = why;
 }
@@ -171,10 +178,7 @@ void Recorder::dispatch(const std::string& op, const Kernel& kernel, const std::
   for (size_t i = 0; i < bindings.size(); ++i) {
     const Tensor& t = bindings[i].tensor;
     if (!t.defined()) throw Error(op + ": binding " + std::to_string(i) + " is an undefined tensor");
-    if (t.impl()->storage && t.impl()->storage->shared())
-      throw Error(op + ": tensor '" + t.name() +
-                  "' is an intermediate of a finished graph, its memory reused by other tensors there; fetch() it or "
-                  "keep a handle to it while that graph is recorded to use it elsewhere");
+    require_unshared(op, t);
     const VkDeviceSize off = t.offset_in_storage();
     const bool uniform_texel = (kernel.texel_bindings >> i) & 1u, storage_texel = (kernel.image_bindings >> i) & 1u;
     const TexelFormat tf = bindings[i].texel;
@@ -218,6 +222,26 @@ void Recorder::copy(const std::string& op, VkBuffer src, VkDeviceSize src_offset
   c.dst = dst;
   c.src_offset = src_offset;
   c.dst_offset = dst_offset;
+  c.bytes = bytes;
+  c.cost = {0, 2.0 * double(bytes)};
+  commands_.push_back(std::move(c));
+}
+
+void Recorder::copy(const std::string& op, const Tensor& src, VkDeviceSize src_at, const Tensor& dst,
+                    VkDeviceSize dst_at, VkDeviceSize bytes) {
+  require_recording(op);
+  for (const auto& [t, at] : {std::pair{&src, src_at}, std::pair{&dst, dst_at}}) {
+    if (!t->defined()) throw Error(op + ": copy of an undefined tensor");
+    require_unshared(op, *t);
+    if (at + bytes > t->bytes())
+      throw Error(op + ": bytes [" + std::to_string(at) + ", " + std::to_string(at + bytes) + ") outside tensor '" +
+                  t->name() + "' of " + std::to_string(t->bytes()));
+  }
+  Command c;
+  c.op = op;
+  c.bindings = {{src, Access::Read}, {dst, Access::Write}};
+  c.src_offset = src_at;
+  c.dst_offset = dst_at;
   c.bytes = bytes;
   c.cost = {0, 2.0 * double(bytes)};
   commands_.push_back(std::move(c));
@@ -269,10 +293,18 @@ void Recorder::emit_dispatch(const Command& c) {
 }
 
 void Recorder::emit_copy(const Command& c) {
-  track({{{c.src, c.src_offset, c.src_offset + c.bytes}, false}, {{c.dst, c.dst_offset, c.dst_offset + c.bytes}, true}});
+  VkBuffer src = c.src, dst = c.dst;
+  VkDeviceSize src_offset = c.src_offset, dst_offset = c.dst_offset;
+  if (!c.bindings.empty()) {  // between tensors: offsets from their first bytes
+    src = c.bindings[0].tensor.buffer();
+    dst = c.bindings[1].tensor.buffer();
+    src_offset += c.bindings[0].tensor.offset();
+    dst_offset += c.bindings[1].tensor.offset();
+  }
+  track({{{src, src_offset, src_offset + c.bytes}, false}, {{dst, dst_offset, dst_offset + c.bytes}, true}});
   timestamp(true, c.op, c.cost);
-  VkBufferCopy region{c.src_offset, c.dst_offset, c.bytes};
-  vkCmdCopyBuffer(cmd_, c.src, c.dst, 1, &region);
+  VkBufferCopy region{src_offset, dst_offset, c.bytes};
+  vkCmdCopyBuffer(cmd_, src, dst, 1, &region);
   timestamp(false, c.op, c.cost);
 }
 

@@ -83,6 +83,10 @@ class Recorder {
   // Buffer-to-buffer copy (uploads from staging, downloads to staging), hazard-tracked.
   void copy(const std::string& op, VkBuffer src, VkDeviceSize src_offset, VkBuffer dst, VkDeviceSize dst_offset,
             VkDeviceSize bytes);
+  // The same between byte ranges of two tensors (offsets from each tensor's first byte); their
+  // addresses are taken at finish(), so that a graph can plan their memory first.
+  void copy(const std::string& op, const Tensor& src, VkDeviceSize src_at, const Tensor& dst, VkDeviceSize dst_at,
+            VkDeviceSize bytes);
 
   // Writes the commands into the command buffer and ends it (with the barrier that makes
   // results visible to the host).
@@ -115,8 +119,9 @@ class Recorder {
     Range range;
     bool write;
   };
-  // One recorded command: a dispatch (pipeline set) or a copy between raw buffer ranges. The
-  // kernel's handles, not the Kernel: ops may pass copies that die before finish().
+  // One recorded command: a dispatch (pipeline set), a copy between tensors (two bindings,
+  // offsets from their first bytes) or between raw buffer ranges. The kernel's handles, not the
+  // Kernel: ops may pass copies that die before finish().
   struct Command {
     std::string op;
     VkPipeline pipeline = VK_NULL_HANDLE;
@@ -131,6 +136,7 @@ class Recorder {
     VkDeviceSize src_offset = 0, dst_offset = 0, bytes = 0;
   };
   void require_recording(const std::string& op) const;
+  void require_unshared(const std::string& op, const Tensor& t) const;
   void track(const std::vector<Use>& uses);
   VkDescriptorSet allocate_set(VkDescriptorSetLayout layout, uint32_t bindings);
   void timestamp(bool before, const std::string& op, OpCost cost);

@@ -35,8 +35,8 @@ void copy_channels_by_transfer(Graph& g, const char* op, const Tensor& src, int6
   const auto& s = src.shape();
   const VkDeviceSize plane = VkDeviceSize(s[2] * s[3]) * sizeof(float), bytes = plane * VkDeviceSize(count);
   for (int64_t n = 0; n < s[0]; ++n)
-    g.rec().copy(op, src.buffer(), src.offset() + plane * VkDeviceSize(n * s[1] + src_c0), dst.buffer(),
-                 dst.offset() + plane * VkDeviceSize(n * dst.shape()[1] + dst_c0), bytes);
+    g.rec().copy(op, src, plane * VkDeviceSize(n * s[1] + src_c0), dst,
+                 plane * VkDeviceSize(n * dst.shape()[1] + dst_c0), bytes);
 }
 
 }  // namespace
