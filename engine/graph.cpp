@@ -179,6 +179,13 @@ void Graph::bind_memory() {
   for (const auto& [id, st] : grads_)
     if (st.grad.defined() && st.grad.impl()->storage) note(st.grad.shared());
 
+  // A storage's bytes are free again only after the first barrier that follows its last use:
+  // a new tenant from there on is ordered after it by that barrier, so reuse adds none.
+  const std::vector<size_t> barriers = rec_->barrier_points();
+  auto free_from = [&](size_t last) {
+    const auto next = std::upper_bound(barriers.begin(), barriers.end(), last);
+    return next == barriers.end() ? rec_->command_count() : *next;
+  };
   std::vector<Lifetime> lifetimes;
   std::vector<Allocation*> placed;
   for (Storage& s : storages) {
@@ -190,7 +197,7 @@ void Graph::bind_memory() {
       ++memory_.kept_tensors;
       memory_.kept_bytes += s.storage->size();
     } else {
-      lifetimes.push_back({s.storage->size(), s.first, s.last});
+      lifetimes.push_back({s.storage->size(), s.first, free_from(s.last) - 1});
       placed.push_back(s.storage.get());
     }
   }

@@ -9,6 +9,7 @@
 #include "engine/context.hpp"
 #include "engine/error.hpp"
 #include "engine/kernel.hpp"
+#include "engine/memory.hpp"
 
 namespace epc {
 namespace {
@@ -17,10 +18,6 @@ constexpr uint32_t kSetsPerPool = 256;
 constexpr uint32_t kMaxBindings = 16;
 constexpr uint32_t kQueriesPerPool = 1024;
 static_assert(kMaxPushConstantBytes == 128, "Recorder::Command holds 128 bytes of push constants");
-
-bool overlaps(VkBuffer b, VkDeviceSize lo, VkDeviceSize hi, VkBuffer b2, VkDeviceSize lo2, VkDeviceSize hi2) {
-  return b == b2 && lo < hi2 && lo2 < hi;
-}
 
 VkFormat vk_format(TexelFormat f) {
   return f == TexelFormat::RGBA32F ? VK_FORMAT_R32G32B32A32_SFLOAT : VK_FORMAT_R32_SFLOAT;
@@ -80,29 +77,65 @@ void Recorder::poison(const std::string& why) {
   if (poison_reason_.empty()) poison_reason_ = why;
 }
 
-void Recorder::track(const std::vector<Use>& uses) {
+bool Recorder::Pending::add(const std::vector<Use>& uses) {
+  auto overlaps = [](const Range& a, const Range& b) {
+    return a.buffer == b.buffer && a.unbound == b.unbound && a.begin < b.end && b.begin < a.end;
+  };
   bool hazard = false;
   for (const Use& u : uses) {
-    const Range& r = u.range;
-    for (const Range& w : pending_writes_)  // RAW and WAW
-      hazard |= overlaps(r.buffer, r.begin, r.end, w.buffer, w.begin, w.end);
+    for (const Range& w : writes) hazard |= overlaps(u.range, w);  // RAW and WAW
     if (u.write)
-      for (const Range& rd : pending_reads_)  // WAR
-        hazard |= overlaps(r.buffer, r.begin, r.end, rd.buffer, rd.begin, rd.end);
+      for (const Range& r : reads) hazard |= overlaps(u.range, r);  // WAR
     if (hazard) break;
   }
   if (hazard) {
-    VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
-    mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
-    mb.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_READ_BIT |
-                       VK_ACCESS_TRANSFER_WRITE_BIT;
-    const VkPipelineStageFlags stages = VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT;
-    vkCmdPipelineBarrier(cmd_, stages, stages, 0, 1, &mb, 0, nullptr, 0, nullptr);
-    ++barriers_;
-    pending_reads_.clear();
-    pending_writes_.clear();
+    reads.clear();
+    writes.clear();
   }
-  for (const Use& u : uses) (u.write ? pending_writes_ : pending_reads_).push_back(u.range);
+  for (const Use& u : uses) (u.write ? writes : reads).push_back(u.range);
+  return hazard;
+}
+
+std::vector<Recorder::Use> Recorder::uses(const Command& c, bool bind) const {
+  auto range = [bind](const Tensor& t, VkDeviceSize at, VkDeviceSize bytes) -> Range {
+    const Allocation* s = t.impl()->storage.get();
+    if (!bind && s->unbound()) return {VK_NULL_HANDLE, s, t.offset_in_storage() + at, t.offset_in_storage() + at + bytes};
+    return {t.buffer(), nullptr, t.offset() + at, t.offset() + at + bytes};
+  };
+  std::vector<Use> out;
+  if (c.pipeline) {
+    for (const Binding& b : c.bindings) {
+      const Range r = range(b.tensor, 0, b.tensor.bytes());
+      if (b.access != Access::Write) out.push_back({r, false});
+      if (b.access != Access::Read) out.push_back({r, true});
+    }
+  } else if (!c.bindings.empty()) {
+    out.push_back({range(c.bindings[0].tensor, c.src_offset, c.bytes), false});
+    out.push_back({range(c.bindings[1].tensor, c.dst_offset, c.bytes), true});
+  } else {
+    out.push_back({{c.src, nullptr, c.src_offset, c.src_offset + c.bytes}, false});
+    out.push_back({{c.dst, nullptr, c.dst_offset, c.dst_offset + c.bytes}, true});
+  }
+  return out;
+}
+
+std::vector<size_t> Recorder::barrier_points() const {
+  Pending pending;
+  std::vector<size_t> out;
+  for (size_t i = 0; i < commands_.size(); ++i)
+    if (pending.add(uses(commands_[i], false))) out.push_back(i);
+  return out;
+}
+
+void Recorder::barrier_if_needed(const std::vector<Use>& uses) {
+  if (!pending_.add(uses)) return;
+  VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+  mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
+  mb.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_READ_BIT |
+                     VK_ACCESS_TRANSFER_WRITE_BIT;
+  const VkPipelineStageFlags stages = VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT;
+  vkCmdPipelineBarrier(cmd_, stages, stages, 0, 1, &mb, 0, nullptr, 0, nullptr);
+  ++barriers_;
 }
 
 VkDescriptorSet Recorder::allocate_set(VkDescriptorSetLayout layout, uint32_t bindings) {
@@ -178,6 +211,7 @@ void Recorder::dispatch(const std::string& op, const Kernel& kernel, const std::
   for (size_t i = 0; i < bindings.size(); ++i) {
     const Tensor& t = bindings[i].tensor;
     if (!t.defined()) throw Error(op + ": binding " + std::to_string(i) + " is an undefined tensor");
+    if (!t.impl()->storage) throw Error(op + ": tensor '" + t.name() + "' has no storage");
     require_unshared(op, t);
     const VkDeviceSize off = t.offset_in_storage();
     const bool uniform_texel = (kernel.texel_bindings >> i) & 1u, storage_texel = (kernel.image_bindings >> i) & 1u;
@@ -232,6 +266,7 @@ void Recorder::copy(const std::string& op, const Tensor& src, VkDeviceSize src_a
   require_recording(op);
   for (const auto& [t, at] : {std::pair{&src, src_at}, std::pair{&dst, dst_at}}) {
     if (!t->defined()) throw Error(op + ": copy of an undefined tensor");
+    if (!t->impl()->storage) throw Error(op + ": tensor '" + t->name() + "' has no storage");
     require_unshared(op, *t);
     if (at + bytes > t->bytes())
       throw Error(op + ": bytes [" + std::to_string(at) + ", " + std::to_string(at + bytes) + ") outside tensor '" +
@@ -254,16 +289,12 @@ void Recorder::for_each_binding(const std::function<void(size_t command, const B
 
 void Recorder::emit_dispatch(const Command& c) {
   const auto& bindings = c.bindings;
-  std::vector<Use> uses;
   std::vector<VkDescriptorBufferInfo> infos(bindings.size());
   std::vector<VkBufferView> views(bindings.size(), VK_NULL_HANDLE);
   for (size_t i = 0; i < bindings.size(); ++i) {
     const Tensor& t = bindings[i].tensor;
-    const VkDeviceSize off = t.offset();
-    infos[i] = {t.buffer(), off, t.bytes()};
+    infos[i] = {t.buffer(), t.offset(), t.bytes()};
     if (bindings[i].texel != TexelFormat::None) views[i] = buffer_view(t, bindings[i].texel);  // cached; owned by the recording
-    if (bindings[i].access != Access::Write) uses.push_back({{t.buffer(), off, off + t.bytes()}, false});
-    if (bindings[i].access != Access::Read) uses.push_back({{t.buffer(), off, off + t.bytes()}, true});
   }
   VkDescriptorSet set = allocate_set(c.set_layout, uint32_t(bindings.size()));
   std::vector<VkWriteDescriptorSet> writes(bindings.size());
@@ -282,7 +313,7 @@ void Recorder::emit_dispatch(const Command& c) {
     }
   }
   vkUpdateDescriptorSets(ctx_.device(), uint32_t(writes.size()), writes.data(), 0, nullptr);
-  track(uses);
+  barrier_if_needed(uses(c, true));
   timestamp(true, c.op, c.cost);
   vkCmdBindPipeline(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, c.pipeline);
   vkCmdBindDescriptorSets(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, c.layout, 0, 1, &set, 0, nullptr);
@@ -293,18 +324,11 @@ void Recorder::emit_dispatch(const Command& c) {
 }
 
 void Recorder::emit_copy(const Command& c) {
-  VkBuffer src = c.src, dst = c.dst;
-  VkDeviceSize src_offset = c.src_offset, dst_offset = c.dst_offset;
-  if (!c.bindings.empty()) {  // between tensors: offsets from their first bytes
-    src = c.bindings[0].tensor.buffer();
-    dst = c.bindings[1].tensor.buffer();
-    src_offset += c.bindings[0].tensor.offset();
-    dst_offset += c.bindings[1].tensor.offset();
-  }
-  track({{{src, src_offset, src_offset + c.bytes}, false}, {{dst, dst_offset, dst_offset + c.bytes}, true}});
+  const std::vector<Use> u = uses(c, true);
+  barrier_if_needed(u);
   timestamp(true, c.op, c.cost);
-  VkBufferCopy region{src_offset, dst_offset, c.bytes};
-  vkCmdCopyBuffer(cmd_, src, dst, 1, &region);
+  VkBufferCopy region{u[0].range.begin, u[1].range.begin, c.bytes};
+  vkCmdCopyBuffer(cmd_, u[0].range.buffer, u[1].range.buffer, 1, &region);
   timestamp(false, c.op, c.cost);
 }
 

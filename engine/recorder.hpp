@@ -93,6 +93,10 @@ class Recorder {
   void finish();
   // Every tensor binding recorded so far, with the index of its command, in recording order.
   void for_each_binding(const std::function<void(size_t command, const Binding&)>& f) const;
+  // The commands that would get a barrier in front of them with the memory bound so far (each
+  // unbound storage a space of its own), ascending. A graph that lets tensors share bytes only
+  // across these barriers adds none (Graph::finish).
+  std::vector<size_t> barrier_points() const;
   bool finished() const { return finished_; }
   // Marks the recording unusable: a failure happened part-way through recording an op.
   void poison(const std::string& why);
@@ -111,13 +115,22 @@ class Recorder {
   static std::string format_profile(const std::vector<OpProfile>& rows);
 
  private:
+  // A byte range of a buffer, or of an unbound storage (a space of its own until it is bound).
   struct Range {
-    VkBuffer buffer;
+    VkBuffer buffer;             // null for an unbound storage
+    const Allocation* unbound;  // null for a buffer
     VkDeviceSize begin, end;
   };
   struct Use {
     Range range;
     bool write;
+  };
+  // The ranges read and written since the last barrier.
+  struct Pending {
+    std::vector<Range> reads, writes;
+    // Adds a command's uses; true when they conflict with pending ones, so that a barrier goes
+    // in front of the command (and the earlier uses are no longer pending).
+    bool add(const std::vector<Use>& uses);
   };
   // One recorded command: a dispatch (pipeline set), a copy between tensors (two bindings,
   // offsets from their first bytes) or between raw buffer ranges. The kernel's handles, not the
@@ -137,7 +150,9 @@ class Recorder {
   };
   void require_recording(const std::string& op) const;
   void require_unshared(const std::string& op, const Tensor& t) const;
-  void track(const std::vector<Use>& uses);
+  // What a command reads and writes; unbound storages as their own spaces unless `bind`.
+  std::vector<Use> uses(const Command& c, bool bind) const;
+  void barrier_if_needed(const std::vector<Use>& uses);
   VkDescriptorSet allocate_set(VkDescriptorSetLayout layout, uint32_t bindings);
   void timestamp(bool before, const std::string& op, OpCost cost);
   void emit_dispatch(const Command& c);
@@ -150,7 +165,7 @@ class Recorder {
   std::vector<VkDescriptorPool> pools_;
   uint32_t sets_left_in_pool_ = 0;
   std::vector<Command> commands_;  // kept with the recording: they hold the tensors it touches
-  std::vector<Range> pending_reads_, pending_writes_;
+  Pending pending_;
   size_t dispatches_ = 0, barriers_ = 0;
   bool finished_ = false, in_flight_ = false;
   std::string poison_reason_;

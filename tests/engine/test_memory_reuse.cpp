@@ -98,7 +98,7 @@ TEST(MemoryReuse, TrainingGivesTheSameBitsWithAndWithoutReuse) {
   EXPECT_LT(on.memory.arena_bytes, on.memory.shared_bytes / 2) << "the step's tensors barely shared memory";
   EXPECT_GE(on.memory.arena_bytes, on.memory.peak_live_bytes);
   EXPECT_LE(double(on.memory.arena_bytes), 1.1 * double(on.memory.peak_live_bytes));
-  EXPECT_GE(on.barriers, off.barriers);  // reused bytes may need more ordering, never less
+  EXPECT_EQ(on.barriers, off.barriers);  // bytes are reused only across barriers that were there anyway
 }
 
 TEST(MemoryReuse, PlansAreDeterministic) {
