@@ -33,7 +33,7 @@ struct GraphMemory {
   size_t shared_tensors = 0, kept_tensors = 0;  // placed in the arenas / given memory of their own
   uint64_t shared_bytes = 0;                    // the shared ones' sizes summed: the need without reuse
   uint64_t arena_bytes = 0;                     // what they occupy
-  uint64_t peak_live_bytes = 0;                 // their most bytes live at one command: the least possible
+  uint64_t peak_live_bytes = 0;                 // their most bytes live at one command: the least possible arena
   uint64_t kept_bytes = 0;
   size_t arenas = 0;
 };
@@ -66,7 +66,7 @@ class Graph {
 
   // A fresh activation (or gradient) tensor, owned by this step. With memory reuse its memory
   // is bound by finish(): shared with tensors of disjoint lifetimes unless the host can still
-  // reach it (fetched, or a handle to it held outside the graph) or its first command reads it.
+  // reach it (fetched, or a handle to it held outside the graph) or its first command only reads it.
   Tensor alloc(const Shape& shape, const std::string& name);
 
   // Makes the parameters' gradients the views of the set's gradient buckets, so that the
