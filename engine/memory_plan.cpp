@@ -1,6 +1,7 @@
 #include "engine/memory_plan.hpp"
 
 #include <algorithm>
+#include <functional>
 #include <numeric>
 #include <optional>
 #include <utility>
@@ -12,29 +13,13 @@ namespace {
 
 uint64_t align_up(uint64_t v, uint64_t a) { return (v + a - 1) / a * a; }
 
-}  // namespace
-
-MemoryPlan plan_memory(const std::vector<Lifetime>& tensors, uint64_t alignment, uint64_t arena_capacity) {
-  if (alignment == 0) throw Error("plan_memory: alignment must be positive");
+// Places the tensors in `order`, each into the smallest gap between the placed tensors whose
+// lifetimes overlap its own, or after the last of them, in the first arena where it fits.
+MemoryPlan place(const std::vector<Lifetime>& tensors, const std::vector<uint64_t>& size,
+                 const std::vector<size_t>& order, uint64_t capacity) {
   MemoryPlan plan;
   plan.placements.resize(tensors.size());
-  std::vector<uint64_t> size(tensors.size());
-  uint64_t largest = 0;
-  for (size_t i = 0; i < tensors.size(); ++i) {
-    if (tensors[i].first > tensors[i].last) throw Error("plan_memory: a lifetime ends before it starts");
-    size[i] = align_up(std::max<uint64_t>(tensors[i].bytes, 1), alignment);
-    largest = std::max(largest, size[i]);
-  }
-  const uint64_t capacity = std::max(arena_capacity, largest);
-
-  std::vector<size_t> order(tensors.size());
-  std::iota(order.begin(), order.end(), size_t(0));
-  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
-    if (size[a] != size[b]) return size[a] > size[b];
-    return tensors[a].first < tensors[b].first;
-  });
-
-  std::vector<std::vector<size_t>> placed;  // per arena, the tensors in it
+  std::vector<std::vector<size_t>> placed;          // per arena, the tensors in it
   std::vector<std::pair<uint64_t, uint64_t>> busy;  // [offset, end) of the overlapping ones
   for (size_t t : order) {
     std::optional<Placement> where;
@@ -67,13 +52,50 @@ MemoryPlan plan_memory(const std::vector<Lifetime>& tensors, uint64_t alignment,
     plan.placements[t] = *where;
     placed[where->arena].push_back(t);
   }
-
   plan.arena_bytes.assign(placed.size(), 0);
   for (size_t t = 0; t < tensors.size(); ++t) {
     uint64_t& bytes = plan.arena_bytes[plan.placements[t].arena];
     bytes = std::max(bytes, plan.placements[t].offset + size[t]);
   }
   return plan;
+}
+
+}  // namespace
+
+MemoryPlan plan_memory(const std::vector<Lifetime>& tensors, uint64_t alignment, uint64_t arena_capacity) {
+  if (alignment == 0) throw Error("plan_memory: alignment must be positive");
+  std::vector<uint64_t> size(tensors.size());
+  uint64_t largest = 0;
+  for (size_t i = 0; i < tensors.size(); ++i) {
+    if (tensors[i].first > tensors[i].last) throw Error("plan_memory: a lifetime ends before it starts");
+    size[i] = align_up(std::max<uint64_t>(tensors[i].bytes, 1), alignment);
+    largest = std::max(largest, size[i]);
+  }
+  const uint64_t capacity = std::max(arena_capacity, largest);
+
+  // Greedy orders, each sorted by its key, then first use, then input order: size (greedy by
+  // size), lifetime, size times lifetime. The networks' plans come closest to the peak of live
+  // bytes under different ones, so all three are tried and the smallest kept.
+  auto length = [&](size_t i) { return uint64_t(tensors[i].last - tensors[i].first + 1); };
+  const std::vector<std::function<uint64_t(size_t)>> keys = {
+      [&](size_t i) { return size[i]; }, length, [&](size_t i) { return size[i] * length(i); }};
+  MemoryPlan best;
+  uint64_t best_bytes = UINT64_MAX;
+  for (const auto& key : keys) {
+    std::vector<size_t> order(tensors.size());
+    std::iota(order.begin(), order.end(), size_t(0));
+    std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+      if (key(a) != key(b)) return key(a) > key(b);
+      return tensors[a].first < tensors[b].first;
+    });
+    MemoryPlan plan = place(tensors, size, order, capacity);
+    const uint64_t bytes = std::accumulate(plan.arena_bytes.begin(), plan.arena_bytes.end(), uint64_t(0));
+    if (bytes < best_bytes) {
+      best_bytes = bytes;
+      best = std::move(plan);
+    }
+  }
+  return best;
 }
 
 }  // namespace epc

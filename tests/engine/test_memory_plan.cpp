@@ -91,6 +91,17 @@ TEST(MemoryPlan, SmallTensorsFillTheGapsOfLargeOnes) {
   EXPECT_EQ(plan.arena_bytes[0], 4096u + 512u);
 }
 
+TEST(MemoryPlan, AnotherOrderWinsWhereGreedyBySizeFragments) {
+  // By size: the 48 first at 0, d after it at 48, a into the hole at 0, c at 80: 112 bytes.
+  // Longest lifetime first: d, a, c side by side (the peak of live bytes, at command 3), the
+  // 48 after d: 96.
+  const std::vector<Lifetime> t{{32, 3, 4}, {48, 1, 1}, {32, 3, 4}, {32, 0, 3}};
+  const MemoryPlan plan = plan_memory(t, 16, 1 << 20);
+  expect_valid(t, plan, 16, 1 << 20);
+  EXPECT_EQ(plan.arena_bytes[0], 96u);
+  EXPECT_EQ(peak_live(t, 16), 96u);
+}
+
 TEST(MemoryPlan, RandomLifetimesArePlacedSafelyNearThePeak) {
   for (uint32_t seed = 1; seed <= 20; ++seed) {
     const auto t = random_lifetimes(seed, 300, 400, 1 << 16);
