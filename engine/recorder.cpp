@@ -9,6 +9,7 @@
 #include "engine/context.hpp"
 #include "engine/error.hpp"
 #include "engine/kernel.hpp"
+#include "engine/memory.hpp"
 
 namespace epc {
 namespace {
@@ -16,10 +17,7 @@ namespace {
 constexpr uint32_t kSetsPerPool = 256;
 constexpr uint32_t kMaxBindings = 16;
 constexpr uint32_t kQueriesPerPool = 1024;
-
-bool overlaps(VkBuffer b, VkDeviceSize lo, VkDeviceSize hi, VkBuffer b2, VkDeviceSize lo2, VkDeviceSize hi2) {
-  return b == b2 && lo < hi2 && lo2 < hi;
-}
+static_assert(kMaxPushConstantBytes == 128, "Recorder::Command holds 128 bytes of push constants");
 
 VkFormat vk_format(TexelFormat f) {
   return f == TexelFormat::RGBA32F ? VK_FORMAT_R32G32B32A32_SFLOAT : VK_FORMAT_R32_SFLOAT;
@@ -35,7 +33,7 @@ bool texel_buffer_fits(const Context& ctx, const Tensor& t, TexelFormat format) 
   VkDeviceSize max_texels = lim.maxTexelBufferElements;
   if (const char* s = std::getenv("EPC_MAX_TEXEL_ELEMENTS"); s && *s)  // tests: the fallbacks at small sizes
     max_texels = std::min<VkDeviceSize>(max_texels, std::strtoull(s, nullptr, 10));
-  return t.offset() % lim.minTexelBufferOffsetAlignment == 0 && t.bytes() % tb == 0 && t.bytes() > 0 &&
+  return t.offset_in_storage() % lim.minTexelBufferOffsetAlignment == 0 && t.bytes() % tb == 0 && t.bytes() > 0 &&
          t.bytes() / tb <= max_texels;
 }
 
@@ -68,33 +66,76 @@ void Recorder::require_recording(const std::string& op) const {
   if (poisoned()) throw Error(op + ": the recording is unusable (" + poison_reason_ + ")");
 }
 
+void Recorder::require_unshared(const std::string& op, const Tensor& t) const {
+  if (t.impl()->storage && t.impl()->storage->shared())
+    throw Error(op + ": tensor '" + t.name() +
+                "' is an intermediate of a finished graph, its memory reused by other tensors there; fetch() it or "
+                "keep a handle to it while that graph is recorded to use it elsewhere");
+}
+
 void Recorder::poison(const std::string& why) {
   if (poison_reason_.empty()) poison_reason_ = why;
 }
 
-void Recorder::track(const std::vector<Use>& uses) {
+bool Recorder::Pending::add(const std::vector<Use>& uses) {
+  auto overlaps = [](const Range& a, const Range& b) {
+    return a.buffer == b.buffer && a.unbound == b.unbound && a.begin < b.end && b.begin < a.end;
+  };
   bool hazard = false;
   for (const Use& u : uses) {
-    const Range& r = u.range;
-    for (const Range& w : pending_writes_)  // RAW and WAW
-      hazard |= overlaps(r.buffer, r.begin, r.end, w.buffer, w.begin, w.end);
+    for (const Range& w : writes) hazard |= overlaps(u.range, w);  // RAW and WAW
     if (u.write)
-      for (const Range& rd : pending_reads_)  // WAR
-        hazard |= overlaps(r.buffer, r.begin, r.end, rd.buffer, rd.begin, rd.end);
+      for (const Range& r : reads) hazard |= overlaps(u.range, r);  // WAR
     if (hazard) break;
   }
   if (hazard) {
-    VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
-    mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
-    mb.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_READ_BIT |
-                       VK_ACCESS_TRANSFER_WRITE_BIT;
-    const VkPipelineStageFlags stages = VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT;
-    vkCmdPipelineBarrier(cmd_, stages, stages, 0, 1, &mb, 0, nullptr, 0, nullptr);
-    ++barriers_;
-    pending_reads_.clear();
-    pending_writes_.clear();
+    reads.clear();
+    writes.clear();
   }
-  for (const Use& u : uses) (u.write ? pending_writes_ : pending_reads_).push_back(u.range);
+  for (const Use& u : uses) (u.write ? writes : reads).push_back(u.range);
+  return hazard;
+}
+
+std::vector<Recorder::Use> Recorder::uses(const Command& c, bool bind) const {
+  auto range = [bind](const Tensor& t, VkDeviceSize at, VkDeviceSize bytes) -> Range {
+    const Allocation* s = t.impl()->storage.get();
+    if (!bind && s->unbound()) return {VK_NULL_HANDLE, s, t.offset_in_storage() + at, t.offset_in_storage() + at + bytes};
+    return {t.buffer(), nullptr, t.offset() + at, t.offset() + at + bytes};
+  };
+  std::vector<Use> out;
+  if (c.pipeline) {
+    for (const Binding& b : c.bindings) {
+      const Range r = range(b.tensor, 0, b.tensor.bytes());
+      if (b.access != Access::Write) out.push_back({r, false});
+      if (b.access != Access::Read) out.push_back({r, true});
+    }
+  } else if (!c.bindings.empty()) {
+    out.push_back({range(c.bindings[0].tensor, c.src_offset, c.bytes), false});
+    out.push_back({range(c.bindings[1].tensor, c.dst_offset, c.bytes), true});
+  } else {
+    out.push_back({{c.src, nullptr, c.src_offset, c.src_offset + c.bytes}, false});
+    out.push_back({{c.dst, nullptr, c.dst_offset, c.dst_offset + c.bytes}, true});
+  }
+  return out;
+}
+
+std::vector<size_t> Recorder::barrier_points() const {
+  Pending pending;
+  std::vector<size_t> out;
+  for (size_t i = 0; i < commands_.size(); ++i)
+    if (pending.add(uses(commands_[i], false))) out.push_back(i);
+  return out;
+}
+
+void Recorder::barrier_if_needed(const std::vector<Use>& uses) {
+  if (!pending_.add(uses)) return;
+  VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+  mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
+  mb.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_READ_BIT |
+                     VK_ACCESS_TRANSFER_WRITE_BIT;
+  const VkPipelineStageFlags stages = VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT;
+  vkCmdPipelineBarrier(cmd_, stages, stages, 0, 1, &mb, 0, nullptr, 0, nullptr);
+  ++barriers_;
 }
 
 VkDescriptorSet Recorder::allocate_set(VkDescriptorSetLayout layout, uint32_t bindings) {
@@ -167,13 +208,12 @@ void Recorder::dispatch(const std::string& op, const Kernel& kernel, const std::
     if (groups[i] == 0 || groups[i] > lim.maxComputeWorkGroupCount[i])
       throw Error(op + ": workgroup count " + std::to_string(groups[i]) + " in dimension " + std::to_string(i) +
                   " outside 1.." + std::to_string(lim.maxComputeWorkGroupCount[i]));
-  std::vector<Use> uses;
-  std::vector<VkDescriptorBufferInfo> infos(bindings.size());
-  std::vector<VkBufferView> views(bindings.size(), VK_NULL_HANDLE);
   for (size_t i = 0; i < bindings.size(); ++i) {
     const Tensor& t = bindings[i].tensor;
     if (!t.defined()) throw Error(op + ": binding " + std::to_string(i) + " is an undefined tensor");
-    const VkDeviceSize off = t.offset();
+    if (!t.impl()->storage) throw Error(op + ": tensor '" + t.name() + "' has no storage");
+    require_unshared(op, t);
+    const VkDeviceSize off = t.offset_in_storage();
     const bool uniform_texel = (kernel.texel_bindings >> i) & 1u, storage_texel = (kernel.image_bindings >> i) & 1u;
     const TexelFormat tf = bindings[i].texel;
     if ((uniform_texel || storage_texel) != (tf != TexelFormat::None))
@@ -185,19 +225,78 @@ void Recorder::dispatch(const std::string& op, const Kernel& kernel, const std::
         throw Error(op + ": binding " + std::to_string(i) + " ('" + t.name() + "') is a uniform texel buffer: read-only");
       if (!texel_buffer_fits(ctx_, t, tf))
         throw Error(op + ": tensor '" + t.name() + "' (" + std::to_string(t.bytes()) + " bytes at byte " + std::to_string(off) +
-                    ") cannot be bound as a texel buffer (alignment " + std::to_string(lim.minTexelBufferOffsetAlignment) +
+                    " of its storage) cannot be bound as a texel buffer (alignment " +
+                    std::to_string(lim.minTexelBufferOffsetAlignment) +
                     ", at most maxTexelBufferElements = " + std::to_string(lim.maxTexelBufferElements) + " texels)");
     } else if (off % lim.minStorageBufferOffsetAlignment != 0) {
       throw Error(op + ": tensor '" + t.name() + "' starts at byte " + std::to_string(off) +
-                  ", not a multiple of minStorageBufferOffsetAlignment");
+                  " of its storage, not a multiple of minStorageBufferOffsetAlignment");
     }
-    infos[i] = {t.buffer(), off, t.bytes()};
-    if (tf != TexelFormat::None) views[i] = buffer_view(t, tf);  // cached; owned by the recording
-    if (bindings[i].access != Access::Write) uses.push_back({{t.buffer(), off, off + t.bytes()}, false});
-    if (bindings[i].access != Access::Read) uses.push_back({{t.buffer(), off, off + t.bytes()}, true});
   }
-  // Everything that can fail is checked; from here on, commands go into the buffer.
-  VkDescriptorSet set = allocate_set(kernel.set_layout, kernel.bindings);
+  Command c;
+  c.op = op;
+  c.pipeline = kernel.pipeline;
+  c.layout = kernel.layout;
+  c.set_layout = kernel.set_layout;
+  c.image_bindings = kernel.image_bindings;
+  c.bindings = bindings;
+  if (push_bytes) std::memcpy(c.push.data(), push, push_bytes);  // all 128 bytes are pushed, the rest zero
+  c.groups = groups;
+  c.cost = cost;
+  commands_.push_back(std::move(c));
+  ++dispatches_;
+}
+
+void Recorder::copy(const std::string& op, VkBuffer src, VkDeviceSize src_offset, VkBuffer dst,
+                    VkDeviceSize dst_offset, VkDeviceSize bytes) {
+  require_recording(op);
+  Command c;
+  c.op = op;
+  c.src = src;
+  c.dst = dst;
+  c.src_offset = src_offset;
+  c.dst_offset = dst_offset;
+  c.bytes = bytes;
+  c.cost = {0, 2.0 * double(bytes)};
+  commands_.push_back(std::move(c));
+}
+
+void Recorder::copy(const std::string& op, const Tensor& src, VkDeviceSize src_at, const Tensor& dst,
+                    VkDeviceSize dst_at, VkDeviceSize bytes) {
+  require_recording(op);
+  for (const auto& [t, at] : {std::pair{&src, src_at}, std::pair{&dst, dst_at}}) {
+    if (!t->defined()) throw Error(op + ": copy of an undefined tensor");
+    if (!t->impl()->storage) throw Error(op + ": tensor '" + t->name() + "' has no storage");
+    require_unshared(op, *t);
+    if (at + bytes > t->bytes())
+      throw Error(op + ": bytes [" + std::to_string(at) + ", " + std::to_string(at + bytes) + ") outside tensor '" +
+                  t->name() + "' of " + std::to_string(t->bytes()));
+  }
+  Command c;
+  c.op = op;
+  c.bindings = {{src, Access::Read}, {dst, Access::Write}};
+  c.src_offset = src_at;
+  c.dst_offset = dst_at;
+  c.bytes = bytes;
+  c.cost = {0, 2.0 * double(bytes)};
+  commands_.push_back(std::move(c));
+}
+
+void Recorder::for_each_binding(const std::function<void(size_t command, const Binding&)>& f) const {
+  for (size_t i = 0; i < commands_.size(); ++i)
+    for (const Binding& b : commands_[i].bindings) f(i, b);
+}
+
+void Recorder::emit_dispatch(const Command& c) {
+  const auto& bindings = c.bindings;
+  std::vector<VkDescriptorBufferInfo> infos(bindings.size());
+  std::vector<VkBufferView> views(bindings.size(), VK_NULL_HANDLE);
+  for (size_t i = 0; i < bindings.size(); ++i) {
+    const Tensor& t = bindings[i].tensor;
+    infos[i] = {t.buffer(), t.offset(), t.bytes()};
+    if (bindings[i].texel != TexelFormat::None) views[i] = buffer_view(t, bindings[i].texel);  // cached; owned by the recording
+  }
+  VkDescriptorSet set = allocate_set(c.set_layout, uint32_t(bindings.size()));
   std::vector<VkWriteDescriptorSet> writes(bindings.size());
   for (size_t i = 0; i < bindings.size(); ++i) {
     writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
@@ -205,7 +304,7 @@ void Recorder::dispatch(const std::string& op, const Kernel& kernel, const std::
     writes[i].dstBinding = uint32_t(i);
     writes[i].descriptorCount = 1;
     if (bindings[i].texel != TexelFormat::None) {
-      writes[i].descriptorType = (kernel.image_bindings >> i) & 1u ? VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER
+      writes[i].descriptorType = (c.image_bindings >> i) & 1u ? VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER
                                                                   : VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
       writes[i].pTexelBufferView = &views[i];
     } else {
@@ -214,35 +313,33 @@ void Recorder::dispatch(const std::string& op, const Kernel& kernel, const std::
     }
   }
   vkUpdateDescriptorSets(ctx_.device(), uint32_t(writes.size()), writes.data(), 0, nullptr);
-  track(uses);
-  timestamp(true, op, cost);
-  vkCmdBindPipeline(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, kernel.pipeline);
-  vkCmdBindDescriptorSets(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, kernel.layout, 0, 1, &set, 0, nullptr);
+  barrier_if_needed(uses(c, true));
+  timestamp(true, c.op, c.cost);
+  vkCmdBindPipeline(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, c.pipeline);
+  vkCmdBindDescriptorSets(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, c.layout, 0, 1, &set, 0, nullptr);
   // The layout declares 128 bytes; push all of them so that no byte a shader reads is unset.
-  alignas(16) uint8_t block[kMaxPushConstantBytes] = {};
-  if (push_bytes) std::memcpy(block, push, push_bytes);
-  vkCmdPushConstants(cmd_, kernel.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, kMaxPushConstantBytes, block);
-  vkCmdDispatch(cmd_, groups[0], groups[1], groups[2]);
-  timestamp(false, op, cost);
-  for (const Binding& b : bindings) keep_alive_.push_back(b.tensor);
-  ++dispatches_;
-  ++commands_;
+  vkCmdPushConstants(cmd_, c.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, kMaxPushConstantBytes, c.push.data());
+  vkCmdDispatch(cmd_, c.groups[0], c.groups[1], c.groups[2]);
+  timestamp(false, c.op, c.cost);
 }
 
-void Recorder::copy(const std::string& op, VkBuffer src, VkDeviceSize src_offset, VkBuffer dst,
-                    VkDeviceSize dst_offset, VkDeviceSize bytes) {
-  require_recording(op);
-  track({{{src, src_offset, src_offset + bytes}, false}, {{dst, dst_offset, dst_offset + bytes}, true}});
-  const OpCost cost{0, 2.0 * double(bytes)};
-  timestamp(true, op, cost);
-  VkBufferCopy region{src_offset, dst_offset, bytes};
-  vkCmdCopyBuffer(cmd_, src, dst, 1, &region);
-  timestamp(false, op, cost);
-  ++commands_;
+void Recorder::emit_copy(const Command& c) {
+  const std::vector<Use> u = uses(c, true);
+  barrier_if_needed(u);
+  timestamp(true, c.op, c.cost);
+  VkBufferCopy region{u[0].range.begin, u[1].range.begin, c.bytes};
+  vkCmdCopyBuffer(cmd_, u[0].range.buffer, u[1].range.buffer, 1, &region);
+  timestamp(false, c.op, c.cost);
 }
 
 void Recorder::finish() {
   require_recording("finish");
+  try {
+    for (const Command& c : commands_) c.pipeline ? emit_dispatch(c) : emit_copy(c);
+  } catch (const std::exception& e) {
+    poison(std::string("writing the command buffer failed: ") + e.what());
+    throw;
+  }
   VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
   mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
   mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
