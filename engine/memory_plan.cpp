@@ -4,6 +4,7 @@
 #include <functional>
 #include <numeric>
 #include <optional>
+#include <tuple>
 #include <utility>
 
 #include "engine/error.hpp"
@@ -73,21 +74,25 @@ MemoryPlan plan_memory(const std::vector<Lifetime>& tensors, uint64_t alignment,
   }
   const uint64_t capacity = std::max(arena_capacity, largest);
 
-  // Greedy orders, each sorted by its key, then first use, then input order: size (greedy by
-  // size), lifetime, size times lifetime. The networks' plans come closest to the peak of live
-  // bytes under different ones, so all three are tried and the smallest kept.
+  // Greedy orders: by size (greedy by size), lifetime (ties by first use, or by size), size
+  // times lifetime, first use (ties by size); then input order. The networks' plans come
+  // closest to the peak of live bytes under different ones (and tie-breaks matter), so all are
+  // tried and the smallest kept.
   auto length = [&](size_t i) { return uint64_t(tensors[i].last - tensors[i].first + 1); };
-  const std::vector<std::function<uint64_t(size_t)>> keys = {
-      [&](size_t i) { return size[i]; }, length, [&](size_t i) { return size[i] * length(i); }};
+  using Key = std::function<std::tuple<uint64_t, uint64_t, uint64_t>(size_t)>;  // sorted ascending
+  const uint64_t far = UINT64_MAX;
+  const std::vector<Key> keys = {
+      [&](size_t i) { return std::make_tuple(far - size[i], uint64_t(tensors[i].first), uint64_t(0)); },
+      [&](size_t i) { return std::make_tuple(far - length(i), uint64_t(tensors[i].first), uint64_t(0)); },
+      [&](size_t i) { return std::make_tuple(far - length(i), far - size[i], uint64_t(tensors[i].first)); },
+      [&](size_t i) { return std::make_tuple(far - size[i] * length(i), uint64_t(tensors[i].first), uint64_t(0)); },
+      [&](size_t i) { return std::make_tuple(uint64_t(tensors[i].first), far - size[i], uint64_t(0)); }};
   MemoryPlan best;
   uint64_t best_bytes = UINT64_MAX;
   for (const auto& key : keys) {
     std::vector<size_t> order(tensors.size());
     std::iota(order.begin(), order.end(), size_t(0));
-    std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
-      if (key(a) != key(b)) return key(a) > key(b);
-      return tensors[a].first < tensors[b].first;
-    });
+    std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return key(a) < key(b); });
     MemoryPlan plan = place(tensors, size, order, capacity);
     const uint64_t bytes = std::accumulate(plan.arena_bytes.begin(), plan.arena_bytes.end(), uint64_t(0));
     if (bytes < best_bytes) {

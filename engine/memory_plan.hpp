@@ -29,9 +29,9 @@ inline bool lifetimes_overlap(const Lifetime& a, const Lifetime& b) { return a.f
 // into the smallest gap between the tensors already placed whose lifetimes overlap its own, or
 // after the last of them, in the first arena where it ends within `arena_capacity` (an arena
 // is one buffer; a tensor larger than the capacity gets an arena of its size). The same greedy
-// placement also runs with the longest lifetime first and with the largest size times
-// lifetime first; the plan with the fewest bytes wins. Sizes are rounded up to `alignment`.
-// Deterministic: ties go by first use, then input order.
+// placement also runs in other orders (longest lifetime, largest size times lifetime, first
+// use first); the plan with the fewest bytes wins. Sizes are rounded up to `alignment`.
+// Deterministic: every order breaks its ties by first use or size, then input order.
 MemoryPlan plan_memory(const std::vector<Lifetime>& tensors, uint64_t alignment, uint64_t arena_capacity);
 
 }  // namespace epc
