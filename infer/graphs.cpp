@@ -58,8 +58,8 @@ DepthOnlyNet::DepthOnlyNet(Context& ctx, nets::Model& model) : params_(ctx) {
     }
 }
 
-DepthGraph::DepthGraph(Context& ctx, nets::Model& model, int batch)
-    : net_(ctx, model), graph_(ctx), batch_(batch), width_(int(model.config().width)),
+DepthGraph::DepthGraph(Context& ctx, nets::Model& model, int batch, GraphOptions options)
+    : net_(ctx, model), graph_(ctx, options), batch_(batch), width_(int(model.config().width)),
       height_(int(model.config().height)) {
   if (batch < 1) throw Error("--batch must be >= 1");
   image_ = graph_.input({batch, 3, height_, width_}, "infer.image");
@@ -83,8 +83,8 @@ std::vector<data::Map> DepthGraph::run(const std::vector<const NetImage*>& image
   return out;
 }
 
-PairGraph::PairGraph(Context& ctx, const nets::Model& model, int batch)
-    : graph_(ctx),
+PairGraph::PairGraph(Context& ctx, const nets::Model& model, int batch, GraphOptions options)
+    : graph_(ctx, options),
       batch_(batch),
       width_(int(model.config().width)),
       height_(int(model.config().height)),

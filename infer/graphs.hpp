@@ -42,8 +42,10 @@ class DepthOnlyNet {
 
 class DepthGraph {
  public:
-  DepthGraph(Context& ctx, nets::Model& model, int batch);
+  DepthGraph(Context& ctx, nets::Model& model, int batch, GraphOptions options = {});
   int batch() const { return batch_; }
+  // Per-op times of the last replay (with options.profile).
+  std::vector<OpProfile> profile() const { return graph_.profile(); }
   // 1..batch images -> their depths [1,H,W] (metres).
   std::vector<data::Map> run(const std::vector<const NetImage*>& images);
   size_t replays() const { return replays_; }
@@ -77,8 +79,9 @@ struct PairResult {
 
 class PairGraph {
  public:
-  PairGraph(Context& ctx, const nets::Model& model, int batch);
+  PairGraph(Context& ctx, const nets::Model& model, int batch, GraphOptions options = {});
   int batch() const { return batch_; }
+  std::vector<OpProfile> profile() const { return graph_.profile(); }
   std::vector<PairResult> run(const std::vector<PairFrame>& frames);
   size_t replays() const { return replays_; }
 

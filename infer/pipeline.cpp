@@ -97,10 +97,11 @@ Pipeline::Pipeline(Context& ctx, const fs::path& checkpoint, PipelineOptions opt
   model_ = std::make_unique<nets::Model>(ctx_, config);
   model_->load(checkpoint);
   freeze(*model_);
-  depth_graph_ = std::make_unique<DepthGraph>(ctx_, *model_, options_.batch);
+  const GraphOptions graph_options{options_.profile};
+  depth_graph_ = std::make_unique<DepthGraph>(ctx_, *model_, options_.batch, graph_options);
   ++graphs_recorded_;
   if (!options_.depth_only) {
-    pair_graph_ = std::make_unique<PairGraph>(ctx_, *model_, options_.batch);
+    pair_graph_ = std::make_unique<PairGraph>(ctx_, *model_, options_.batch, graph_options);
     ++graphs_recorded_;
   }
 }
@@ -108,6 +109,15 @@ Pipeline::Pipeline(Context& ctx, const fs::path& checkpoint, PipelineOptions opt
 Pipeline::~Pipeline() = default;
 
 const nets::ModelConfig& Pipeline::config() const { return model_->config(); }
+
+std::string Pipeline::profile_report() const {
+  if (!options_.profile) return "";
+  std::string s = "depth graph, last replay (batch " + std::to_string(options_.batch) + "):\n" +
+                  Recorder::format_profile(depth_graph_->profile());
+  if (pair_graph_)
+    s += "pair graph (flow + motion + parse), last replay:\n" + Recorder::format_profile(pair_graph_->profile());
+  return s;
+}
 
 RunSummary Pipeline::run(const Inputs& inputs) {
   const auto t_start = Clock::now();

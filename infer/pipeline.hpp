@@ -33,6 +33,7 @@ struct PipelineOptions {
   int writers = 2;            // threads encoding the outputs beside the device work
   int png_level = 1;          // zlib level of the PNGs (the decoded values do not depend on it)
   bool progress = true;       // progress on stdout
+  bool profile = false;       // time every dispatch of the graphs (Pipeline::profile_report)
 };
 
 struct FrameRecord {
@@ -70,6 +71,9 @@ class Pipeline {
   RunSummary run(const Inputs& inputs);
 
   nlohmann::json summary_json(const RunSummary& summary, const Inputs& inputs) const;
+
+  // With options.profile: the per-op tables of the last replay of each graph.
+  std::string profile_report() const;
 
  private:
   Context& ctx_;

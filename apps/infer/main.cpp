@@ -76,6 +76,7 @@ int main(int argc, char** argv) {
   app.add_option("--png-level", po.png_level, "zlib level of the PNGs, 0..9 (values do not depend on it)")
       ->capture_default_str();
   app.add_flag("-q,--quiet", quiet, "no progress output");
+  app.add_flag("--profile", po.profile, "time every dispatch and print the per-op tables of the last replay of each graph");
   CLI11_PARSE(app, argc, argv);
 
 #if defined(__GLIBC__)
@@ -127,6 +128,7 @@ int main(int argc, char** argv) {
       std::printf("epc-infer: %zu frames in %.1f s (%.1f ms/frame: depth %.1f, flow+motion %.1f, writing %.1f) -> %s\n",
                   s.frames.size(), s.seconds, s.ms_per_frame, s.depth_ms_per_frame, s.pair_ms_per_frame,
                   s.write_ms_per_frame, out.c_str());
+    if (po.profile) std::printf("%s", pipeline.profile_report().c_str());
     // With EPC_VALIDATION=1 a validation message is a failure, as in the tests.
     const auto messages = ctx.take_validation_messages();
     for (const auto& m : messages) std::cerr << "epc-infer: validation: " << m << "\n";

@@ -16,6 +16,7 @@
 // (Context::kernel_variant(), engine/kernel_variant.hpp):
 //                   lanes8 (8-lane subgroups)             tiled (any device)            generic
 //   forward         conv2d_direct (MODE 0)                conv2d_tiled                  conv2d
+//                   conv2d_pixel_lanes (OC <= 4)
 //   backward data   conv2d_direct (MODE 1, transposed)    conv2d_tiled_bwd_data         conv2d_bwd_data
 //   backward weight conv2d_bwd_weight_direct (split-K)    conv2d_tiled_bwd_weight       conv2d_bwd_weight
 //                   all three + conv2d_bwd_weight_reduce (partial slices summed in split order)
@@ -167,6 +168,38 @@ DirectTile direct_tile(const ConvPush& c, bool transposed) {
   return t;
 }
 
+// ---- conv2d_pixel_lanes: tile choice ----------------------------------------------------
+
+// Forward passes with at most this many output channels put output columns on the lanes.
+constexpr uint32_t kPixelLanesMaxOc = 4;
+
+struct PixelTile {
+  bool ok = false;
+  uint32_t R = 8, PJ = 2, SG = 1, IR = 0;
+  uint32_t groups_x = 0, groups_y = 0;
+  std::string name;
+};
+
+PixelTile pixel_tile(const ConvPush& c) {
+  PixelTile t;
+  const uint32_t kk = c.KH * c.KW;
+  if (c.OC > kPixelLanesMaxOc || kk > 64) return t;
+  t.PJ = c.OW > 8 ? 2 : 1;
+  t.R = c.OH >= 8 ? 8 : c.OH >= 4 ? 4 : c.OH >= 2 ? 2 : 1;
+  auto rows = [&] { return (t.R - 1) * c.SH + (c.KH - 1) * c.DH + 1; };
+  while (t.R > 1 && (uint64_t(c.OC) * t.R * t.PJ * kk > kMaxUnrolledFmas || rows() > kMaxTileRows)) t.R /= 2;
+  t.IR = rows();
+  if (t.IR > kMaxTileRows) return t;
+  const uint32_t subgroups_x = div_up(c.OW, 8 * t.PJ);
+  t.SG = subgroups_x >= 4 ? 4 : subgroups_x >= 2 ? 2 : 1;
+  t.groups_x = div_up(subgroups_x, t.SG);
+  t.groups_y = div_up(c.OH, t.R);
+  t.ok = true;
+  t.name = "pixel-lanes oc" + std::to_string(c.OC) + " r" + std::to_string(t.R) + " pj" + std::to_string(t.PJ) +
+           " sg" + std::to_string(t.SG);
+  return t;
+}
+
 bool grid_fits(Context& ctx, uint32_t x, uint32_t y) {
   const auto& lim = ctx.limits().maxComputeWorkGroupCount;
   return x <= lim[0] && y <= lim[1];
@@ -210,6 +243,27 @@ void record_direct(Graph& g, const DirectTile& t, const ConvPush& c, bool transp
     const double share = double(images) / c.N;
     g.rec().dispatch(op, k, bindings, push, {t.groups_x, t.groups_y, images * t.ocwgs},
                      {cost.flops * share, cost.bytes * share});
+  }
+}
+
+// Forward through conv2d_pixel_lanes (input and weights as texel buffers).
+void record_pixel_lanes(Graph& g, const PixelTile& t, const ConvPush& c, const Tensor& x, const Tensor& w,
+                        const Tensor& bias, const Tensor& y, uint32_t flags, const char* op, OpCost cost) {
+  const std::vector<uint32_t> spec = {8 * t.SG, c.OC, t.R,  t.PJ, c.KH, c.KW, c.SH,
+                                      c.SW,     c.DH, c.DW, t.SG, t.IR, uint32_t((flags & kAccumulate) != 0)};
+  const Kernel& k = g.ctx().kernels().get("conv2d_pixel_lanes", 4, spec, 0b0011);
+  const std::vector<Binding> bindings = {{x, Access::Read, TexelFormat::R32F},
+                                         {w, Access::Read, TexelFormat::R32F},
+                                         {bias.defined() ? bias : w, Access::Read},
+                                         {y, (flags & kAccumulate) ? Access::ReadWrite : Access::Write}};
+  const uint32_t per = images_per_dispatch(g.ctx(), 1);
+  for (uint32_t n0 = 0; n0 < c.N; n0 += per) {
+    ConvPush push = c;
+    push.flags = flags;
+    push.n0 = n0;
+    const uint32_t images = std::min(per, c.N - n0);
+    const double share = double(images) / c.N;
+    g.rec().dispatch(op, k, bindings, push, {t.groups_x, t.groups_y, images}, {cost.flops * share, cost.bytes * share});
   }
 }
 
@@ -343,6 +397,7 @@ enum class Impl { Direct, Tiled, Generic };
 struct Plan {
   Impl impl = Impl::Generic;
   DirectTile direct;                // lanes8, forward and backward data
+  PixelTile pixel;                  // lanes8, forward with few output channels (texel inputs)
   WeightTile weight;                // lanes8, backward weight
   TiledTile tiled;                  // tiled
   std::vector<uint32_t> spec;       // tiled: specialization constants
@@ -440,6 +495,14 @@ Plan plan_pass(Context& ctx, Conv2dPass pass, const ConvPush& c) {
           plan.direct = t;
           plan.name = t.name;
         }
+        // Few output channels: lanes over columns, where the tensors fit the texel limits
+        // (record_forward checks; conv2d_direct stays the plan's fallback).
+        const PixelTile pt = pass == Conv2dPass::Forward ? pixel_tile(c) : PixelTile{};
+        if (plan.impl == Impl::Direct && pt.ok && grid_fits(ctx, pt.groups_x, pt.groups_y) &&
+            !detail::env_flag("EPC_CONV_SSBO")) {
+          plan.pixel = pt;
+          plan.name = pt.name;
+        }
       }
       break;
     case KernelVariant::Tiled:
@@ -488,7 +551,10 @@ void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& 
   const uint32_t flags = (b.defined() ? kHasBias : 0) | (accumulate ? kAccumulate : 0) | (leaky ? kLeakyRelu : 0);
   const Plan plan = plan_pass(g.ctx(), Conv2dPass::Forward, c);
   if (plan.impl == Impl::Direct) {
-    record_direct(g, plan.direct, c, false, x, w, b, y, flags, profile_name("conv2d", c).c_str(), cost);
+    if (plan.pixel.ok && use_texel(g.ctx(), x, w))
+      record_pixel_lanes(g, plan.pixel, c, x, w, b, y, flags, profile_name("conv2d", c).c_str(), cost);
+    else
+      record_direct(g, plan.direct, c, false, x, w, b, y, flags, profile_name("conv2d", c).c_str(), cost);
     return;
   }
   const std::vector<Binding> bindings = {{x, Access::Read}, {w, Access::Read}, {b.defined() ? b : w, Access::Read},

@@ -128,6 +128,11 @@ const Case kForwardCases[] = {
     {"wide_13ch_two_col_tiles", 2, 9, 10, 17, 13, 3, 3, params(1, 1, 1, 1), false},  // bm16 bn256: 2 columns per invocation
     {"k7s2_3to8", 1, 3, 16, 20, 8, 7, 7, params(2, 2, 3, 3)},  // the networks' first layer, bm8
     {"oc40_k5_stride2_dil2", 1, 6, 13, 15, 40, 5, 5, params(2, 2, 4, 4, 2, 2)},
+    // lanes8 with <= 4 output channels: conv2d_pixel_lanes (columns on the lanes, 8 apart).
+    {"pixel_oc2_3x3_tails", 2, 5, 11, 37, 2, 3, 3, params(1, 1, 1, 1), true, true},
+    {"pixel_oc4_k7s2", 1, 9, 20, 44, 4, 7, 7, params(2, 2, 3, 3)},
+    {"pixel_oc3_dilation4", 1, 6, 13, 19, 3, 3, 3, params(1, 1, 4, 4, 4, 4), false},
+    {"pixel_oc1_narrow", 3, 4, 3, 5, 1, 3, 3, params(1, 1, 1, 1)},
 };
 
 class Conv2dForward : public ::testing::TestWithParam<Case> {};
@@ -175,6 +180,8 @@ TEST(Conv2dVariants, Lanes8PathsAreTaken) {
   EXPECT_EQ(variant(Conv2dPass::BackwardWeight, big).rfind("direct ocb32 p8 splits", 0), 0u)
       << variant(Conv2dPass::BackwardWeight, big);
   for (const Case& k : kForwardCases) {
+    if (std::strncmp(k.name, "pixel_", 6) == 0)
+      EXPECT_EQ(variant(Conv2dPass::Forward, k).rfind("pixel-lanes", 0), 0u) << k.name;
     if (std::strncmp(k.name, "fast_", 5) != 0) continue;
     EXPECT_EQ(variant(Conv2dPass::Forward, k).rfind("direct", 0), 0u) << k.name;
     EXPECT_EQ(variant(Conv2dPass::BackwardData, k).rfind("direct-t", 0), 0u) << k.name;
@@ -350,15 +357,20 @@ INSTANTIATE_TEST_SUITE_P(Shapes, Conv2dBackward, ::testing::ValuesIn(kBackwardCa
 // The lanes8 kernels' texel-buffer loads (their default where the tensors fit the texel
 // limits) and their storage-buffer loads (forced with EPC_CONV_SSBO=1, and taken by
 // themselves past maxTexelBufferElements, lowered here with EPC_MAX_TEXEL_ELEMENTS) run the
-// same arithmetic in the same order: the same bits in every pass.
+// same arithmetic in the same order: the same bits in every pass. So does the forward of
+// conv2d_pixel_lanes (few output channels; texel loads only), whose fallback is conv2d_direct.
 TEST(Conv2dVariants, TexelAndStorageBufferPathsAgreeBitwise) {
   if (!supports(KernelVariant::Lanes8)) GTEST_SKIP() << "device has no 8-lane subgroups: no lanes8 kernels";
   ScopedKernelVariant use(KernelVariant::Lanes8);
   auto texel_requests = [] {
     auto& kc = test::ctx().kernels();
-    return kc.requests("conv2d_direct_texel") + kc.requests("conv2d_bwd_weight_direct_texel");
+    return kc.requests("conv2d_direct_texel") + kc.requests("conv2d_bwd_weight_direct_texel") +
+           kc.requests("conv2d_pixel_lanes");
   };
-  for (const Case* k : {&kBackwardCases[0], &kForwardCases[9]}) {
+  std::vector<const Case*> cases = {&kBackwardCases[0], &kForwardCases[9]};
+  for (const Case& k : kForwardCases)
+    if (std::strncmp(k.name, "pixel_", 6) == 0) cases.push_back(&k);
+  for (const Case* k : cases) {
     const HostTensor x = random_tensor(k->x_shape(), 41), w = random_tensor(k->w_shape(), 42);
     const HostTensor b = random_tensor(Shape{k->OC}, 43), dy = random_tensor(k->y_shape(), 44);
     auto passes = [&] {
