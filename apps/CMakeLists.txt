@@ -8,6 +8,9 @@ target_compile_options(epc-bench PRIVATE ${EPC_WARNINGS})
 if(TARGET epc_train)  # the train_step benchmarks
   target_link_libraries(epc-bench PRIVATE epc_train)
 endif()
+if(TARGET epc_infer)  # the inference graphs
+  target_link_libraries(epc-bench PRIVATE epc_infer)
+endif()
 
 # epc-synth: KITTI-like synthetic sequences with exact ground truth.
 find_package(CLI11 CONFIG REQUIRED)

@@ -35,10 +35,10 @@ MotionParse parse_motion(Graph& g, const Tensor& depth_t, const Tensor& depth_s,
   detail::check_image(op, "depth_t", depth_t, 1);
   detail::check_image(op, "depth_s", depth_s, 1);
   detail::check_image(op, "flow_ts", flow_ts, 2);
-  detail::check_image(op, "flow_st", flow_st, 2);
+  if (flow_st.defined()) detail::check_image(op, "flow_st", flow_st, 2);
   detail::check_same_nhw(op, "depth_t", depth_t, "depth_s", depth_s);
   detail::check_same_nhw(op, "depth_t", depth_t, "flow_ts", flow_ts);
-  detail::check_same_nhw(op, "depth_t", depth_t, "flow_st", flow_st);
+  if (flow_st.defined()) detail::check_same_nhw(op, "depth_t", depth_t, "flow_st", flow_st);
   detail::check_transform(op, transform_ts, depth_t, "depth_t");
   detail::check_intrinsics(op, intrinsics, depth_t, "depth_t");
 
@@ -48,7 +48,7 @@ MotionParse parse_motion(Graph& g, const Tensor& depth_t, const Tensor& depth_s,
   r.scene_flow = scene_flow_3d(g, depth_t, flow_ts, r.depth_s_warped, intrinsics);
   r.background = ops::sub(g, transform_points(g, r.points_t, transform_ts), r.points_t);
   r.object = ops::sub(g, r.scene_flow, r.background);
-  r.visibility = visibility(g, flow_st);
+  if (flow_st.defined()) r.visibility = visibility(g, flow_st);
   return r;
 }
 

@@ -19,7 +19,8 @@ struct MotionParse {
 
 // depth_t, depth_s [N,1,H,W]; flow_ts = F_t->s, flow_st = F_s->t [N,2,H,W] (pixels);
 // transform_ts = T_t->s [N,4,4] (X_s = R X_t + t); intrinsics [N,4]. Gradients flow to every
-// differentiable input that requires one (V carries none).
+// differentiable input that requires one (V carries none). An undefined flow_st leaves V
+// undefined: inference, which does not output V, then needs only one flow direction.
 MotionParse parse_motion(Graph& g, const Tensor& depth_t, const Tensor& depth_s, const Tensor& flow_ts,
                          const Tensor& flow_st, const Tensor& transform_ts, const Tensor& intrinsics);
 

@@ -9,6 +9,7 @@
 #include "engine/ops/elementwise.hpp"
 #include "hmp/geometry.hpp"
 #include "hmp/motion_parser.hpp"
+#include "nets/fold.hpp"
 
 namespace epc::infer {
 namespace {
@@ -45,25 +46,24 @@ void freeze(nets::Model& model) {
     for (Tensor p : ps->params()) p.set_requires_grad(false);
 }
 
-DepthOnlyNet::DepthOnlyNet(Context& ctx, nets::Model& model) : params_(ctx) {
-  nets::DepthNetConfig config = model.depth().config();
-  config.edges = false;
-  net_ = std::make_unique<nets::DepthNet>(params_, config);
+InferenceNets::InferenceNets(Context& ctx, const nets::Model& model) : model_(model), params_(ctx) {
+  nets::DepthNetConfig depth = model.depth().config();
+  depth.edges = false;
+  depth.batch_norm = false;
+  nets::MotionNetConfig motion = model.motion().config();
+  motion.batch_norm = false;
+  depth_ = std::make_unique<nets::DepthNet>(params_, depth);
+  motion_ = std::make_unique<nets::MotionNet>(params_, motion);
   params_.materialize();
-  const ParameterSet& source = model.geometry_params();
-  for (const std::vector<Tensor>* list : {&params_.params(), &params_.states()})
-    for (Tensor t : *list) {
-      params_.upload(t.name(), source.get(t.name()).download(ctx));
-      t.set_requires_grad(false);
-    }
+  nets::fold_batch_norm(ctx, model.geometry_params(), params_);
+  for (Tensor t : params_.params()) t.set_requires_grad(false);
 }
 
-DepthGraph::DepthGraph(Context& ctx, nets::Model& model, int batch, GraphOptions options)
-    : net_(ctx, model), graph_(ctx, options), batch_(batch), width_(int(model.config().width)),
-      height_(int(model.config().height)) {
+DepthGraph::DepthGraph(Context& ctx, const InferenceNets& nets, int batch, GraphOptions options)
+    : graph_(ctx, options), batch_(batch), width_(int(nets.config().width)), height_(int(nets.config().height)) {
   if (batch < 1) throw Error("--batch must be >= 1");
   image_ = graph_.input({batch, 3, height_, width_}, "infer.image");
-  const nets::DepthOutput out = net_.net().forward(graph_, image_, false);
+  const nets::DepthOutput out = nets.depth().forward(graph_, image_, false);
   depth_ = ops::slice_channels(graph_, out.depth[0], 0, 1);  // the view of the input image itself
   graph_.fetch(depth_);
   graph_.finish();
@@ -83,36 +83,34 @@ std::vector<data::Map> DepthGraph::run(const std::vector<const NetImage*>& image
   return out;
 }
 
-PairGraph::PairGraph(Context& ctx, const nets::Model& model, int batch, GraphOptions options)
+PairGraph::PairGraph(Context& ctx, const InferenceNets& nets, int batch, GraphOptions options)
     : graph_(ctx, options),
       batch_(batch),
-      width_(int(model.config().width)),
-      height_(int(model.config().height)),
-      two_sources_(model.config().sources >= 2),
-      has_mask_(model.config().mask) {
+      width_(int(nets.config().width)),
+      height_(int(nets.config().height)),
+      two_sources_(nets.config().sources >= 2),
+      has_mask_(nets.config().mask) {
   if (batch < 1) throw Error("--batch must be >= 1");
-  const int64_t B = batch, H = height_, W = width_, image = 3 * H * W;
+  const int64_t B = batch, H = height_, W = width_;
   Graph& g = graph_;
-  // FlowNet sees (t, t+1) and (t+1, t) in one pass: first = [I_t; I_t+1], second = [I_t+1; I_t].
-  first_ = g.input({2 * B, 3, H, W}, "infer.first");
-  second_ = g.input({2 * B, 3, H, W}, "infer.second");
-  const Tensor image_t = Tensor::view(first_, 0, {B, 3, H, W}, "infer.image_t");
-  const Tensor image_next = Tensor::view(first_, B * image, {B, 3, H, W}, "infer.image_next");
+  // Only F_t->t+1: the parse needs F_t+1->t for the visibility V alone, which is no output.
+  image_t_ = g.input({B, 3, H, W}, "infer.image_t");
+  image_next_ = g.input({B, 3, H, W}, "infer.image_next");
+  const Tensor& image_t = image_t_;
+  const Tensor& image_next = image_next_;
   if (two_sources_) prev_ = g.input({B, 3, H, W}, "infer.image_prev");
   depth_t_ = g.input({B, 1, H, W}, "infer.depth_t");
   depth_next_ = g.input({B, 1, H, W}, "infer.depth_next");
   intrinsics_ = g.input({B, 4}, "infer.intrinsics");
 
-  const Tensor flows = model.flow().forward(g, first_, second_).full;  // [2B,2,H,W]
-  const Tensor flow_ts = Tensor::view(flows, 0, {B, 2, H, W}, "infer.flow_ts");
-  const Tensor flow_st = Tensor::view(flows, B * 2 * H * W, {B, 2, H, W}, "infer.flow_st");
+  const Tensor flow_ts = nets.flow().forward(g, image_t, image_next).full;  // [B,2,H,W]
   // MotionNet's sources are (t-1, t+1) as in training (train/stage_graph.cpp); t+1 is the last.
   const std::vector<Tensor> sources = two_sources_ ? std::vector<Tensor>{prev_, image_next} : std::vector<Tensor>{image_next};
-  const nets::MotionOutput motion = model.motion().forward(g, image_t, sources, false);
+  const nets::MotionOutput motion = nets.motion().forward(g, image_t, sources, false);
   const int next_source = two_sources_ ? 1 : 0;
   transform_ = hmp::pose_vec2mat(g, motion.pose[size_t(next_source)]);
   const hmp::MotionParse parse =
-      hmp::parse_motion(g, depth_t_, depth_next_, flow_ts, flow_st, transform_, intrinsics_);
+      hmp::parse_motion(g, depth_t_, depth_next_, flow_ts, Tensor(), transform_, intrinsics_);
   const Tensor warped = hmp::inverse_warp(g, image_next, depth_t_, transform_, intrinsics_);
   error_ = ops::abs(g, ops::sub(g, image_t, warped));  // averaged over channels on the host
   flow_ = flow_ts;
@@ -122,7 +120,7 @@ PairGraph::PairGraph(Context& ctx, const nets::Model& model, int batch, GraphOpt
   for (const Tensor& t : {transform_, flow_, object_, depth_warped_, error_}) g.fetch(t);
   if (has_mask_) g.fetch(mask_);
   g.finish();
-  staging_.resize(size_t(first_.numel()));
+  staging_.resize(size_t(image_t_.numel()));
 }
 
 std::vector<PairResult> PairGraph::run(const std::vector<PairFrame>& frames) {
@@ -132,11 +130,9 @@ std::vector<PairResult> PairGraph::run(const std::vector<PairFrame>& frames) {
   Graph& g = graph_;
   auto frame = [&](size_t i) -> const PairFrame& { return frames[std::min(i, n - 1)]; };
   pack(staging_, image, batch_, n, 0, [&](size_t i) -> const std::vector<float>& { return *frame(i).image_t; });
-  pack(staging_, image, batch_, n, size_t(batch_), [&](size_t i) -> const std::vector<float>& { return *frame(i).image_next; });
-  g.set_input(first_, staging_);
+  g.set_input(image_t_, staging_);
   pack(staging_, image, batch_, n, 0, [&](size_t i) -> const std::vector<float>& { return *frame(i).image_next; });
-  pack(staging_, image, batch_, n, size_t(batch_), [&](size_t i) -> const std::vector<float>& { return *frame(i).image_t; });
-  g.set_input(second_, staging_);
+  g.set_input(image_next_, staging_);
   std::vector<float> buf(size_t(batch_) * image);
   if (two_sources_) {
     pack(buf, image, batch_, n, 0, [&](size_t i) -> const std::vector<float>& { return *frame(i).image_prev; });

@@ -2,9 +2,9 @@
 // The two inference graphs, each recorded once at the inference size and batch and replayed
 // for every batch of frames (set_input, run, read):
 //   DepthGraph: image t -> depth D_t (DepthNet, left-view channel of the finest scale);
-//   PairGraph:  (t-1, t, t+1, D_t, D_t+1, K) -> F_t->t+1 and F_t+1->t (one FlowNet pass on
-//               both orders stacked along the batch), T_t->t+1 and the mask S (MotionNet),
-//               the motion parse (M_d, D_t+1 warped into t) and the rigid-warp error.
+//   PairGraph:  (t-1, t, t+1, D_t, D_t+1, K) -> F_t->t+1 (FlowNet), T_t->t+1 and the mask S
+//               (MotionNet), the motion parse (M_d, D_t+1 warped into t; not the visibility,
+//               which would need F_t+1->t too) and the rigid-warp error.
 // A batch shorter than the recorded one is padded with copies of its last frame, whose
 // results are dropped.
 #include <cstddef>
@@ -27,22 +27,29 @@ using NetImage = std::vector<float>;
 // that the ops record no backward work.
 void freeze(nets::Model& model);
 
-// The model's DepthNet without the edge decoder (EPC's E map only serves the training losses;
-// it is about a third of DepthNet's work): same configuration and weights, copied from the
-// model into a parameter set of its own. Its depth equals the model's bit for bit.
-class DepthOnlyNet {
+// The model's networks in their inference form, in a parameter set of their own: DepthNet
+// without the edge decoder (EPC's E map only serves the training losses; it is about a third
+// of DepthNet's work) and MotionNet, both with batch norm folded into their convolutions
+// (nets/fold.hpp: one dispatch per layer instead of three); FlowNet, which has no batch norm,
+// is the model's. Outputs equal the model's up to float rounding.
+class InferenceNets {
  public:
-  DepthOnlyNet(Context& ctx, nets::Model& model);
-  const nets::DepthNet& net() const { return *net_; }
+  InferenceNets(Context& ctx, const nets::Model& model);
+  const nets::ModelConfig& config() const { return model_.config(); }
+  const nets::DepthNet& depth() const { return *depth_; }
+  const nets::MotionNet& motion() const { return *motion_; }
+  const nets::FlowNet& flow() const { return model_.flow(); }
 
  private:
+  const nets::Model& model_;
   ParameterSet params_;
-  std::unique_ptr<nets::DepthNet> net_;
+  std::unique_ptr<nets::DepthNet> depth_;
+  std::unique_ptr<nets::MotionNet> motion_;
 };
 
 class DepthGraph {
  public:
-  DepthGraph(Context& ctx, nets::Model& model, int batch, GraphOptions options = {});
+  DepthGraph(Context& ctx, const InferenceNets& nets, int batch, GraphOptions options = {});
   int batch() const { return batch_; }
   // Per-op times of the last replay (with options.profile).
   std::vector<OpProfile> profile() const { return graph_.profile(); }
@@ -51,7 +58,6 @@ class DepthGraph {
   size_t replays() const { return replays_; }
 
  private:
-  DepthOnlyNet net_;
   Graph graph_;
   int batch_, width_, height_;
   Tensor image_, depth_;
@@ -79,7 +85,7 @@ struct PairResult {
 
 class PairGraph {
  public:
-  PairGraph(Context& ctx, const nets::Model& model, int batch, GraphOptions options = {});
+  PairGraph(Context& ctx, const InferenceNets& nets, int batch, GraphOptions options = {});
   int batch() const { return batch_; }
   std::vector<OpProfile> profile() const { return graph_.profile(); }
   std::vector<PairResult> run(const std::vector<PairFrame>& frames);
@@ -89,7 +95,7 @@ class PairGraph {
   Graph graph_;
   int batch_, width_, height_;
   bool two_sources_, has_mask_;
-  Tensor first_, second_, prev_, depth_t_, depth_next_, intrinsics_;
+  Tensor image_t_, image_next_, prev_, depth_t_, depth_next_, intrinsics_;
   Tensor transform_, flow_, mask_, object_, depth_warped_, error_;
   std::vector<float> staging_;
   size_t replays_ = 0;

@@ -97,11 +97,12 @@ Pipeline::Pipeline(Context& ctx, const fs::path& checkpoint, PipelineOptions opt
   model_ = std::make_unique<nets::Model>(ctx_, config);
   model_->load(checkpoint);
   freeze(*model_);
+  nets_ = std::make_unique<InferenceNets>(ctx_, *model_);
   const GraphOptions graph_options{options_.profile};
-  depth_graph_ = std::make_unique<DepthGraph>(ctx_, *model_, options_.batch, graph_options);
+  depth_graph_ = std::make_unique<DepthGraph>(ctx_, *nets_, options_.batch, graph_options);
   ++graphs_recorded_;
   if (!options_.depth_only) {
-    pair_graph_ = std::make_unique<PairGraph>(ctx_, *model_, options_.batch, graph_options);
+    pair_graph_ = std::make_unique<PairGraph>(ctx_, *nets_, options_.batch, graph_options);
     ++graphs_recorded_;
   }
 }

@@ -21,6 +21,7 @@
 namespace epc::infer {
 
 class DepthGraph;
+class InferenceNets;
 class PairGraph;
 
 struct PipelineOptions {
@@ -80,6 +81,7 @@ class Pipeline {
   std::filesystem::path checkpoint_;
   PipelineOptions options_;
   std::unique_ptr<nets::Model> model_;
+  std::unique_ptr<InferenceNets> nets_;
   std::unique_ptr<DepthGraph> depth_graph_;
   std::unique_ptr<PairGraph> pair_graph_;
   size_t graphs_recorded_ = 0;

@@ -29,8 +29,8 @@ DepthNet::DepthNet(ParameterSet& ps, const DepthNetConfig& config, const std::st
   for (int i = 0; i < 7; ++i) {
     const Scope s = root / ("enc" + std::to_string(i + 1));
     const int k = kKernel[size_t(i)];
-    enc_a_.emplace_back(s / "a", cin, enc_ch_[size_t(i)], k, 2, 1, true, Act::Relu);
-    enc_b_.emplace_back(s / "b", enc_ch_[size_t(i)], enc_ch_[size_t(i)], k, 1, 2, true, Act::Relu);
+    enc_a_.emplace_back(s / "a", cin, enc_ch_[size_t(i)], k, 2, 1, config.batch_norm, Act::Relu);
+    enc_b_.emplace_back(s / "b", enc_ch_[size_t(i)], enc_ch_[size_t(i)], k, 1, 2, config.batch_norm, Act::Relu);
     cin = enc_ch_[size_t(i)];
   }
   depth_ = make_decoder(root / "dec", 2);
@@ -44,10 +44,10 @@ DepthNet::Decoder DepthNet::make_decoder(const Scope& s, int64_t outputs) const 
     const int level = 7 - i;
     const Scope l = s / ("level" + std::to_string(level));
     const int64_t c = dec_ch_[size_t(i)];
-    d.up.emplace_back(l / "up", cin, c, true, Act::Relu);
+    d.up.emplace_back(l / "up", cin, c, config_.batch_norm, Act::Relu);
     // iconv input: upsampled features + encoder skip (levels 7..2) + upsampled prediction (levels 3..1)
     int64_t in = c + (level >= 2 ? enc_ch_[size_t(level - 2)] : 0) + (level <= 3 ? outputs : 0);
-    d.iconv.emplace_back(l / "iconv", in, c, 3, 1, 1, true, Act::Relu);
+    d.iconv.emplace_back(l / "iconv", in, c, 3, 1, 1, config_.batch_norm, Act::Relu);
     if (level <= 4) d.head.emplace_back(l / "out", c, outputs, 3, 1, 1, false, Act::Sigmoid);
     cin = c;
   }

@@ -18,6 +18,7 @@ struct DepthNetConfig {
   int64_t height = 256, width_px = 832;  // input size: multiples of 32
   float min_depth = 0.1f, max_depth = 100.0f;
   bool edges = true;             // build the edge decoder
+  bool batch_norm = true;        // false: biases instead, the inference form (nets/fold.hpp)
 };
 
 struct DepthOutput {

@@ -57,8 +57,10 @@ ConvBlock::ConvBlock(const Scope& s, int64_t cin, int64_t cout, int k, int strid
 }
 
 Tensor ConvBlock::operator()(Graph& g, const Tensor& x, bool training, Trace* trace) const {
-  Tensor y = !bn && act == Act::LeakyRelu ? ops::conv2d_leaky_relu(g, x, weight, bias, p, kLeakySlope)
-                                          : finish(g, ops::conv2d(g, x, weight, bias, p), bn, act, training);
+  Tensor y;  // without batch norm, (leaky) relus run in the conv's epilogue
+  if (!bn && act == Act::LeakyRelu) y = ops::conv2d_leaky_relu(g, x, weight, bias, p, kLeakySlope);
+  else if (!bn && act == Act::Relu) y = ops::conv2d_relu(g, x, weight, bias, p);
+  else y = finish(g, ops::conv2d(g, x, weight, bias, p), bn, act, training);
   if (trace) trace->push_back({name, y.shape(), param_count()});
   return y;
 }

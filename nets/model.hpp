@@ -62,6 +62,8 @@ class Model {
   const FlowNet& flow() const { return *flow_; }
   ParameterSet& geometry_params() { return geometry_; }  // depth.* and motion.*
   ParameterSet& flow_params() { return flow_params_; }   // flow.*
+  const ParameterSet& geometry_params() const { return geometry_; }
+  const ParameterSet& flow_params() const { return flow_params_; }
 
   // Seeded He initialisation of both sets (nets/init.hpp).
   void init(uint64_t seed);

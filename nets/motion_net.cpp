@@ -24,7 +24,8 @@ MotionNet::MotionNet(ParameterSet& ps, const MotionNetConfig& config, const std:
   for (size_t i = 0; i < 7; ++i) ch_[i] = scaled(kEncoder[i], config.width);
   int64_t cin = 3 * (1 + config.sources);
   for (size_t i = 0; i < 7; ++i) {
-    enc_.emplace_back(root / ("enc" + std::to_string(i + 1)), cin, ch_[i], kKernel[i], 2, 1, true, Act::Relu);
+    enc_.emplace_back(root / ("enc" + std::to_string(i + 1)), cin, ch_[i], kKernel[i], 2, 1, config.batch_norm,
+                      Act::Relu);
     cin = ch_[i];
   }
   pose_ = ConvBlock(root / "pose", ch_[6], 6 * config.sources, 1, 1, 1, false, Act::None);
@@ -35,9 +36,9 @@ MotionNet::MotionNet(ParameterSet& ps, const MotionNetConfig& config, const std:
   for (int level = 7; level >= 1; --level) {
     const Scope s = root / ("mask" + std::to_string(level));
     const int64_t c = level >= 2 ? ch_[size_t(level - 2)] : scaled(16, config.width);
-    up_.emplace_back(s / "up", up_in, c, true, Act::Relu);
+    up_.emplace_back(s / "up", up_in, c, config.batch_norm, Act::Relu);
     const int64_t in = c + (level >= 2 ? ch_[size_t(level - 2)] : 0) + (level <= 3 ? config.sources : 0);
-    iconv_.emplace_back(s / "iconv", in, c, 3, 1, 1, true, Act::Relu);
+    iconv_.emplace_back(s / "iconv", in, c, 3, 1, 1, config.batch_norm, Act::Relu);
     if (level <= 4) head_.emplace_back(s / "out", c, config.sources, 3, 1, 1, false, Act::None);
     up_in = c;
   }

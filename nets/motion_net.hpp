@@ -17,6 +17,7 @@ struct MotionNetConfig {
   int64_t height = 256, width_px = 832;  // multiples of 32
   int sources = 2;                        // frames t-1 and t+1
   bool mask = true;                       // build the mask decoder
+  bool batch_norm = true;                 // false: biases instead, the inference form (nets/fold.hpp)
 };
 
 struct MotionOutput {

@@ -42,7 +42,7 @@ struct ConvPush {  // shaders/common/conv2d_push.glsl
   float slope;
 };
 static_assert(sizeof(ConvPush) <= kMaxPushConstantBytes);
-constexpr uint32_t kHasBias = 1, kAccumulate = 2, kLeakyRelu = 4;
+constexpr uint32_t kHasBias = 1, kAccumulate = 2, kLeakyRelu = 4, kRelu = 8;
 
 constexpr uint32_t kGenericOcBlock = 8;
 // Register budget of the direct kernels: unrolled FMAs per input channel and tile sizes.
@@ -543,12 +543,12 @@ std::string profile_name(const char* op, const ConvPush& c) {
   return s;
 }
 
-// leaky: y = leaky_relu(conv + b) with c.slope (not with accumulate).
+// activation: kLeakyRelu (y = leaky_relu(conv + b) with c.slope), kRelu or 0; not with accumulate.
 void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& w, const Tensor& b,
-                    const Tensor& y, bool accumulate, bool leaky = false) {
+                    const Tensor& y, bool accumulate, uint32_t activation = 0) {
   const OpCost cost{2 * conv_macs(c), double(x.bytes() + w.bytes() + y.bytes() * (accumulate ? 2 : 1) +
                                              (b.defined() ? b.bytes() : 0))};
-  const uint32_t flags = (b.defined() ? kHasBias : 0) | (accumulate ? kAccumulate : 0) | (leaky ? kLeakyRelu : 0);
+  const uint32_t flags = (b.defined() ? kHasBias : 0) | (accumulate ? kAccumulate : 0) | activation;
   const Plan plan = plan_pass(g.ctx(), Conv2dPass::Forward, c);
   if (plan.impl == Impl::Direct) {
     if (plan.pixel.ok && use_texel(g.ctx(), x, w))
@@ -730,30 +730,37 @@ std::string conv2d_variant(Context& ctx, Conv2dPass pass, const Shape& xs, const
 
 namespace {
 
-// conv2d, with the leaky relu of slope `*leaky` applied in its epilogue when given.
+// The activation a conv can apply in its epilogue.
+struct ConvActivation {
+  Unary kind;
+  float slope = 0.0f;  // LeakyRelu
+};
+
+// conv2d, with the activation applied in its epilogue when given.
 Tensor conv2d_impl(Graph& g, const Tensor& x, const Tensor& w, const Tensor& b, const Conv2dParams& p,
-                   std::optional<float> leaky) {
-  const char* op = leaky ? "conv2d_leaky_relu" : "conv2d";
+                   std::optional<ConvActivation> act) {
+  const bool leaky = act && act->kind == Unary::LeakyRelu;
+  const char* op = !act ? "conv2d" : leaky ? "conv2d_leaky_relu" : "conv2d_relu";
   Graph::OpScope scope(g, op);
   detail::require_defined(x, op, "input");
   detail::require_defined(w, op, "weight");
-  if (leaky && !(*leaky > 0.0f && *leaky <= 1.0f))
-    throw Error(std::string(op) + ": the negative slope must be in (0, 1], got " + std::to_string(*leaky));
+  if (leaky && !(act->slope > 0.0f && act->slope <= 1.0f))
+    throw Error(std::string(op) + ": the negative slope must be in (0, 1], got " + std::to_string(act->slope));
   const Shape out = conv2d_output_shape(x.shape(), w.shape(), p);
   check_bias(b, x.shape(), w.shape(), p);
   ConvPush c = make_push(x.shape(), w.shape(), out, p);
-  c.slope = leaky.value_or(0.0f);
-  if (leaky) g.ctx().kernels().get("unary_bwd", 4, {uint32_t(Unary::LeakyRelu)});  // before recording
+  c.slope = leaky ? act->slope : 0.0f;
+  if (act) g.ctx().kernels().get("unary_bwd", 4, {uint32_t(act->kind)});  // before recording
   Tensor y = g.alloc(out, std::string(op) + "(" + x.name() + ")");
-  record_forward(g, c, x, w, b, y, false, leaky.has_value());
+  record_forward(g, c, x, w, b, y, false, !act ? 0 : leaky ? kLeakyRelu : kRelu);
   if (g.needs_grad({x, w, b})) {
     g.record_backward(op, {y}, [=](Graph& gg) {
       Tensor dy = gg.grad(y);
-      if (leaky) {  // dy * leaky_relu'(z), read off y (same sign as z for a positive slope): unary_bwd's bits
-        Tensor dz = gg.alloc(out, "conv2d_leaky_relu.dz");
+      if (act) {  // dy * f'(z), read off y (y > 0 exactly where z > 0): unary_bwd's bits
+        Tensor dz = gg.alloc(out, std::string(op) + ".dz");
         const uint32_t n = uint32_t(y.numel());
-        struct { uint32_t n; float a, b; uint32_t accumulate; } push{n, *leaky, 0.0f, 0};
-        gg.rec().dispatch("leaky_relu_bwd", gg.ctx().kernels().get("unary_bwd", 4, {uint32_t(Unary::LeakyRelu)}),
+        struct { uint32_t n; float a, b; uint32_t accumulate; } push{n, c.slope, 0.0f, 0};
+        gg.rec().dispatch(leaky ? "leaky_relu_bwd" : "relu_bwd", gg.ctx().kernels().get("unary_bwd", 4, {uint32_t(act->kind)}),
                           {{y, Access::Read}, {y, Access::Read}, {dy, Access::Read}, {dz, Access::Write}}, push,
                           detail::ew_grid(n), {double(n), 3.0 * double(y.bytes())});
         dy = dz;
@@ -783,7 +790,11 @@ Tensor conv2d(Graph& g, const Tensor& x, const Tensor& w, const Tensor& b, const
 
 Tensor conv2d_leaky_relu(Graph& g, const Tensor& x, const Tensor& w, const Tensor& b, const Conv2dParams& p,
                          float negative_slope) {
-  return conv2d_impl(g, x, w, b, p, negative_slope);
+  return conv2d_impl(g, x, w, b, p, ConvActivation{Unary::LeakyRelu, negative_slope});
+}
+
+Tensor conv2d_relu(Graph& g, const Tensor& x, const Tensor& w, const Tensor& b, const Conv2dParams& p) {
+  return conv2d_impl(g, x, w, b, p, ConvActivation{Unary::Relu});
 }
 
 }  // namespace epc::ops

@@ -23,6 +23,9 @@ Tensor conv2d(Graph& g, const Tensor& x, const Tensor& w, const Tensor& b, const
 // epilogue: the bits of the two ops, without the intermediate tensor and its pass.
 Tensor conv2d_leaky_relu(Graph& g, const Tensor& x, const Tensor& w, const Tensor& b, const Conv2dParams& p,
                          float negative_slope);
+// relu(conv2d(x, w, b)) in the same way (the inference form of conv + batch norm + relu, with
+// the batch norm folded into w and b: nets/fold.hpp).
+Tensor conv2d_relu(Graph& g, const Tensor& x, const Tensor& w, const Tensor& b, const Conv2dParams& p);
 
 namespace detail {
 

@@ -18,5 +18,9 @@ layout(push_constant) uniform ConvPush {
 const uint CONV_HAS_BIAS = 1u;    // add bias[oc] (forward)
 const uint CONV_ACCUMULATE = 2u;  // add to the output instead of overwriting it
 const uint CONV_LEAKY_RELU = 4u;  // forward: y = leaky_relu(conv + bias), as unary_ops writes it
-float conv_activate(float v) { return (pc.flags & CONV_LEAKY_RELU) != 0u ? (v > 0.0 ? v : pc.slope * v) : v; }
+const uint CONV_RELU = 8u;        // forward: y = relu(conv + bias), as unary_ops writes it
+float conv_activate(float v) {
+  if ((pc.flags & CONV_RELU) != 0u) return max(v, 0.0);
+  return (pc.flags & CONV_LEAKY_RELU) != 0u ? (v > 0.0 ? v : pc.slope * v) : v;
+}
 #endif

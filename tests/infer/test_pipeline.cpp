@@ -229,11 +229,14 @@ TEST_F(PipelineTest, ForeignCheckpointsAreRefused) {
   EXPECT_NE(error_of(dir / "missing.safetensors").find("file not found"), std::string::npos);
 }
 
-// The depth graph runs DepthNet without its edge decoder: the depth must be the model's own.
-TEST_F(PipelineTest, DepthWithoutEdgeDecoderIsTheModelsDepth) {
+// The depth graph runs DepthNet without its edge decoder and with batch norm folded into the
+// convolutions: the depth must be the model's own up to float rounding (nets/test_fold.cpp
+// checks the folding with batch norm statistics far from the identity).
+TEST_F(PipelineTest, DepthOfTheInferenceNetIsTheModelsDepth) {
   nets::Model model(epc::test::ctx(), test::tiny_config());
   model.load(checkpoint());
-  DepthGraph graph(epc::test::ctx(), model, 2);
+  InferenceNets nets(epc::test::ctx(), model);
+  DepthGraph graph(epc::test::ctx(), nets, 2);
   std::vector<NetImage> images(2, NetImage(size_t(3 * 64 * 128)));
   for (size_t i = 0; i < images[0].size(); ++i) {
     images[0][i] = float((i * 7919) % 256) / 255.0f;
@@ -242,7 +245,7 @@ TEST_F(PipelineTest, DepthWithoutEdgeDecoderIsTheModelsDepth) {
   const std::vector<data::Map> depth = graph.run({&images[0], &images[1]});
   Graph g(epc::test::ctx());
   const Tensor x = g.input({2, 3, 64, 128}, "x");
-  const Tensor full = model.depth().forward(g, x, false).depth[0];  // with the edge decoder
+  const Tensor full = model.depth().forward(g, x, false).depth[0];  // with the edge decoder and batch norm
   g.fetch(full);
   std::vector<float> both = images[0];
   both.insert(both.end(), images[1].begin(), images[1].end());
@@ -251,7 +254,8 @@ TEST_F(PipelineTest, DepthWithoutEdgeDecoderIsTheModelsDepth) {
   const std::vector<float> ref = g.read(full);  // [2,2,64,128]: channel 0 is the input's view
   const size_t plane = 64 * 128;
   for (size_t n = 0; n < 2; ++n)
-    for (size_t p = 0; p < plane; ++p) ASSERT_EQ(depth[n].data[p], ref[n * 2 * plane + p]) << n << " " << p;
+    for (size_t p = 0; p < plane; ++p)
+      ASSERT_NEAR(depth[n].data[p], ref[n * 2 * plane + p], 1e-4 * ref[n * 2 * plane + p]) << n << " " << p;
 }
 
 // A damaged frame in the middle of a folder stops the run with the file's name.

@@ -394,6 +394,36 @@ TEST(Conv2dVariants, TexelAndStorageBufferPathsAgreeBitwise) {
   }
 }
 
+// conv2d_relu gives the bits of conv2d followed by relu, forward and every gradient, under every
+// kernel variant, on a shape of conv2d_direct and one of conv2d_pixel_lanes.
+TEST(Conv2dRelu, MatchesConvThenReluBitwise) {
+  const Case* pixel = nullptr;
+  for (const Case& k : kForwardCases)
+    if (std::strcmp(k.name, "pixel_oc2_3x3_tails") == 0) pixel = &k;
+  ASSERT_NE(pixel, nullptr);
+  for (const Case* k : {&kBackwardCases[0], pixel}) {
+    const HostTensor x = random_tensor(k->x_shape(), 61), w = random_tensor(k->w_shape(), 62);
+    const HostTensor b = random_tensor(Shape{k->OC}, 63), dy = random_tensor(k->y_shape(), 64);
+    auto op = [k](bool fused) -> test::DeviceOp {
+      return [k, fused](Graph& g, const std::vector<Tensor>& in) {
+        return fused ? ops::conv2d_relu(g, in[0], in[1], in[2], k->p)
+                     : ops::relu(g, ops::conv2d(g, in[0], in[1], in[2], k->p));
+      };
+    };
+    for (KernelVariant v : kernel_variants()) {
+      ScopedKernelVariant use(v);
+      const auto fused = test::run_op({x, w, b}, op(true), &dy.data);
+      const auto plain = test::run_op({x, w, b}, op(false), &dy.data);
+      EXPECT_EQ(fused.output, plain.output) << k->name << variant_tag(v);
+      for (size_t i = 0; i < 3; ++i)
+        EXPECT_EQ(fused.grads[i], plain.grads[i]) << k->name << variant_tag(v) << " gradient " << i;
+      size_t zeros = 0;
+      for (float y : fused.output) zeros += y == 0.0f;
+      EXPECT_GT(zeros, fused.output.size() / 4) << "about half the outputs are clipped";
+    }
+  }
+}
+
 // conv2d_leaky_relu gives the bits of conv2d followed by leaky_relu, forward and every gradient,
 // under every kernel variant; its slope is checked.
 TEST(Conv2dLeakyRelu, MatchesConvThenLeakyReluBitwise) {
