@@ -13,6 +13,15 @@ class Error : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// A dispatch would bind a tensor larger than one storage-buffer binding may be on this device
+// (maxStorageBufferRange, Recorder::dispatch): the op records that tensor whole instead of in
+// slices. A type of its own, so that callers can tell it from other failures without reading
+// the message.
+class BindingRangeError : public Error {
+ public:
+  using Error::Error;
+};
+
 const char* vk_result_name(VkResult r);
 
 // Throws Error("<what>: <VkResult name>") unless r is VK_SUCCESS.

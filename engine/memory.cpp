@@ -430,10 +430,11 @@ void Allocator::reserve_first_block() {
 
 void Allocator::check_range(VkDeviceSize bytes, const std::string& what) const {
   if (bytes == 0) throw Error("tensor '" + what + "' has zero size");
-  const VkDeviceSize range = ctx_.limits().maxStorageBufferRange;
-  if (bytes > range)
-    throw Error("tensor '" + what + "' needs " + format_bytes(bytes) + ", over this device's maxStorageBufferRange of " +
-                format_bytes(range) + "; split it (e.g. a smaller batch)");
+  // Ops bind larger tensors than maxStorageBufferRange in slices (max_storage_binding); the
+  // limit here is the largest buffer the allocator makes.
+  if (bytes > max_arena_bytes())
+    throw Error("tensor '" + what + "' needs " + format_bytes(bytes) + ", more than the largest buffer the allocator makes (" +
+                format_bytes(max_arena_bytes()) + "); reduce the batch or image size");
 }
 
 std::shared_ptr<Allocation> Allocator::allocate(VkDeviceSize bytes, MemoryKind kind, const std::string& what) {

@@ -5,6 +5,7 @@
 #include "engine/context.hpp"
 #include "engine/error.hpp"
 #include "engine/memory.hpp"
+#include "engine/recorder.hpp"
 
 namespace epc {
 
@@ -41,7 +42,8 @@ void ParameterSet::materialize() {
   if (params_.empty() && states_.empty()) throw Error("parameter set has no parameters");
   materialized_ = true;
   const int64_t align = int64_t(ctx_.allocator().alignment() / sizeof(float));
-  const int64_t capacity = int64_t(ctx_.limits().maxStorageBufferRange / sizeof(float)) / align * align;
+  // Buckets are bound whole (the optimizer, the gradient fill): each within one binding.
+  const int64_t capacity = int64_t(max_storage_binding(ctx_) / sizeof(float)) / align * align;
   auto padded = [&](int64_t n) { return (n + align - 1) / align * align; };
   // Greedy packing in declaration order: bucket b holds params [first[b], first[b+1]).
   std::vector<size_t> first{0};

@@ -8,6 +8,7 @@
 
 #include "engine/context.hpp"
 #include "engine/error.hpp"
+#include "engine/format.hpp"
 #include "engine/kernel.hpp"
 #include "engine/memory.hpp"
 
@@ -35,6 +36,13 @@ bool texel_buffer_fits(const Context& ctx, const Tensor& t, TexelFormat format) 
     max_texels = std::min<VkDeviceSize>(max_texels, std::strtoull(s, nullptr, 10));
   return t.offset_in_storage() % lim.minTexelBufferOffsetAlignment == 0 && t.bytes() % tb == 0 && t.bytes() > 0 &&
          t.bytes() / tb <= max_texels;
+}
+
+VkDeviceSize max_storage_binding(const Context& ctx) {
+  VkDeviceSize range = ctx.limits().maxStorageBufferRange;
+  if (const char* s = std::getenv("EPC_MAX_STORAGE_RANGE"); s && *s)
+    range = std::min<VkDeviceSize>(range, std::strtoull(s, nullptr, 10));
+  return range;
 }
 
 Recorder::Recorder(Context& ctx, RecorderOptions options) : ctx_(ctx), options_(options) {
@@ -231,6 +239,11 @@ void Recorder::dispatch(const std::string& op, const Kernel& kernel, const std::
     } else if (off % lim.minStorageBufferOffsetAlignment != 0) {
       throw Error(op + ": tensor '" + t.name() + "' starts at byte " + std::to_string(off) +
                   " of its storage, not a multiple of minStorageBufferOffsetAlignment");
+    } else if (t.bytes() > max_storage_binding(ctx_)) {
+      throw BindingRangeError(op + ": tensor '" + t.name() + "' " + t.shape().str() + " (" + format_bytes(t.bytes()) +
+                              ") is larger than one storage binding may be on this device (maxStorageBufferRange " +
+                              format_bytes(max_storage_binding(ctx_)) +
+                              "), and this op binds it whole; a smaller batch or image size avoids it");
     }
   }
   Command c;

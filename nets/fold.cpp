@@ -10,10 +10,6 @@
 namespace epc::nets {
 namespace {
 
-bool ends_with(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
-}
-
 // "P.conv.weight" -> ("P", "conv", "weight"); false for names of another form.
 bool split_conv_name(const std::string& name, std::string& block, std::string& kind, std::string& leaf) {
   for (const char* k : {".conv.", ".upconv."}) {

@@ -84,7 +84,7 @@ Tensor weighted(Graph& g, const Tensor& x, float w) { return w == 1.0f ? x : sca
 }  // namespace
 
 StageGraph::StageGraph(Context& ctx, nets::Model& model, const TrainConfig& config, Stage stage, Adam& adam,
-                       bool profile, bool stack_pairs)
+                       bool profile)
     : model_(model), config_(config), stage_(stage), g_(ctx, GraphOptions{profile}),
       in_(std::make_unique<Inputs>()) {
   batch_ = stage_config(config, stage).batch;
@@ -97,7 +97,7 @@ StageGraph::StageGraph(Context& ctx, nets::Model& model, const TrainConfig& conf
   const int64_t n = batch_, h = config.model.height, w = config.model.width;
   const Shape img{n, 3, h, w};
   Inputs& in = *in_;
-  if (stage == Stage::DepthMotion || !stack_pairs) {
+  if (stage == Stage::DepthMotion) {
     in.target = g_.input(img, "target");
     in.next = g_.input(img, "next");
   } else {
@@ -230,9 +230,7 @@ void StageGraph::record_depth_motion(const Inputs& in) {
 }
 
 std::pair<Tensor, Tensor> StageGraph::both_flows(const Inputs& in) {
-  const auto& flow = model_.flow();
-  if (!in.pair_ts.defined()) return {flow.forward(g_, in.target, in.next).full, flow.forward(g_, in.next, in.target).full};
-  const Tensor flows = flow.forward(g_, in.pair_ts, in.pair_st).full;  // [F_t->s; F_s->t]
+  const Tensor flows = model_.flow().forward(g_, in.pair_ts, in.pair_st).full;  // [F_t->s; F_s->t]
   return {slice_batch(g_, flows, 0, batch_), slice_batch(g_, flows, batch_, batch_)};
 }
 
@@ -253,21 +251,16 @@ void StageGraph::record_flow(const Inputs& in) {
 void StageGraph::record_hmp(const Inputs& in) {
   const LossConfig& l = config_.loss;
   const int64_t n = batch_;
-  // D_t and D_s: in one batch of 2N split per scale, or two passes.
+  // D_t and D_s: one batch of 2N, split per scale.
   nets::DepthOutput dt, ds;
-  if (in.pair_ts.defined()) {
-    const nets::DepthOutput both = model_.depth().forward(g_, in.pair_ts, true);
-    for (const Tensor& d : both.depth) {
-      dt.depth.push_back(slice_batch(g_, d, 0, n));
-      ds.depth.push_back(slice_batch(g_, d, n, n));
-    }
-    for (const Tensor& e : both.edges) {
-      dt.edges.push_back(slice_batch(g_, e, 0, n));
-      ds.edges.push_back(slice_batch(g_, e, n, n));
-    }
-  } else {
-    dt = model_.depth().forward(g_, in.target, true);
-    ds = model_.depth().forward(g_, in.next, true);
+  const nets::DepthOutput both = model_.depth().forward(g_, in.pair_ts, true);
+  for (const Tensor& d : both.depth) {
+    dt.depth.push_back(slice_batch(g_, d, 0, n));
+    ds.depth.push_back(slice_batch(g_, d, n, n));
+  }
+  for (const Tensor& e : both.edges) {
+    dt.edges.push_back(slice_batch(g_, e, 0, n));
+    ds.edges.push_back(slice_batch(g_, e, n, n));
   }
   const nets::MotionOutput m = model_.motion().forward(g_, in.target, {in.prev, in.next}, true);
   // The frozen FlowNet (its parameters require no gradient here).

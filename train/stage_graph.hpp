@@ -32,12 +32,12 @@ data::LoaderOptions loader_options(const TrainConfig& c, Stage s);
 class StageGraph {
  public:
   // Records the step. `adam` updates the stage's parameter set (geometry for DepthMotion and
-  // Hmp, flow for Flow); the other set is read only.
-  // stack_pairs: run the two flow directions (and D_t, D_s) as one batch of 2N, which halves
-  // the dispatches; the trainer falls back to two passes when a stacked tensor would exceed
-  // the device's buffer limit (the paper's flow batch of 8 at 832x256 on lavapipe).
+  // Hmp, flow for Flow); the other set is read only. The flow and hmp stages run the two flow
+  // directions (and D_t, D_s) as one batch of 2N, which halves the dispatches; tensors that
+  // this makes larger than one storage binding (PWC-Net's dense concatenations at 832x256 on
+  // lavapipe) go through the convolutions in batch slices (engine/ops/conv2d.cpp).
   StageGraph(Context& ctx, nets::Model& model, const TrainConfig& config, Stage stage, Adam& adam,
-             bool profile = false, bool stack_pairs = true);
+             bool profile = false);
   ~StageGraph();
 
   void set_batch(const data::Batch& batch);

@@ -396,17 +396,8 @@ TrainResult train(Context& ctx, const TrainConfig& config, const TrainOptions& o
     const StageConfig& sc = stage_config(config, s);
     Adam& adam = s == Stage::Flow ? flow_adam : geometry_adam;
     progress.message(std::string("stage ") + stage_name(s) + ": recording the step graph");
-    std::unique_ptr<StageGraph> graph_holder;
     ctx.allocator().reset_peak();
-    try {
-      graph_holder = std::make_unique<StageGraph>(ctx, model, config, s, adam, options.profile, true);
-    } catch (const Error& e) {
-      if (s == Stage::DepthMotion || std::string(e.what()).find("maxStorageBufferRange") == std::string::npos) throw;
-      progress.message(std::string("stage ") + stage_name(s) + ": the stacked batch exceeds a buffer limit (" + e.what() +
-                       "); recording the two directions as separate passes");
-      graph_holder = std::make_unique<StageGraph>(ctx, model, config, s, adam, options.profile, false);
-    }
-    StageGraph& graph = *graph_holder;
+    StageGraph graph(ctx, model, config, s, adam, options.profile);
     data::Loader loader(ds.train, loader_options(config, s), int(s) == at.stage ? at.loader : data::LoaderState{});
     data::Batch batch;
     auto window_start = Clock::now();

@@ -75,17 +75,7 @@ void BM_TrainStep(benchmark::State& state, Stage stage, StepSize size) {
     model.init(1);
     Adam adam(stage == Stage::Flow ? model.flow_params() : model.geometry_params(),
               {train::stage_config(config, stage).lr});
-    // As the trainer: the stacked 2N batch, or two passes where a stacked tensor exceeds the
-    // device's buffer range.
-    std::unique_ptr<train::StageGraph> step;
-    bool stacked = true;
-    try {
-      step = std::make_unique<train::StageGraph>(c, model, config, stage, adam, false, true);
-    } catch (const Error&) {
-      if (stage == Stage::DepthMotion) throw;
-      stacked = false;
-      step = std::make_unique<train::StageGraph>(c, model, config, stage, adam, false, false);
-    }
+    auto step = std::make_unique<train::StageGraph>(c, model, config, stage, adam);
     step->set_batch(random_batch(config, train::stage_config(config, stage).batch, 7));
     step->run();  // warm-up
     for (auto _ : state) {
@@ -94,7 +84,6 @@ void BM_TrainStep(benchmark::State& state, Stage stage, StepSize size) {
       state.SetIterationTime(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     }
     state.counters["peak_MiB"] = double(c.allocator().stats().peak_in_use - before) / double(1 << 20);
-    state.counters["stacked"] = stacked ? 1 : 0;
   } catch (const Error& e) {
     state.SkipWithError(e.what());
   }

@@ -8,6 +8,7 @@
 #include <tuple>
 
 #include "engine/context.hpp"
+#include "engine/format.hpp"
 #include "engine/kernel.hpp"
 #include "engine/ops/elementwise.hpp"
 #include "engine/ops/op_common.hpp"
@@ -531,6 +532,58 @@ void record_tiled(Graph& g, const Plan& plan, const char* shader, const char* op
   g.rec().dispatch(op, k, bindings, push, {plan.gx, plan.gy, plan.gz}, cost);
 }
 
+// ---- tensors larger than one binding: batch slices -------------------------------------
+
+uint64_t gcd_u64(uint64_t a, uint64_t b) { return b == 0 ? a : gcd_u64(b, a % b); }
+
+// Images per slice of a pass so that each of its batched tensors (x, y, dx, dy: [N, ...]) fits
+// one storage binding (max_storage_binding) and every slice starts at an offset the device can
+// bind as a storage buffer (a slice that is no texel-aligned view takes the storage-buffer
+// kernels: use_texel); N when all of them fit. Slicing the batch leaves every output image the same
+// computation (forward, input gradient: the same bits); the weight and bias gradients then
+// sum the slices' partial results in slice order.
+uint32_t images_per_slice(Context& ctx, uint32_t N, std::initializer_list<const Tensor*> batched, const char* op) {
+  const VkDeviceSize limit = max_storage_binding(ctx);
+  const uint64_t align = ctx.limits().minStorageBufferOffsetAlignment;
+  bool fit = true;
+  uint64_t image_bytes = 0, step = 1;
+  for (const Tensor* t : batched) {
+    if (!t->defined()) continue;
+    fit = fit && t->bytes() <= limit;
+    const uint64_t per = t->bytes() / N;
+    image_bytes = std::max(image_bytes, per);
+    const uint64_t need = align / gcd_u64(per, align);  // images whose bytes are a multiple of align
+    step = step / gcd_u64(step, need) * need;
+  }
+  if (fit) return N;
+  const uint64_t per_slice = limit / image_bytes / step * step;
+  if (per_slice == 0)
+    throw BindingRangeError(std::string(op) + ": " + std::to_string(step) + " image(s) of " + format_bytes(image_bytes) +
+                            " are more than one storage binding may be on this device (" + format_bytes(limit) +
+                            "); reduce the image size or the channels");
+  return uint32_t(std::min<uint64_t>(per_slice, N));
+}
+
+// Images [n0, n0 + count) of t [N, ...] as a view (undefined stays undefined).
+Tensor images(const Tensor& t, uint32_t N, uint32_t n0, uint32_t count) {
+  if (!t.defined()) return t;
+  std::vector<int64_t> dims = t.shape().dims();
+  const int64_t per = t.numel() / N;
+  dims[0] = count;
+  return Tensor::view(t, int64_t(n0) * per, Shape(dims),
+                      t.name() + "[" + std::to_string(n0) + ":" + std::to_string(n0 + count) + "]");
+}
+
+// Calls pass(cs, n0, count) for slices of at most `per` images (cs: c with N = count).
+template <class Pass>
+void for_each_slice(const ConvPush& c, uint32_t per, Pass pass) {
+  for (uint32_t n0 = 0; n0 < c.N; n0 += per) {
+    ConvPush cs = c;
+    cs.N = std::min(per, c.N - n0);
+    pass(cs, n0, cs.N);
+  }
+}
+
 // ---- the four passes --------------------------------------------------------------------
 
 // The profiler's row name of a pass: the op, and with EPC_PROFILE_SHAPES set also the layer
@@ -546,6 +599,12 @@ std::string profile_name(const char* op, const ConvPush& c) {
 // activation: kLeakyRelu (y = leaky_relu(conv + b) with c.slope), kRelu or 0; not with accumulate.
 void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& w, const Tensor& b,
                     const Tensor& y, bool accumulate, uint32_t activation = 0) {
+  if (const uint32_t per = images_per_slice(g.ctx(), c.N, {&x, &y}, "conv2d"); per < c.N) {
+    for_each_slice(c, per, [&](const ConvPush& cs, uint32_t n0, uint32_t n) {
+      record_forward(g, cs, images(x, c.N, n0, n), w, b, images(y, c.N, n0, n), accumulate, activation);
+    });
+    return;
+  }
   const OpCost cost{2 * conv_macs(c), double(x.bytes() + w.bytes() + y.bytes() * (accumulate ? 2 : 1) +
                                              (b.defined() ? b.bytes() : 0))};
   const uint32_t flags = (b.defined() ? kHasBias : 0) | (accumulate ? kAccumulate : 0) | activation;
@@ -571,6 +630,12 @@ void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& 
 
 void record_backward_data(Graph& g, const ConvPush& c, const Tensor& dy, const Tensor& w, const Tensor& dx,
                           bool accumulate) {
+  if (const uint32_t per = images_per_slice(g.ctx(), c.N, {&dy, &dx}, "conv2d_bwd_data"); per < c.N) {
+    for_each_slice(c, per, [&](const ConvPush& cs, uint32_t n0, uint32_t n) {
+      record_backward_data(g, cs, images(dy, c.N, n0, n), w, images(dx, c.N, n0, n), accumulate);
+    });
+    return;
+  }
   const OpCost cost{2 * conv_macs(c), double(dy.bytes() + w.bytes() + dx.bytes() * (accumulate ? 2 : 1))};
   const uint32_t flags = accumulate ? kAccumulate : 0;
   const Plan plan = plan_pass(g.ctx(), Conv2dPass::BackwardData, c);
@@ -593,6 +658,12 @@ void record_backward_data(Graph& g, const ConvPush& c, const Tensor& dy, const T
 // epilogues stay plain stores), which conv2d_bwd_weight_reduce sums into dw in split order.
 void record_backward_weight(Graph& g, const ConvPush& c, const Tensor& dy, const Tensor& x, const Tensor& dw,
                             bool accumulate) {
+  if (const uint32_t per = images_per_slice(g.ctx(), c.N, {&dy, &x}, "conv2d_bwd_weight"); per < c.N) {
+    for_each_slice(c, per, [&](const ConvPush& cs, uint32_t n0, uint32_t n) {
+      record_backward_weight(g, cs, images(dy, c.N, n0, n), images(x, c.N, n0, n), dw, accumulate || n0 > 0);
+    });
+    return;
+  }
   const int64_t total = int64_t(c.OC) * c.C * c.KH * c.KW;
   const Plan plan = plan_pass(g.ctx(), Conv2dPass::BackwardWeight, c);
   // Pipelines first, then the partial buffer and the two dispatches.
@@ -634,6 +705,12 @@ void record_backward_weight(Graph& g, const ConvPush& c, const Tensor& dy, const
 
 // Partial sums over splits of the output rows, then the split-K reduction kernel.
 void record_backward_bias(Graph& g, const ConvPush& c, const Tensor& dy, const Tensor& db, bool accumulate) {
+  if (const uint32_t per = images_per_slice(g.ctx(), c.N, {&dy}, "conv2d_bwd_bias"); per < c.N) {
+    for_each_slice(c, per, [&](const ConvPush& cs, uint32_t n0, uint32_t n) {
+      record_backward_bias(g, cs, images(dy, c.N, n0, n), db, accumulate || n0 > 0);
+    });
+    return;
+  }
   const uint32_t rows = c.N * c.OH;
   const uint32_t splits = std::clamp<uint32_t>(div_up(kTargetBiasInvocations, c.OC), 1, std::max<uint32_t>(1, rows / 2));
   ConvPush push = c;

@@ -52,15 +52,18 @@ TEST(Memory, UploadDownloadRoundTrip) {
   EXPECT_THROW(t.upload(c, std::vector<float>(29)), Error);
 }
 
-TEST(Memory, TensorsOverTheDeviceRangeAreRefusedByName) {
+// Tensors may be larger than one storage binding (ops bind them in slices; a dispatch that binds
+// one whole is a BindingRangeError, tests/engine/test_recorder.cpp), but not larger than the
+// largest buffer the allocator makes.
+TEST(Memory, TensorsOverTheLargestBufferAreRefusedByName) {
   Context& c = test::ctx();
-  const int64_t floats = int64_t(c.limits().maxStorageBufferRange / 4) + 1;
+  const int64_t floats = int64_t(c.allocator().max_arena_bytes() / 4) + 1;
   try {
     Tensor t = Tensor::empty(c, Shape{floats}, "huge_activation");
-    FAIL() << "tensor over maxStorageBufferRange accepted";
+    FAIL() << "tensor over the largest buffer accepted";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("huge_activation"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("maxStorageBufferRange"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("largest buffer"), std::string::npos) << e.what();
   }
 }
 

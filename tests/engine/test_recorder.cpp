@@ -166,5 +166,24 @@ TEST(Recorder, TexelBufferBindingsAreChecked) {
   EXPECT_GE(test::ctx().limits().maxTexelBufferElements, 65536u);
 }
 
+// A dispatch that binds a tensor larger than one storage binding may be (lowered here with
+// EPC_MAX_STORAGE_RANGE) is refused with the typed error, naming the op and the tensor; the
+// tensor itself is allowed (ops that meet such tensors bind them in slices: conv2d).
+TEST(Recorder, BindingATensorOverTheStorageRangeIsATypedErrorNamingOpAndTensor) {
+  setenv("EPC_MAX_STORAGE_RANGE", "4096", 1);
+  Graph g(test::ctx());
+  Tensor big = g.alloc(Shape{2048}, "big_activation");  // 8 KiB
+  try {
+    ops::fill(g, big, 1.0f);
+    unsetenv("EPC_MAX_STORAGE_RANGE");
+    FAIL() << "an 8 KiB binding passed a 4 KiB limit";
+  } catch (const BindingRangeError& e) {
+    unsetenv("EPC_MAX_STORAGE_RANGE");
+    for (const char* part : {"fill", "big_activation", "maxStorageBufferRange", "4.00 KiB"})
+      EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << part << " in: " << e.what();
+  }
+  EXPECT_EQ(max_storage_binding(test::ctx()), test::ctx().limits().maxStorageBufferRange);
+}
+
 }  // namespace
 }  // namespace epc

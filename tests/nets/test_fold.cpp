@@ -43,7 +43,7 @@ void randomise(ParameterSet& ps, uint64_t seed) {
     }
 }
 
-std::vector<float> image(uint64_t seed, int64_t n) {
+std::vector<float> image(uint32_t seed, int64_t n) {
   return test::random_tensor(Shape{n, 3, kH, kW}, seed).data;
 }
 

@@ -79,7 +79,7 @@ bool supports(KernelVariant v) {
 // returns `out` after one run; `out` starts as `init` (for accumulation) when given.
 std::vector<float> run_pass(const Case& k, Conv2dPass pass, const HostTensor* x, const HostTensor* w,
                             const HostTensor* b, const HostTensor* dy, const Shape& out_shape,
-                            const std::vector<float>* init = nullptr) {
+                            const std::vector<float>* init = nullptr, size_t* dispatches = nullptr) {
   Graph g(ctx());
   Conv2dPassArgs a;
   auto in = [&](const HostTensor* h, const char* name) {
@@ -98,6 +98,7 @@ std::vector<float> run_pass(const Case& k, Conv2dPass pass, const HostTensor* x,
   ops::detail::conv2d_pass(g, pass, k.x_shape(), k.w_shape(), k.p, a);
   g.fetch(a.out);
   g.run();
+  if (dispatches) *dispatches = g.rec().dispatch_count();
   return g.read(a.out);
 }
 
@@ -180,8 +181,9 @@ TEST(Conv2dVariants, Lanes8PathsAreTaken) {
   EXPECT_EQ(variant(Conv2dPass::BackwardWeight, big).rfind("direct ocb32 p8 splits", 0), 0u)
       << variant(Conv2dPass::BackwardWeight, big);
   for (const Case& k : kForwardCases) {
-    if (std::strncmp(k.name, "pixel_", 6) == 0)
+    if (std::strncmp(k.name, "pixel_", 6) == 0) {
       EXPECT_EQ(variant(Conv2dPass::Forward, k).rfind("pixel-lanes", 0), 0u) << k.name;
+    }
     if (std::strncmp(k.name, "fast_", 5) != 0) continue;
     EXPECT_EQ(variant(Conv2dPass::Forward, k).rfind("direct", 0), 0u) << k.name;
     EXPECT_EQ(variant(Conv2dPass::BackwardData, k).rfind("direct-t", 0), 0u) << k.name;
@@ -391,6 +393,46 @@ TEST(Conv2dVariants, TexelAndStorageBufferPathsAgreeBitwise) {
       for (size_t i = 0; i < out.size(); ++i)
         EXPECT_EQ(out[i], ref[i]) << k->name << " pass " << i << " with " << var;
     }
+  }
+}
+
+// Tensors larger than one storage binding (EPC_MAX_STORAGE_RANGE lowers the limit) go through
+// conv2d in batch slices: the output and the input gradient are the same computation per image
+// (the same bits), the weight and bias gradients sum the slices in order (float rounding), under
+// every kernel variant; and more dispatches are recorded than without slicing.
+TEST(Conv2dSlices, TensorsOverOneBindingGoInBatchSlices) {
+  const Case k{"slices", 5, 6, 9, 16, 7, 3, 3, params(1, 1, 1, 1)};  // image planes of 16-byte multiples
+  const HostTensor x = random_tensor(k.x_shape(), 71), w = random_tensor(k.w_shape(), 72);
+  const HostTensor b = random_tensor(Shape{k.OC}, 73), dy = random_tensor(k.y_shape(), 74);
+  auto passes = [&](size_t* dispatches) {
+    size_t n[4] = {};
+    std::vector<std::vector<float>> out = {
+        run_pass(k, Conv2dPass::Forward, &x, &w, &b, nullptr, k.y_shape(), nullptr, &n[0]),
+        run_pass(k, Conv2dPass::BackwardData, nullptr, &w, nullptr, &dy, k.x_shape(), nullptr, &n[1]),
+        run_pass(k, Conv2dPass::BackwardWeight, &x, nullptr, nullptr, &dy, k.w_shape(), nullptr, &n[2]),
+        run_pass(k, Conv2dPass::BackwardBias, nullptr, nullptr, nullptr, &dy, Shape{k.OC}, nullptr, &n[3])};
+    for (int i = 0; i < 4; ++i) dispatches[i] = n[i];
+    return out;
+  };
+  const size_t image_bytes = size_t(k.OC * k.H * k.W) * sizeof(float);  // the largest per image: y, dy
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    size_t whole_n[4], sliced_n[4];
+    const auto whole = passes(whole_n);
+    setenv("EPC_MAX_STORAGE_RANGE", std::to_string(2 * image_bytes + image_bytes / 2).c_str(), 1);  // 2 images
+    std::vector<std::vector<float>> sliced;
+    try {
+      sliced = passes(sliced_n);
+    } catch (...) {
+      unsetenv("EPC_MAX_STORAGE_RANGE");
+      throw;
+    }
+    unsetenv("EPC_MAX_STORAGE_RANGE");
+    for (int i = 0; i < 4; ++i) EXPECT_GT(sliced_n[i], whole_n[i]) << "pass " << i << variant_tag(v);
+    EXPECT_EQ(sliced[0], whole[0]) << "output" << variant_tag(v);
+    EXPECT_EQ(sliced[1], whole[1]) << "input gradient" << variant_tag(v);
+    expect_close(sliced[2], to_double(whole[2]), tol(k.N * k.H * k.W), 1e-5, "weight gradient" + variant_tag(v));
+    expect_close(sliced[3], to_double(whole[3]), tol(k.N * k.H * k.W), 1e-5, "bias gradient" + variant_tag(v));
   }
 }
 

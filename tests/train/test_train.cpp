@@ -232,33 +232,44 @@ TEST(Train, NonFiniteLossStopsNamingTheTermAndKeepsTheLastGoodCheckpoint) {
   EXPECT_FALSE(fs::exists(o.out_dir / "model.safetensors"));
 }
 
-TEST(StageGraph, FlowStageStackedAndSeparatePassesAgree) {
-  // The fallback for devices with small buffer limits (two passes instead of one 2N batch)
-  // computes the same losses: PWC-Net has no batch statistics.
+// The flow and hmp stages stack both directions into one batch of 2N. With a storage-binding
+// limit (EPC_MAX_STORAGE_RANGE: 1.5 MiB) below the size of PWC-Net's last stacked dense concatenations (1.6
+// MiB here; 480 MiB for the paper's flow batch at 832x256) the convolutions take them in batch
+// slices and the step computes the same losses (the sliced weight gradients sum in another
+// order, which the loss of the first step does not see).
+TEST(StageGraph, StackedStagesRunWithTensorsOverOneBinding) {
   const TrainConfig c = micro_config();
-  nets::Model model(test::ctx(), c.model);
-  model.init(3);
-  Adam adam(model.flow_params(), {1e-4f});
   auto ds = std::make_shared<data::KittiRawDataset>([] {
     data::KittiRawOptions o;
     o.root = synthetic_data();
     return o;
   }());
-  data::Loader loader(ds, loader_options(c, Stage::Flow));
-  data::Batch batch;
-  ASSERT_TRUE(loader.next(batch));
-  std::vector<std::vector<std::pair<std::string, float>>> terms;
-  for (bool stacked : {true, false}) {
-    StageGraph g(test::ctx(), model, c, Stage::Flow, adam, false, stacked);
-    g.set_batch(batch);
-    g.run();  // also applies one Adam step: compare the losses, which come before it
-    terms.push_back(g.terms());
-    model.init(3);  // same weights for the second graph
-  }
-  ASSERT_EQ(terms[0].size(), terms[1].size());
-  for (size_t i = 0; i < terms[0].size(); ++i) {
-    EXPECT_EQ(terms[0][i].first, terms[1][i].first);
-    EXPECT_NEAR(terms[0][i].second, terms[1][i].second, 1e-5 * std::abs(terms[0][i].second) + 1e-7) << terms[0][i].first;
+  for (Stage stage : {Stage::Flow, Stage::Hmp}) {
+    data::Loader loader(ds, loader_options(c, stage));
+    data::Batch batch;
+    ASSERT_TRUE(loader.next(batch));
+    std::vector<std::vector<std::pair<std::string, float>>> terms;
+    for (bool limited : {false, true}) {
+      if (limited) setenv("EPC_MAX_STORAGE_RANGE", "1572864", 1);  // parameter buckets follow it too
+      try {
+        nets::Model model(test::ctx(), c.model);
+        model.init(3);
+        Adam adam(stage == Stage::Flow ? model.flow_params() : model.geometry_params(), {1e-4f});
+        StageGraph g(test::ctx(), model, c, stage, adam);
+        g.set_batch(batch);
+        g.run();  // also applies one Adam step: compare the losses, which come before it
+        terms.push_back(g.terms());
+      } catch (...) {
+        unsetenv("EPC_MAX_STORAGE_RANGE");
+        throw;
+      }
+      unsetenv("EPC_MAX_STORAGE_RANGE");
+    }
+    ASSERT_EQ(terms[0].size(), terms[1].size());
+    for (size_t i = 0; i < terms[0].size(); ++i) {
+      EXPECT_EQ(terms[0][i].first, terms[1][i].first);
+      EXPECT_EQ(terms[0][i].second, terms[1][i].second) << stage_name(stage) << " " << terms[0][i].first;
+    }
   }
 }
 
