@@ -79,17 +79,26 @@ def blas_library():
     return sorted(libs)
 
 
-def time_it(step, warmup, reps):
+def time_it(step, warmup, reps, min_time):
+    """Per repetition, as many steps as fill min_time seconds (at least one), timed together:
+    the mean step of a repetition, as epc-bench's replays of MinTime(0.5). Single steps of the
+    small networks swung by 2x within one run on a shared machine."""
     for _ in range(warmup):
         step()
-    wall, cpu = [], []
+    wall, cpu, counts = [], [], []
     for _ in range(reps):
         c0, t0 = time.process_time(), time.perf_counter()
-        step()
-        wall.append((time.perf_counter() - t0) * 1e3)
-        cpu.append((time.process_time() - c0) * 1e3)
+        n = 0
+        while True:
+            step()
+            n += 1
+            if time.perf_counter() - t0 >= min_time:
+                break
+        wall.append((time.perf_counter() - t0) * 1e3 / n)
+        cpu.append((time.process_time() - c0) * 1e3 / n)
+        counts.append(n)
     return {"median_ms": statistics.median(wall), "times_ms": [round(t, 3) for t in wall],
-            "cpu_ms": statistics.median(cpu), "warmup": warmup, "repetitions": reps}
+            "cpu_ms": statistics.median(cpu), "warmup": warmup, "repetitions": reps, "steps_per_repetition": counts}
 
 
 # ----------------------------------------------------------------------------- workers (one process per case)
@@ -115,7 +124,7 @@ def worker_net(spec):
                 p.grad = None
             loss = T.run(model, spec["net"], xs).mean()
             loss.backward()
-    r = time_it(step, spec["warmup"], spec["reps"])
+    r = time_it(step, spec["warmup"], spec["reps"], spec["min_time"])
     r.update({"name": f"net/{spec['net']}_{spec['mode']}/{s['label']}", "net": spec["net"], "size": spec["size"],
               "mode": spec["mode"], "params": T.param_count(model), "base_rss_MiB": base,
               "peak_rss_MiB": peak_rss_mib()})
@@ -149,7 +158,7 @@ def worker_convs(spec):
         with torch.no_grad():
             for prefix, fn in (("conv2d_fwd/", fwd), ("conv2d_bwd_data/", bwd_data),
                                ("conv2d_bwd_weight/", bwd_weight)):
-                r = time_it(fn, spec["warmup"], spec["reps"])
+                r = time_it(fn, spec["warmup"], spec["reps"], spec["min_time"])
                 r.update({"name": prefix + label, "flops": flops, "gflops": flops * 1e-9 / (r["median_ms"] * 1e-3)})
                 out.append(r)
     return out
@@ -224,6 +233,7 @@ def main():
     ap.add_argument("--reps-small", type=int, default=5, help="repetitions per small-size case")
     ap.add_argument("--reps-paper", type=int, default=2, help="repetitions per paper-size case")
     ap.add_argument("--reps-conv", type=int, default=5, help="repetitions per conv case")
+    ap.add_argument("--min-time", type=float, default=0.5, help="seconds of steps per repetition (at least one step)")
     ap.add_argument("--epc-bench", default=None, help="epc-bench binary: check the twins layer by layer first")
     ap.add_argument("--out", default=None, help="write the JSON here (default: stdout)")
     ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
@@ -268,7 +278,8 @@ def main():
             return 1
 
     if not args.no_convs:
-        spec = {"kind": "convs", "threads": args.threads, "warmup": args.warmup, "reps": args.reps_conv}
+        spec = {"kind": "convs", "threads": args.threads, "warmup": args.warmup, "reps": args.reps_conv,
+                "min_time": args.min_time}
         result["convs"] = run_worker(spec)
         for r in result["convs"]:
             print(f"{r['name']:36s} {r['median_ms']:9.1f} ms {r['gflops']:7.1f} GFLOP/s", file=sys.stderr)
@@ -277,7 +288,7 @@ def main():
             for mode in ("fwd", "fwd_bwd"):
                 reps = args.reps_small if size == "small" else args.reps_paper
                 spec = {"kind": "net", "net": net, "size": size, "mode": mode, "threads": args.threads,
-                        "warmup": args.warmup, "reps": reps}
+                        "warmup": args.warmup, "reps": reps, "min_time": args.min_time}
                 r = run_worker(spec)
                 result["nets"].append(r)
                 print(f"{r['name']:36s} {r['median_ms']:9.1f} ms  peak RSS {r['peak_rss_MiB']:7.0f} MiB "
