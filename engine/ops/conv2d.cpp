@@ -247,6 +247,21 @@ void record_direct(Graph& g, const DirectTile& t, const ConvPush& c, bool transp
   }
 }
 
+// A 2-D grid of workgroups per image (generic kernels: x pixels, y channel groups; pixel lanes:
+// x column groups, y row groups), once per batch of images that fits the z limit of the grid.
+void record_image_grid(Graph& g, const char* op, const Kernel& k, const std::vector<Binding>& bindings, const ConvPush& c,
+                       uint32_t flags, std::array<uint32_t, 2> groups, const OpCost& cost) {
+  const uint32_t per = images_per_dispatch(g.ctx(), 1);
+  for (uint32_t n0 = 0; n0 < c.N; n0 += per) {
+    ConvPush push = c;
+    push.flags = flags;
+    push.n0 = n0;
+    const uint32_t images = std::min(per, c.N - n0);
+    const double share = double(images) / c.N;
+    g.rec().dispatch(op, k, bindings, push, {groups[0], groups[1], images}, {cost.flops * share, cost.bytes * share});
+  }
+}
+
 // Forward through conv2d_pixel_lanes (input and weights as texel buffers).
 void record_pixel_lanes(Graph& g, const PixelTile& t, const ConvPush& c, const Tensor& x, const Tensor& w,
                         const Tensor& bias, const Tensor& y, uint32_t flags, const char* op, OpCost cost) {
@@ -257,15 +272,7 @@ void record_pixel_lanes(Graph& g, const PixelTile& t, const ConvPush& c, const T
                                          {w, Access::Read, TexelFormat::R32F},
                                          {bias.defined() ? bias : w, Access::Read},
                                          {y, (flags & kAccumulate) ? Access::ReadWrite : Access::Write}};
-  const uint32_t per = images_per_dispatch(g.ctx(), 1);
-  for (uint32_t n0 = 0; n0 < c.N; n0 += per) {
-    ConvPush push = c;
-    push.flags = flags;
-    push.n0 = n0;
-    const uint32_t images = std::min(per, c.N - n0);
-    const double share = double(images) / c.N;
-    g.rec().dispatch(op, k, bindings, push, {t.groups_x, t.groups_y, images}, {cost.flops * share, cost.bytes * share});
-  }
+  record_image_grid(g, op, k, bindings, c, flags, {t.groups_x, t.groups_y}, cost);
 }
 
 // Generic kernels: grid x over pixels (capped: the kernels stride), y over channels, z images.
@@ -278,20 +285,6 @@ void check_generic_grid(Context& ctx, uint32_t y, const char* op) {
     throw Error(std::string(op) + ": " + std::to_string(y) + " channel groups exceed the device's workgroup count limit");
 }
 
-// The generic kernels' grid (x pixels, y channel groups) once per batch of images that fits
-// the z limit of the grid.
-void record_generic(Graph& g, const char* op, const Kernel& k, const std::vector<Binding>& bindings, const ConvPush& c,
-                    uint32_t flags, std::array<uint32_t, 2> groups, const OpCost& cost) {
-  const uint32_t per = images_per_dispatch(g.ctx(), 1);
-  for (uint32_t n0 = 0; n0 < c.N; n0 += per) {
-    ConvPush push = c;
-    push.flags = flags;
-    push.n0 = n0;
-    const uint32_t images = std::min(per, c.N - n0);
-    const double share = double(images) / c.N;
-    g.rec().dispatch(op, k, bindings, push, {groups[0], groups[1], images}, {cost.flops * share, cost.bytes * share});
-  }
-}
 
 // ---- conv2d_bwd_weight_direct: tile choice ------------------------------------------------
 
@@ -625,7 +618,7 @@ void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& 
   const uint32_t gy = div_up(c.OC, kGenericOcBlock);
   check_generic_grid(g.ctx(), gy, "conv2d");
   const Kernel& k = g.ctx().kernels().get("conv2d", 4, {kGenericOcBlock});
-  record_generic(g, "conv2d", k, bindings, c, flags, {generic_groups_x(int64_t(c.OH) * c.OW), gy}, cost);
+  record_image_grid(g, "conv2d", k, bindings, c, flags, {generic_groups_x(int64_t(c.OH) * c.OW), gy}, cost);
 }
 
 void record_backward_data(Graph& g, const ConvPush& c, const Tensor& dy, const Tensor& w, const Tensor& dx,
@@ -651,7 +644,7 @@ void record_backward_data(Graph& g, const ConvPush& c, const Tensor& dy, const T
   }
   check_generic_grid(g.ctx(), c.C, "conv2d_bwd_data");
   const Kernel& k = g.ctx().kernels().get("conv2d_bwd_data", 3);
-  record_generic(g, "conv2d_bwd_data", k, bindings, c, flags, {generic_groups_x(int64_t(c.H) * c.W), c.C}, cost);
+  record_image_grid(g, "conv2d_bwd_data", k, bindings, c, flags, {generic_groups_x(int64_t(c.H) * c.W), c.C}, cost);
 }
 
 // Every variant writes one slice per split of a partial buffer (also for a single split: the
