@@ -431,10 +431,10 @@ void Allocator::reserve_first_block() {
 void Allocator::check_range(VkDeviceSize bytes, const std::string& what) const {
   if (bytes == 0) throw Error("tensor '" + what + "' has zero size");
   // Ops bind larger tensors than maxStorageBufferRange in slices (max_storage_binding); the
-  // limit here is the largest buffer the allocator makes.
-  if (bytes > max_arena_bytes())
-    throw Error("tensor '" + what + "' needs " + format_bytes(bytes) + ", more than the largest buffer the allocator makes (" +
-                format_bytes(max_arena_bytes()) + "); reduce the batch or image size");
+  // limit here is one device allocation.
+  if (bytes > max_tensor_bytes())
+    throw Error("tensor '" + what + "' needs " + format_bytes(bytes) + ", more than the device's largest allocation (" +
+                format_bytes(max_tensor_bytes()) + ", maxMemoryAllocationSize); reduce the batch or image size");
 }
 
 std::shared_ptr<Allocation> Allocator::allocate(VkDeviceSize bytes, MemoryKind kind, const std::string& what) {
@@ -453,6 +453,7 @@ std::shared_ptr<Allocation> Allocator::unbound(VkDeviceSize bytes, const std::st
 }
 
 VkDeviceSize Allocator::max_arena_bytes() const { return align_down(std::min(kMaxBlock, max_allocation_), alignment_); }
+VkDeviceSize Allocator::max_tensor_bytes() const { return align_down(max_allocation_, alignment_); }
 
 std::shared_ptr<Allocation> Allocator::arena(VkDeviceSize bytes, const std::string& what) {
   if (bytes == 0) throw Error("arena '" + what + "' has zero size");

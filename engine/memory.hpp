@@ -140,6 +140,9 @@ class Allocator {
   // at most max_arena_bytes().
   std::shared_ptr<Allocation> arena(VkDeviceSize bytes, const std::string& what);
   VkDeviceSize max_arena_bytes() const;
+  // The largest tensor: one device allocation (maxMemoryAllocationSize). Ops bind tensors over
+  // maxStorageBufferRange in slices (max_storage_binding in engine/recorder.hpp).
+  VkDeviceSize max_tensor_bytes() const;
   // Reserves the first block of tensor memory now, so that a device that cannot allocate it
   // fails while the device is being chosen rather than at the first tensor.
   void reserve_first_block();

@@ -49,7 +49,7 @@ bool texel_buffer_fits(const Context& ctx, const Tensor& t, TexelFormat format);
 
 // The most bytes one storage-buffer binding may span: maxStorageBufferRange (128 MiB on
 // lavapipe, 4 GiB on most GPUs), lowered by EPC_MAX_STORAGE_RANGE (tests: the slicing paths at
-// small sizes). Tensors may be larger (up to Allocator::max_arena_bytes); ops that meet them
+// small sizes). Tensors may be larger (up to Allocator::max_tensor_bytes); ops that meet them
 // bind them in slices (conv2d: along the batch), and a dispatch that binds more than this
 // throws BindingRangeError.
 VkDeviceSize max_storage_binding(const Context& ctx);

@@ -128,7 +128,10 @@ nlohmann::json device_json(epc::Context& c) {
 void print_chosen(epc::Context& c) {
   const nlohmann::json j = device_json(c);
   std::string supported;
-  for (const auto& v : j["kernel_variants_supported"]) supported += " " + v.get<std::string>();
+  for (const auto& v : j["kernel_variants_supported"]) {  // (not " " + ...: GCC 12 -Wrestrict false positive)
+    supported += ' ';
+    supported += v.get<std::string>();
+  }
   std::printf("Running on [%u] %s (%s, Vulkan %s", c.info().index, c.info().name.c_str(), c.info().type_name().c_str(),
               j["api"].get<std::string>().c_str());
   if (j.contains("driver_name"))

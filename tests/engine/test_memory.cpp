@@ -53,17 +53,18 @@ TEST(Memory, UploadDownloadRoundTrip) {
 }
 
 // Tensors may be larger than one storage binding (ops bind them in slices; a dispatch that binds
-// one whole is a BindingRangeError, tests/engine/test_recorder.cpp), but not larger than the
-// largest buffer the allocator makes.
-TEST(Memory, TensorsOverTheLargestBufferAreRefusedByName) {
+// one whole is a BindingRangeError, tests/engine/test_recorder.cpp), but not larger than one
+// device allocation; the check comes before any memory is taken.
+TEST(Memory, TensorsOverTheLargestAllocationAreRefusedByName) {
   Context& c = test::ctx();
-  const int64_t floats = int64_t(c.allocator().max_arena_bytes() / 4) + 1;
+  EXPECT_GE(c.allocator().max_tensor_bytes(), c.allocator().max_arena_bytes());
+  const int64_t floats = int64_t(c.allocator().max_tensor_bytes() / 4) + 1;
   try {
     Tensor t = Tensor::empty(c, Shape{floats}, "huge_activation");
-    FAIL() << "tensor over the largest buffer accepted";
+    FAIL() << "tensor over the largest allocation accepted";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("huge_activation"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("largest buffer"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("largest allocation"), std::string::npos) << e.what();
   }
 }
 
