@@ -96,23 +96,21 @@ PairGraph::PairGraph(Context& ctx, const InferenceNets& nets, int batch, GraphOp
   // Only F_t->t+1: the parse needs F_t+1->t for the visibility V alone, which is no output.
   image_t_ = g.input({B, 3, H, W}, "infer.image_t");
   image_next_ = g.input({B, 3, H, W}, "infer.image_next");
-  const Tensor& image_t = image_t_;
-  const Tensor& image_next = image_next_;
   if (two_sources_) prev_ = g.input({B, 3, H, W}, "infer.image_prev");
   depth_t_ = g.input({B, 1, H, W}, "infer.depth_t");
   depth_next_ = g.input({B, 1, H, W}, "infer.depth_next");
   intrinsics_ = g.input({B, 4}, "infer.intrinsics");
 
-  const Tensor flow_ts = nets.flow().forward(g, image_t, image_next).full;  // [B,2,H,W]
+  const Tensor flow_ts = nets.flow().forward(g, image_t_, image_next_).full;  // [B,2,H,W]
   // MotionNet's sources are (t-1, t+1) as in training (train/stage_graph.cpp); t+1 is the last.
-  const std::vector<Tensor> sources = two_sources_ ? std::vector<Tensor>{prev_, image_next} : std::vector<Tensor>{image_next};
-  const nets::MotionOutput motion = nets.motion().forward(g, image_t, sources, false);
+  const std::vector<Tensor> sources = two_sources_ ? std::vector<Tensor>{prev_, image_next_} : std::vector<Tensor>{image_next_};
+  const nets::MotionOutput motion = nets.motion().forward(g, image_t_, sources, false);
   const int next_source = two_sources_ ? 1 : 0;
   transform_ = hmp::pose_vec2mat(g, motion.pose[size_t(next_source)]);
   const hmp::MotionParse parse =
       hmp::parse_motion(g, depth_t_, depth_next_, flow_ts, Tensor(), transform_, intrinsics_);
-  const Tensor warped = hmp::inverse_warp(g, image_next, depth_t_, transform_, intrinsics_);
-  error_ = ops::abs(g, ops::sub(g, image_t, warped));  // averaged over channels on the host
+  const Tensor warped = hmp::inverse_warp(g, image_next_, depth_t_, transform_, intrinsics_);
+  error_ = ops::abs(g, ops::sub(g, image_t_, warped));  // averaged over channels on the host
   flow_ = flow_ts;
   object_ = parse.object;
   depth_warped_ = parse.depth_s_warped;

@@ -37,6 +37,14 @@ void fold_batch_norm(Context& ctx, const ParameterSet& trained, ParameterSet& fo
     if (it == source.end()) throw Error("fold_batch_norm: the trained network has no tensor '" + name + "'");
     return it->second;
   };
+  // The trained tensor of the same name and shape as t.
+  auto counterpart = [&](const Tensor& t) -> const Tensor& {
+    const Tensor& s = find(t.name());
+    if (s.shape() != t.shape())
+      throw Error("fold_batch_norm: '" + t.name() + "' is " + s.shape().str() + " in the trained network, " +
+                  t.shape().str() + " in the folded one");
+    return s;
+  };
   // Per block with batch norm: s = gamma / sqrt(var + eps) and beta - mean * s.
   struct Fold {
     std::vector<double> scale, shift;
@@ -64,22 +72,14 @@ void fold_batch_norm(Context& ctx, const ParameterSet& trained, ParameterSet& fo
       const Fold* f = split_conv_name(t.name(), block, kind, leaf) ? fold_of(block) : nullptr;
       std::vector<float> values;
       if (!f) {
-        const Tensor& s = find(t.name());
-        if (s.shape() != t.shape())
-          throw Error("fold_batch_norm: '" + t.name() + "' is " + s.shape().str() + " in the trained network, " +
-                      t.shape().str() + " in the folded one");
-        values = s.download(ctx);
+        values = counterpart(t).download(ctx);
       } else if (leaf == "bias") {  // the conv before a batch norm has no bias of its own
         values.assign(f->shift.begin(), f->shift.end());
         if (int64_t(values.size()) != t.numel())
           throw Error("fold_batch_norm: '" + t.name() + "' has " + std::to_string(t.numel()) + " channels, its batch norm " +
                       std::to_string(values.size()));
       } else {
-        const Tensor& w = find(t.name());
-        if (w.shape() != t.shape())
-          throw Error("fold_batch_norm: '" + t.name() + "' is " + w.shape().str() + " in the trained network, " +
-                      t.shape().str() + " in the folded one");
-        values = w.download(ctx);
+        values = counterpart(t).download(ctx);
         // conv weights are [OC, C, KH, KW], transposed-conv weights [C_in, OC, KH, KW].
         const Shape& s = t.shape();
         const int64_t oc_dim = kind == "upconv" ? 1 : 0, oc = s[oc_dim], inner = s[2] * s[3];

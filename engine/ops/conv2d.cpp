@@ -285,7 +285,6 @@ void check_generic_grid(Context& ctx, uint32_t y, const char* op) {
     throw Error(std::string(op) + ": " + std::to_string(y) + " channel groups exceed the device's workgroup count limit");
 }
 
-
 // ---- conv2d_bwd_weight_direct: tile choice ------------------------------------------------
 
 struct WeightTile {

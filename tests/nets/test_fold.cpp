@@ -57,27 +57,36 @@ void expect_near_all(const std::vector<float>& got, const std::vector<float>& wa
                      << " of the largest (" << scale << ")";
 }
 
+// A network with batch norm (random weights and statistics) and its folded twin.
+template <class Net, class Config>
+struct FoldedPair {
+  ParameterSet trained, folded;
+  Net net, fnet;
+  FoldedPair(const Config& cfg, uint64_t seed)
+      : trained(test::ctx()), folded(test::ctx()), net(trained, cfg), fnet(folded, without_batch_norm(cfg)) {
+    trained.materialize();
+    folded.materialize();
+    randomise(trained, seed);
+    nets::fold_batch_norm(test::ctx(), trained, folded);
+  }
+  static Config without_batch_norm(Config c) {
+    c.batch_norm = false;
+    return c;
+  }
+};
+
 TEST(FoldBatchNorm, DepthNetComputesTheSameDepth) {
-  Context& c = test::ctx();
   nets::DepthNetConfig cfg;
   cfg.width = 0.25;
   cfg.height = kH;
   cfg.width_px = kW;
   cfg.edges = false;
-  ParameterSet trained(c), folded(c);
-  nets::DepthNet net(trained, cfg);
-  nets::DepthNetConfig fcfg = cfg;
-  fcfg.batch_norm = false;
-  nets::DepthNet fnet(folded, fcfg);
-  trained.materialize();
-  folded.materialize();
-  randomise(trained, 3);
-  nets::fold_batch_norm(c, trained, folded);
-  EXPECT_LT(folded.count(), trained.count()) << "gamma and beta become one bias per layer";
+  const FoldedPair<nets::DepthNet, nets::DepthNetConfig> p(cfg, 3);
+  EXPECT_LT(p.folded.count(), p.trained.count()) << "gamma and beta become one bias per layer";
 
-  Graph g(c);
+  Graph g(test::ctx());
   const Tensor x = g.input({2, 3, kH, kW}, "x");
-  const nets::DepthOutput a = net.forward(g, x, false), b = fnet.forward(g, x, false);
+  const nets::DepthOutput a = p.net.forward(g, x, false), b = p.fnet.forward(g, x, false);
   for (const auto& t : {a.depth, b.depth})
     for (const Tensor& d : t) g.fetch(d);
   g.set_input(x, image(7, 2));
@@ -90,26 +99,17 @@ TEST(FoldBatchNorm, DepthNetComputesTheSameDepth) {
 }
 
 TEST(FoldBatchNorm, MotionNetComputesTheSamePoseAndMask) {
-  Context& c = test::ctx();
   nets::MotionNetConfig cfg;
   cfg.width = 0.25;
   cfg.height = kH;
   cfg.width_px = kW;
-  ParameterSet trained(c), folded(c);
-  nets::MotionNet net(trained, cfg);
-  nets::MotionNetConfig fcfg = cfg;
-  fcfg.batch_norm = false;
-  nets::MotionNet fnet(folded, fcfg);
-  trained.materialize();
-  folded.materialize();
-  randomise(trained, 4);
-  nets::fold_batch_norm(c, trained, folded);
+  const FoldedPair<nets::MotionNet, nets::MotionNetConfig> p(cfg, 4);
 
-  Graph g(c);
+  Graph g(test::ctx());
   const Tensor t = g.input({2, 3, kH, kW}, "t"), s0 = g.input({2, 3, kH, kW}, "s0"), s1 = g.input({2, 3, kH, kW}, "s1");
-  const nets::MotionOutput a = net.forward(g, t, {s0, s1}, false), b = fnet.forward(g, t, {s0, s1}, false);
+  const nets::MotionOutput a = p.net.forward(g, t, {s0, s1}, false), b = p.fnet.forward(g, t, {s0, s1}, false);
   for (const nets::MotionOutput* m : {&a, &b}) {
-    for (const Tensor& p : m->pose) g.fetch(p);
+    for (const Tensor& q : m->pose) g.fetch(q);
     for (const Tensor& k : m->mask) g.fetch(k);
   }
   g.set_input(t, image(8, 2));

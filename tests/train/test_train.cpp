@@ -249,16 +249,24 @@ TEST(StageGraph, StackedStagesRunWithTensorsOverOneBinding) {
     data::Batch batch;
     ASSERT_TRUE(loader.next(batch));
     std::vector<std::vector<std::pair<std::string, float>>> terms;
+    const bool profiled = test::ctx().timestamps_supported();
+    std::vector<size_t> conv_forward_dispatches;
     for (bool limited : {false, true}) {
       if (limited) setenv("EPC_MAX_STORAGE_RANGE", "1572864", 1);  // parameter buckets follow it too
       try {
         nets::Model model(test::ctx(), c.model);
         model.init(3);
         Adam adam(stage == Stage::Flow ? model.flow_params() : model.geometry_params(), {1e-4f});
-        StageGraph g(test::ctx(), model, c, stage, adam);
+        StageGraph g(test::ctx(), model, c, stage, adam, /*profile=*/profiled);
         g.set_batch(batch);
         g.run();  // also applies one Adam step: compare the losses, which come before it
         terms.push_back(g.terms());
+        if (profiled) {  // conv2d's forward dispatches: more when it slices
+          size_t n = 0;
+          for (const OpProfile& r : g.profile())
+            if (r.op.rfind("conv2d", 0) == 0 && r.op.find("bwd") == std::string::npos) n += r.calls;
+          conv_forward_dispatches.push_back(n);
+        }
       } catch (...) {
         unsetenv("EPC_MAX_STORAGE_RANGE");
         throw;
@@ -269,6 +277,9 @@ TEST(StageGraph, StackedStagesRunWithTensorsOverOneBinding) {
     for (size_t i = 0; i < terms[0].size(); ++i) {
       EXPECT_EQ(terms[0][i].first, terms[1][i].first);
       EXPECT_EQ(terms[0][i].second, terms[1][i].second) << stage_name(stage) << " " << terms[0][i].first;
+    }
+    if (profiled) {
+      EXPECT_GT(conv_forward_dispatches[1], conv_forward_dispatches[0]) << stage_name(stage) << ": nothing was sliced";
     }
   }
 }
