@@ -1,12 +1,15 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_EXT_control_flow_attributes : require
-// y = a (op) b with numpy-style broadcasting over dims of size 1 (strides 0).
+// y = a (op) b with numpy-style broadcasting over dims of size 1 (strides 0). With ROW_CHUNKS
+// (rows a multiple of EW_CHUNK long) a chunk lies in one row: vec4 loads, or one load splat
+// where an operand is broadcast along the row.
 #include "epc.glsl"
 #include "binary_ops.glsl"
 layout(local_size_x = EW_LOCAL) in;
 layout(constant_id = 0) const uint OP = 0;
 layout(constant_id = 1) const bool BROADCAST = false;
+layout(constant_id = 2) const bool ROW_CHUNKS = false;
 layout(std430, binding = 0) readonly buffer A { float a[]; };
 layout(std430, binding = 0) readonly buffer A4 { vec4 a4[]; };
 layout(std430, binding = 1) readonly buffer B { float b[]; };
@@ -22,6 +25,18 @@ void main() {
   uint first = ew_begin();
   if (!BROADCAST && first + EW_CHUNK <= p.n) {
     [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) y4[first / 4u + k] = f4(a4[first / 4u + k], b4[first / 4u + k]);
+    return;
+  }
+  if (ROW_CHUNKS) {
+    if (first >= p.n) return;
+    uvec4 c = unflatten(first, p.dims);
+    uint ia = c.x * p.sa.x + c.y * p.sa.y + c.z * p.sa.z + c.w * p.sa.w;
+    uint ib = c.x * p.sb.x + c.y * p.sb.y + c.z * p.sb.z + c.w * p.sb.w;
+    [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) {
+      vec4 u = p.sa.w != 0u ? a4[ia / 4u + k] : vec4(a[ia]);
+      vec4 v = p.sb.w != 0u ? b4[ib / 4u + k] : vec4(b[ib]);
+      y4[first / 4u + k] = f4(u, v);
+    }
     return;
   }
   // Broadcast (or tail): walk the chunk with a running 4-D coordinate, one division per chunk.

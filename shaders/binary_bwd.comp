@@ -2,14 +2,20 @@
 #extension GL_GOOGLE_include_directive : require
 #extension GL_EXT_control_flow_attributes : require
 // Gradient of y = a (op) b for one input (WRT 0: a, 1: b). Without broadcasting it is
-// element-wise; with it, one invocation per element of that input sums dy over the
-// broadcast dims in a fixed order (no atomics, so the result is the same run to run).
+// element-wise; with it, each element of that input sums dy over the broadcast dims in a fixed
+// order (no atomics, so the result is the same run to run): one invocation per element, or,
+// with WG_REDUCE for long sums over few elements, one workgroup per element whose lanes take
+// every EW_LOCAL-th term and meet in a fixed tree; with ROW_CHUNKS (rows a multiple of
+// EW_CHUNK long and not broadcast in the target) one invocation per EW_CHUNK elements of a row,
+// with vec4 loads, in the same order of terms.
 #include "epc.glsl"
 #include "binary_ops.glsl"
 layout(local_size_x = EW_LOCAL) in;
 layout(constant_id = 0) const uint OP = 0;
 layout(constant_id = 1) const uint WRT = 0;
 layout(constant_id = 2) const bool BROADCAST = false;
+layout(constant_id = 3) const bool WG_REDUCE = false;
+layout(constant_id = 4) const bool ROW_CHUNKS = false;
 layout(std430, binding = 0) readonly buffer A { float a[]; };
 layout(std430, binding = 0) readonly buffer A4 { vec4 a4[]; };
 layout(std430, binding = 1) readonly buffer B { float b[]; };
@@ -25,6 +31,22 @@ layout(push_constant) uniform P {
   uvec4 sa; uvec4 sb;
 } p;
 float part(float u, float v) { return binary_partial(OP, WRT, u, v); }
+shared float partial_sum[EW_LOCAL];
+
+// Four consecutive row elements of an operand from its first index (splat where it is broadcast
+// along the row).
+vec4 row_a(uint i, uint k) { return p.sa.w != 0u ? a4[i / 4u + k] : vec4(a[i]); }
+vec4 row_b(uint i, uint k) { return p.sb.w != 0u ? b4[i / 4u + k] : vec4(b[i]); }
+vec4 part4(vec4 u, vec4 v) { return vec4(part(u.x, v.x), part(u.y, v.y), part(u.z, v.z), part(u.w, v.w)); }
+
+// dy * d(op) of output element t + unflatten(r, rdims).
+float term(uvec4 t, uvec4 rdims, uint r) {
+  uvec4 c = t + unflatten(r, rdims);
+  uint io = ((c.x * p.dims.y + c.y) * p.dims.z + c.z) * p.dims.w + c.w;
+  uint ia = c.x * p.sa.x + c.y * p.sa.y + c.z * p.sa.z + c.w * p.sa.w;
+  uint ib = c.x * p.sb.x + c.y * p.sb.y + c.z * p.sb.z + c.w * p.sb.w;
+  return dy[io] * part(a[ia], b[ib]);
+}
 void main() {
   if (!BROADCAST) {
     uint first = ew_begin();
@@ -43,18 +65,45 @@ void main() {
     }
     return;
   }
+  uvec4 rdims = uvec4(p.tdims.x == 1u ? p.dims.x : 1u, p.tdims.y == 1u ? p.dims.y : 1u,
+                     p.tdims.z == 1u ? p.dims.z : 1u, p.tdims.w == 1u ? p.dims.w : 1u);
+  if (ROW_CHUNKS) {
+    uint first = ew_begin();
+    if (first >= p.n) return;
+    uvec4 t = unflatten(first, p.tdims);
+    vec4 g[EW_CHUNK / 4u];
+    [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) g[k] = vec4(0.0);
+    for (uint r = 0u; r < p.reduce_count; ++r) {
+      uvec4 c = t + unflatten(r, rdims);
+      uint io = ((c.x * p.dims.y + c.y) * p.dims.z + c.z) * p.dims.w + c.w;
+      uint ia = c.x * p.sa.x + c.y * p.sa.y + c.z * p.sa.z + c.w * p.sa.w;
+      uint ib = c.x * p.sb.x + c.y * p.sb.y + c.z * p.sb.z + c.w * p.sb.w;
+      [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) g[k] += dy4[io / 4u + k] * part4(row_a(ia, k), row_b(ib, k));
+    }
+    [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) {
+      uint q = first / 4u + k;
+      dx4[q] = p.accumulate != 0u ? dx4[q] + g[k] : g[k];
+    }
+    return;
+  }
+  if (WG_REDUCE) {
+    uint i = gl_WorkGroupID.x, lane = gl_LocalInvocationID.x;
+    uvec4 t = unflatten(i, p.tdims);
+    float g = 0.0;
+    for (uint r = lane; r < p.reduce_count; r += EW_LOCAL) g += term(t, rdims, r);
+    partial_sum[lane] = g;
+    barrier();
+    [[unroll]] for (uint s = EW_LOCAL / 2u; s > 0u; s >>= 1u) {
+      if (lane < s) partial_sum[lane] += partial_sum[lane + s];
+      barrier();
+    }
+    if (lane == 0u) dx[i] = p.accumulate != 0u ? dx[i] + partial_sum[0] : partial_sum[0];
+    return;
+  }
   uint i = flat_invocation(EW_LOCAL);
   if (i >= p.n) return;
   uvec4 t = unflatten(i, p.tdims);
-  uvec4 rdims = uvec4(p.tdims.x == 1u ? p.dims.x : 1u, p.tdims.y == 1u ? p.dims.y : 1u,
-                      p.tdims.z == 1u ? p.dims.z : 1u, p.tdims.w == 1u ? p.dims.w : 1u);
   float g = 0.0;
-  for (uint r = 0u; r < p.reduce_count; ++r) {
-    uvec4 c = t + unflatten(r, rdims);
-    uint io = ((c.x * p.dims.y + c.y) * p.dims.z + c.z) * p.dims.w + c.w;
-    uint ia = c.x * p.sa.x + c.y * p.sa.y + c.z * p.sa.z + c.w * p.sa.w;
-    uint ib = c.x * p.sb.x + c.y * p.sb.y + c.z * p.sb.z + c.w * p.sb.w;
-    g += dy[io] * part(a[ia], b[ib]);
-  }
+  for (uint r = 0u; r < p.reduce_count; ++r) g += term(t, rdims, r);
   dx[i] = p.accumulate != 0u ? dx[i] + g : g;
 }

@@ -100,7 +100,9 @@ Tensor binary(Graph& g, Binary op, const Tensor& a, const Tensor& b) {
   dims4(out, push.dims);
   broadcast_strides(a.shape(), out, push.sa);
   broadcast_strides(b.shape(), out, push.sb);
-  const Kernel& fwd = g.ctx().kernels().get("binary", 3, {uint32_t(op), uint32_t(broadcast)});
+  // Rows a multiple of the chunk long: each chunk lies in one row of a and of b.
+  const bool row_chunks = broadcast && push.dims[3] % detail::kChunk == 0;
+  const Kernel& fwd = g.ctx().kernels().get("binary", 3, {uint32_t(op), uint32_t(broadcast), uint32_t(row_chunks)});
   Tensor y = g.alloc(out, std::string(name) + "(" + a.name() + ", " + b.name() + ")");
   g.rec().dispatch(name, fwd, {{a, Access::Read}, {b, Access::Read}, {y, Access::Write}}, push, detail::ew_grid(n),
                    {double(n), double(a.bytes() + b.bytes() + y.bytes())});
@@ -121,11 +123,20 @@ Tensor binary(Graph& g, Binary op, const Tensor& a, const Tensor& b) {
         dims4(target.shape(), bp.tdims);
         std::copy(push.sa, push.sa + 4, bp.sa);
         std::copy(push.sb, push.sb + 4, bp.sb);
-        const Kernel& bwd = gg.ctx().kernels().get("binary_bwd", 4, {uint32_t(op), wrt, uint32_t(broadcast)});
+        // Targets with whole rows sum chunks of rows; long sums into few elements (a per-image
+        // scale: one invocation would add 10^5 terms alone) take a workgroup each.
+        const bool target_rows = row_chunks && bp.tdims[3] == bp.dims[3];
+        const bool wg_reduce = broadcast && !target_rows && bp.reduce_count >= 4 * detail::kLocal && bp.n <= 1024;
+        const Kernel& bwd = gg.ctx().kernels().get(
+            "binary_bwd", 4, {uint32_t(op), wrt, uint32_t(broadcast), uint32_t(wg_reduce), uint32_t(target_rows)});
         gg.rec().dispatch(std::string(name) + "_bwd", bwd,
                           {{a, Access::Read}, {b, Access::Read}, {gg.grad(y), Access::Read},
                            {dx.grad, dx.accumulate ? Access::ReadWrite : Access::Write}},
-                          bp, broadcast ? grid(bp.n) : detail::ew_grid(bp.n), {2.0 * n, 4.0 * double(y.bytes())});
+                          bp,
+                          wg_reduce                     ? std::array<uint32_t, 3>{bp.n, 1, 1}
+                          : broadcast && !target_rows ? grid(bp.n)
+                                                       : detail::ew_grid(bp.n),
+                          {2.0 * n, 4.0 * double(y.bytes())});
       }
     });
   }

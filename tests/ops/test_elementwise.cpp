@@ -92,11 +92,16 @@ struct BinaryCase {
 const BinaryCase kBinary[] = {{ops::Binary::Add, "add"}, {ops::Binary::Sub, "sub"}, {ops::Binary::Mul, "mul"},
                               {ops::Binary::Div, "div"}, {ops::Binary::Max, "maximum"}, {ops::Binary::Min, "minimum"}};
 
-// (a shape, b shape): equal, channel mask, per-channel bias, scalar, both sides broadcast.
+// (a shape, b shape): equal, channel mask, per-channel bias, scalar, both sides broadcast, and
+// per-image scales and per-channel biases with sums long enough for a workgroup per element;
+// rows of 16 and 32 (whole chunks per row: vec4 loads, splat where broadcast along the row).
 const std::pair<Shape, Shape> kBroadcast[] = {
-    {Shape{2, 3, 7, 5}, Shape{2, 3, 7, 5}}, {Shape{2, 3, 7, 5}, Shape{2, 1, 7, 5}},
-    {Shape{1, 3, 1, 1}, Shape{2, 3, 7, 5}}, {Shape{3, 9}, Shape{1, 1}},
-    {Shape{2, 1, 6}, Shape{1, 4, 6}},        {Shape{11}, Shape{11}}};
+    {Shape{2, 3, 7, 5}, Shape{2, 3, 7, 5}},   {Shape{2, 3, 7, 5}, Shape{2, 1, 7, 5}},
+    {Shape{1, 3, 1, 1}, Shape{2, 3, 7, 5}},   {Shape{3, 9}, Shape{1, 1}},
+    {Shape{2, 1, 6}, Shape{1, 4, 6}},         {Shape{11}, Shape{11}},
+    {Shape{2, 3, 16, 24}, Shape{2, 1, 1, 1}}, {Shape{1, 3, 1, 1}, Shape{2, 3, 9, 17}},
+    {Shape{2, 3, 4, 16}, Shape{2, 1, 4, 16}}, {Shape{2, 3, 5, 32}, Shape{2, 3, 5, 1}},
+    {Shape{2, 3, 8, 32}, Shape{2, 1, 1, 1}},  {Shape{1, 2, 1, 16}, Shape{3, 2, 5, 16}}};
 
 std::vector<double> binary_ref(ops::Binary op, const std::vector<std::vector<double>>& in, const Shape& a,
                                const Shape& b) {
@@ -119,7 +124,7 @@ TEST(Elementwise, BinaryForwardAndBackwardWithBroadcasting) {
       auto expect = ref_fn({test::to_double(a.data), test::to_double(b.data)});
       const std::string what = std::string(c.name) + " " + sa.str() + " " + sb.str();
       test::expect_close(r.output, expect, 1e-7, 1e-6, what);
-      // Broadcast gradients sum up to 2*7*5 float products: 1e-5 relative covers the rounding.
+      // Broadcast gradients sum up to 1152 float products: 1e-5 relative covers the rounding.
       test::expect_close(r.grads[0], test::finite_difference(ref_fn, {a, b}, 0, dy.data), 1e-5, 1e-5, what + " da");
       test::expect_close(r.grads[1], test::finite_difference(ref_fn, {a, b}, 1, dy.data), 1e-5, 1e-5, what + " db");
     }
