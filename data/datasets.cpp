@@ -197,6 +197,21 @@ std::vector<KittiRawDataset::Item> read_kitti_split(const fs::path& file, bool s
   return items;
 }
 
+std::vector<std::string> list_kitti_raw_drives(const fs::path& root) {
+  std::vector<std::string> out;
+  for (const fs::path& date_dir : list_dir(root, true))
+    for (const fs::path& drive_dir : list_dir(date_dir, true))
+      if (is_dir(drive_dir / "image_02" / "data"))
+        out.push_back(date_dir.filename().string() + "/" + drive_dir.filename().string());
+  return out;
+}
+
+fs::path kitti_raw_depth_path(const fs::path& root, const std::string& drive, long long frame, bool right,
+                              KittiRawDepth kind) {
+  return root / drive / "proj_depth" / (kind == KittiRawDepth::groundtruth ? "groundtruth" : "velodyne_raw") /
+         (right ? "image_03" : "image_02") / (pad(frame, 10) + ".png");
+}
+
 fs::path KittiRawDataset::image_path(const std::string& drive, long long frame, bool right) const {
   return options_.root / drive / (right ? "image_03" : "image_02") / "data" / (pad(frame, 10) + options_.image_ext);
 }
@@ -214,39 +229,35 @@ KittiRawDataset::KittiRawDataset(KittiRawOptions options) : options_(std::move(o
   } else {
     const std::set<std::string> wanted(options_.drives.begin(), options_.drives.end());
     std::set<std::string> seen;
-    for (const fs::path& date_dir : list_dir(options_.root, true)) {
-      for (const fs::path& drive_dir : list_dir(date_dir, true)) {
-        const fs::path left_dir = drive_dir / "image_02" / "data";
-        if (!is_dir(left_dir)) continue;
-        const std::string drive = date_dir.filename().string() + "/" + drive_dir.filename().string();
-        if (!wanted.empty() && !wanted.count(drive)) continue;
-        seen.insert(drive);
-        std::set<long long> frames;
-        for (const fs::path& f : list_dir(left_dir, false)) {
-          long long n = 0;
-          if (lower(f.extension().string()) == lower(options_.image_ext) && text::parse_int64(f.stem().string(), n))
-            frames.insert(n);
-        }
-        const long long need = hi - lo + 1;
-        if (static_cast<long long>(frames.size()) < need) {
-          bad(skip, skipped_,
-              left_dir.string() + ": sequence too short: " + std::to_string(frames.size()) +
-                  " frames, a sample needs " + std::to_string(need) + " (offsets " + std::to_string(lo) + ".." +
-                  std::to_string(hi) + ")");
-          continue;
-        }
-        for (long long t : frames) {
-          bool ok = true;
-          for (int o : options_.source_offsets) ok = ok && frames.count(t + o);
-          if (!ok) continue;  // sequence ends (or gaps): not a sample, not an error
-          for (int side = 0; side < (options_.both_sides ? 2 : 1); ++side) {
-            Item it;
-            it.drive = drive;
-            it.frame = t;
-            it.right = side == 1;
-            candidates.push_back(it);
-            origin.push_back(drive);
-          }
+    for (const std::string& drive : list_kitti_raw_drives(options_.root)) {
+      const fs::path left_dir = options_.root / drive / "image_02" / "data";
+      if (!wanted.empty() && !wanted.count(drive)) continue;
+      seen.insert(drive);
+      std::set<long long> frames;
+      for (const fs::path& f : list_dir(left_dir, false)) {
+        long long n = 0;
+        if (lower(f.extension().string()) == lower(options_.image_ext) && text::parse_int64(f.stem().string(), n))
+          frames.insert(n);
+      }
+      const long long need = hi - lo + 1;
+      if (static_cast<long long>(frames.size()) < need) {
+        bad(skip, skipped_,
+            left_dir.string() + ": sequence too short: " + std::to_string(frames.size()) +
+                " frames, a sample needs " + std::to_string(need) + " (offsets " + std::to_string(lo) + ".." +
+                std::to_string(hi) + ")");
+        continue;
+      }
+      for (long long t : frames) {
+        bool ok = true;
+        for (int o : options_.source_offsets) ok = ok && frames.count(t + o);
+        if (!ok) continue;  // sequence ends (or gaps): not a sample, not an error
+        for (int side = 0; side < (options_.both_sides ? 2 : 1); ++side) {
+          Item it;
+          it.drive = drive;
+          it.frame = t;
+          it.right = side == 1;
+          candidates.push_back(it);
+          origin.push_back(drive);
         }
       }
     }
@@ -344,8 +355,7 @@ Sample KittiRawDataset::load(size_t index, bool swap) const {
   s.intrinsics = calib.intrinsics(cam);
   s.stereo_side = right ? -1 : +1;
   if (options_.load_depth_gt) {
-    const fs::path d = options_.root / it.drive / "proj_depth" / "velodyne_raw" / (right ? "image_03" : "image_02") /
-                       (pad(it.frame, 10) + ".png");
+    const fs::path d = kitti_raw_depth_path(options_.root, it.drive, it.frame, right, KittiRawDepth::velodyne_raw);
     if (is_file(d)) s.gt.depth = read_kitti_scalar_png(d);
   }
   return s;

@@ -119,6 +119,14 @@ class KittiRawDataset : public Dataset {
   std::vector<CamToCamCalib> calibs_;
 };
 
+// The KITTI raw layout, written once. Drives: the <date>/<drive> folders under root that hold
+// image_02/data, in natural order of date, then drive.
+std::vector<std::string> list_kitti_raw_drives(const std::filesystem::path& root);
+// Projected depth of one frame: <root>/<drive>/proj_depth/<kind>/image_02|03/<frame:010>.png.
+enum class KittiRawDepth { groundtruth, velodyne_raw };  // the dense annotated depth; the raw scan
+std::filesystem::path kitti_raw_depth_path(const std::filesystem::path& root, const std::string& drive,
+                                           long long frame, bool right, KittiRawDepth kind);
+
 // Reads a split file of either format above into (drive, frame, right) triples. Error naming
 // the file and line on a malformed line; with skip, such lines are counted in `log`.
 std::vector<KittiRawDataset::Item> read_kitti_split(const std::filesystem::path& file, bool skip = false,

@@ -210,7 +210,7 @@ RawDepthFrame raw_frame(const fs::path& root, const std::string& drive, long lon
   std::snprintf(digits, sizeof digits, "%010lld", frame);
   const fs::path drive_dir = root / drive;
   const fs::path scan = drive_dir / "velodyne_points" / "data" / (std::string(digits) + ".bin");
-  const fs::path dense = drive_dir / "proj_depth" / "groundtruth" / "image_02" / (std::string(digits) + ".png");
+  const fs::path dense = data::kitti_raw_depth_path(root, drive, frame, false, data::KittiRawDepth::groundtruth);
   const std::string date = drive.substr(0, drive.find('/'));
   f.cam_to_cam = root / date / "calib_cam_to_cam.txt";
   f.velo_to_cam = root / date / "calib_velo_to_cam.txt";
@@ -237,18 +237,13 @@ std::vector<RawDepthFrame> list_raw_depth(const fs::path& root, const fs::path& 
     }
     return out;
   }
-  for (const fs::path& date_dir : sorted_entries(root, true)) {
-    for (const fs::path& drive_dir : sorted_entries(date_dir, true)) {
-      const fs::path images = drive_dir / "image_02" / "data";
-      if (!is_dir(images)) continue;
-      const std::string drive = date_dir.filename().string() + "/" + drive_dir.filename().string();
-      for (const fs::path& img : sorted_entries(images, false)) {
-        const std::string stem = img.stem().string();
-        if (stem.empty() || !std::all_of(stem.begin(), stem.end(), [](unsigned char c) { return std::isdigit(c); }))
-          continue;
-        RawDepthFrame f = raw_frame(root, drive, std::stoll(stem), source);
-        if (is_file(f.gt_file)) out.push_back(std::move(f));
-      }
+  for (const std::string& drive : data::list_kitti_raw_drives(root)) {
+    for (const fs::path& img : sorted_entries(root / drive / "image_02" / "data", false)) {
+      const std::string stem = img.stem().string();
+      if (stem.empty() || !std::all_of(stem.begin(), stem.end(), [](unsigned char c) { return std::isdigit(c); }))
+        continue;
+      RawDepthFrame f = raw_frame(root, drive, std::stoll(stem), source);
+      if (is_file(f.gt_file)) out.push_back(std::move(f));
     }
   }
   if (out.empty())
@@ -264,6 +259,15 @@ data::ScalarMap load_raw_depth_gt(const RawDepthFrame& f) {
   data::VelodyneProjection projection;
   projection.velodyne_depth = true;  // monodepth2 export_gt_depth.py: generate_depth_map(..., 2, True)
   return data::velodyne_depth_map(data::read_velodyne_bin(f.gt_file), cam, velo, 2, projection);
+}
+
+MeanDepthBaseline train_mean_of_pngs(const std::vector<fs::path>& files, const DepthEvalOptions& options) {
+  MeanDepthBaseline base(options);
+  for (const fs::path& f : files) {
+    const data::ScalarMap m = data::read_kitti_scalar_png(f);
+    base.add_training_gt(m.values.data(), m.values.size());
+  }
+  return base;
 }
 
 // ---- Depth ----
@@ -332,16 +336,18 @@ class DepthFrames {
 
 MeanDepthBaseline train_mean(const DepthProtocolOptions& o) {
   MeanDepthBaseline base(o.metrics);
-  auto add = [&](const data::ScalarMap& m) { base.add_training_gt(m.values.data(), m.values.size()); };
   if (!o.train_split.empty()) {
-    for (const auto& f : list_raw_depth(o.train_gt, o.train_split, o.source)) add(load_raw_depth_gt(f));
+    for (const auto& f : list_raw_depth(o.train_gt, o.train_split, o.source)) {
+      const data::ScalarMap m = load_raw_depth_gt(f);
+      base.add_training_gt(m.values.data(), m.values.size());
+    }
   } else {
     if (!is_dir(o.train_gt)) throw Error(o.train_gt.string() + ": training ground-truth folder does not exist");
     std::vector<fs::path> files;
     for (const auto& e : fs::recursive_directory_iterator(o.train_gt))
       if (e.is_regular_file() && e.path().extension() == ".png") files.push_back(e.path());
     std::sort(files.begin(), files.end());
-    for (const auto& f : files) add(data::read_kitti_scalar_png(f));
+    base = train_mean_of_pngs(files, o.metrics);
   }
   if (base.pixels() == 0) throw Error(o.train_gt.string() + ": no valid training depth found");
   return base;

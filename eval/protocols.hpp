@@ -106,6 +106,9 @@ std::vector<RawDepthFrame> list_raw_depth(const fs::path& root, const fs::path& 
 // Sparse or dense depth (metres, 0 invalid) at the image size (S_rect_02 for scans). As
 // monodepth2's export_gt_depth.py for the Eigen split: the Velodyne x as depth, MATLAB offset.
 data::ScalarMap load_raw_depth_gt(const RawDepthFrame& frame);
+// The train-mean baseline's constant from dense ground-truth PNGs (KITTI 16-bit depth), in
+// order; no valid pixel leaves pixels() at 0.
+MeanDepthBaseline train_mean_of_pngs(const std::vector<fs::path>& files, const DepthEvalOptions& options);
 
 // ---- Depth ----
 enum class DepthSplit { kitti2015, eigen };

@@ -7,9 +7,8 @@
 #include "engine/error.hpp"
 #include "engine/ops/concat.hpp"
 #include "engine/ops/elementwise.hpp"
-#include "hmp/geometry.hpp"
-#include "hmp/motion_parser.hpp"
 #include "nets/fold.hpp"
+#include "nets/pair_forward.hpp"
 
 namespace epc::infer {
 namespace {
@@ -101,20 +100,20 @@ PairGraph::PairGraph(Context& ctx, const InferenceNets& nets, int batch, GraphOp
   depth_next_ = g.input({B, 1, H, W}, "infer.depth_next");
   intrinsics_ = g.input({B, 4}, "infer.intrinsics");
 
-  const Tensor flow_ts = nets.flow().forward(g, image_t_, image_next_).full;  // [B,2,H,W]
-  // MotionNet's sources are (t-1, t+1) as in training (train/stage_graph.cpp); t+1 is the last.
-  const std::vector<Tensor> sources = two_sources_ ? std::vector<Tensor>{prev_, image_next_} : std::vector<Tensor>{image_next_};
-  const nets::MotionOutput motion = nets.motion().forward(g, image_t_, sources, false);
-  const int next_source = two_sources_ ? 1 : 0;
-  transform_ = hmp::pose_vec2mat(g, motion.pose[size_t(next_source)]);
-  const hmp::MotionParse parse =
-      hmp::parse_motion(g, depth_t_, depth_next_, flow_ts, Tensor(), transform_, intrinsics_);
-  const Tensor warped = hmp::inverse_warp(g, image_next_, depth_t_, transform_, intrinsics_);
-  error_ = ops::abs(g, ops::sub(g, image_t_, warped));  // averaged over channels on the host
-  flow_ = flow_ts;
-  object_ = parse.object;
-  depth_warped_ = parse.depth_s_warped;
-  if (has_mask_) mask_ = ops::slice_channels(g, motion.mask[0], next_source, 1);
+  nets::PairInputs in;
+  in.target = image_t_;
+  in.next = image_next_;
+  in.prev = prev_;
+  in.depth_t = depth_t_;
+  in.depth_next = depth_next_;
+  in.K = intrinsics_;
+  const nets::PairOutputs out = nets::pair_forward(g, nets.flow(), nets.motion(), in, {.rigid_error = true});
+  transform_ = out.transform;
+  flow_ = out.flow_ts;
+  object_ = out.parse.object;
+  depth_warped_ = out.parse.depth_s_warped;
+  error_ = out.rigid_error;
+  mask_ = out.mask;
   for (const Tensor& t : {transform_, flow_, object_, depth_warped_, error_}) g.fetch(t);
   if (has_mask_) g.fetch(mask_);
   g.finish();
@@ -162,9 +161,7 @@ std::vector<PairResult> PairGraph::run(const std::vector<PairFrame>& frames) {
     r.object_motion = plane_of(object, i, 3, width_, height_);
     r.depth_next_warped = plane_of(warped, i, 1, width_, height_);
     if (has_mask_) r.mask = plane_of(mask, i, 1, width_, height_);
-    r.rigid_error = data::Map(width_, height_, 1);
-    const float* e = error.data() + i * image;
-    for (size_t p = 0; p < plane; ++p) r.rigid_error.data[p] = (e[p] + e[plane + p] + e[2 * plane + p]) / 3.0f;
+    r.rigid_error = plane_of(error, i, 1, width_, height_);
   }
   return out;
 }

@@ -92,4 +92,8 @@ int64_t MotionNet::param_count() const {
   return n;
 }
 
+Tensor source_mask(Graph& g, const MotionOutput& out, size_t source, size_t scale) {
+  return ops::slice_channels(g, out.mask.at(scale), int64_t(source), 1);
+}
+
 }  // namespace epc::nets

@@ -25,6 +25,14 @@ struct MotionOutput {
   std::vector<Tensor> mask;  // 4 scales, scale 0 = input resolution: [N, sources, h, w]
 };
 
+// Sources go in time order, t-1 before t+1 (training, summary and inference alike); the HMP
+// pairs the target with t+1, the last.
+constexpr size_t kPrevSource = 0;
+inline size_t next_source(const MotionNetConfig& c) { return size_t(c.sources - 1); }
+
+// The mask of one source at one scale [N,1,h,w].
+Tensor source_mask(Graph& g, const MotionOutput& out, size_t source, size_t scale = 0);
+
 // The mask is sigmoid(logit + kMaskPriorLogit): an untrained head (logits near 0) starts at
 // S ~ 0.05, "almost everything is static", the prior L_vis encodes. Without the offset S starts
 // near 0.5-0.8 and 100 HMP steps left half the pixels marked as moving (measured on synthetic

@@ -1,13 +1,13 @@
 #pragma once
 // One training step of one stage as a recorded Graph (inputs -> networks -> losses ->
-// backward -> Adam), recorded once and replayed with each new batch (DESIGN.md). The loss
-// definitions, with their sources and the deviations from the paper: docs/training.md.
-//   DepthMotion: DepthNet + MotionNet, L_vs (eq. 4, 4 scales, temporal sources and, with
-//                stereo, the right image with the known pose both ways: eq. 6) + L_dne.
-//   Flow:        PWC-Net alone, occlusion-aware: photometric + SSIM on visible pixels (V from
-//                the range map of the opposite flow), both directions, edge-aware smoothness.
-//   Hmp:         DepthNet + MotionNet with the frozen FlowNet through the HMP: L_st, L_ms,
-//                L_vis (eq. 3) plus L_vs and L_dne of D_t and D_s (eq. 5, 6).
+// backward -> Adam), recorded once and replayed with each new batch (DESIGN.md). What each
+// stage reads and trains: train/stage_spec.hpp; the losses: train/losses.hpp.
+//   depth_motion: DepthNet + MotionNet, L_vs (eq. 4, 4 scales, temporal sources and, with
+//                 stereo, the right image with the known pose both ways: eq. 6) + L_dne.
+//   flow:         PWC-Net alone, occlusion-aware photometric loss both ways + smoothness.
+//   hmp:          DepthNet + MotionNet with the frozen FlowNet through the HMP: L_st, L_ms,
+//                 L_vis (eq. 3) plus L_vs and L_dne of D_t and D_t+1 (eq. 5, 6).
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -17,59 +17,55 @@
 #include "engine/optim.hpp"
 #include "nets/model.hpp"
 #include "train/config.hpp"
+#include "train/stage_spec.hpp"
 
 namespace epc::train {
 
-enum class Stage { DepthMotion = 0, Flow = 1, Hmp = 2 };
-const char* stage_name(Stage s);  // "depth_motion", "flow", "hmp"
+// The parameters of a group in the model.
+ParameterSet& parameters(nets::Model& model, ParamGroup group);
 
-// The stage's schedule (steps, lr, batch) in the config.
-const StageConfig& stage_config(const TrainConfig& c, Stage s);
+struct StageGraphOptions {
+  bool profile = false;  // timestamp every dispatch (profile() after a run)
+};
 
-// What the loader must provide for a stage.
-data::LoaderOptions loader_options(const TrainConfig& c, Stage s);
+// The loss of one step: the weighted total that is trained, and every term unweighted (the
+// terms of the log and the progress line, in recording order).
+struct StepLosses {
+  float total = 0;
+  std::vector<std::pair<std::string, float>> terms;
+};
 
 class StageGraph {
  public:
-  // Records the step. `adam` updates the stage's parameter set (geometry for DepthMotion and
-  // Hmp, flow for Flow); the other set is read only. The flow and hmp stages run the two flow
-  // directions (and D_t, D_s) as one batch of 2N, which halves the dispatches; tensors that
-  // this makes larger than one storage binding (PWC-Net's dense concatenations at 832x256 on
-  // lavapipe) go through the convolutions in batch slices (engine/ops/conv2d.cpp).
-  StageGraph(Context& ctx, nets::Model& model, const TrainConfig& config, Stage stage, Adam& adam,
-             bool profile = false);
+  // Records the step. `adam` updates the parameters the stage trains (spec.trains); the other
+  // set is a constant of this graph. Tensors larger than one storage binding (PWC-Net's dense
+  // concatenations at 832x256 on lavapipe) go through the convolutions in batch slices.
+  StageGraph(Context& ctx, nets::Model& model, const TrainConfig& config, const StageSpec& spec, Adam& adam,
+             StageGraphOptions options = {});
   ~StageGraph();
 
   void set_batch(const data::Batch& batch);
   void run();
-  // The scalar loss terms of the last run: "loss" (the weighted total) first, then each term.
-  std::vector<std::pair<std::string, float>> terms();
-  Stage stage() const { return stage_; }
-  // Per-op times of the last run, slowest first (needs profile = true).
+  StepLosses losses();  // of the last run
+  const StageSpec& spec() const { return spec_; }
+  // Per-op times of the last run, slowest first (needs options.profile).
   std::vector<OpProfile> profile() const;
   // How the step's own tensors were placed (memory reuse), once it has run.
   const GraphMemory& memory() const { return g_.memory(); }
 
  private:
   struct Inputs;
-  void record_depth_motion(const Inputs& in);
-  void record_flow(const Inputs& in);
-  void record_hmp(const Inputs& in);
-  // The hmp stage's moving-pixel explanation of the source t+1: mask S_t and flow F_t->t+1
-  // (full resolution); undefined tensors: every pixel rigid.
-  struct Moving {
-    Tensor mask, flow;
-  };
-  // Sum over sources of the masked photometric loss, averaged over scales; returns the term.
-  Tensor view_synthesis(const Inputs& in, const std::vector<Tensor>& depth_scales,
-                        const std::vector<Tensor>& poses, const Moving& moving = {});
-  std::pair<Tensor, Tensor> both_flows(const Inputs& in);  // F_t->s, F_s->t
-  Tensor dne(const Tensor& depth, const Tensor& edges, const Tensor& K, const std::string& tag);
-  void add_term(const std::string& name, const Tensor& value, float weight);
+  void record_inputs();
+  void record_depth_motion();
+  void record_flow();
+  void record_hmp();
+  void add_term(const std::string& name, const Tensor& value, float weight);  // trained and logged
+  void log_term(const std::string& name, const Tensor& value);               // logged only
+  Tensor dne_term(const Tensor& depth, const Tensor& edges, const std::string& tag);
 
   nets::Model& model_;
   const TrainConfig& config_;
-  Stage stage_;
+  const StageSpec& spec_;
   Graph g_;
   int batch_ = 0;
   bool stereo_ = false;

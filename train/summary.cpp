@@ -8,9 +8,7 @@
 #include "data/maps.hpp"
 #include "engine/ops/concat.hpp"
 #include "engine/ops/elementwise.hpp"
-#include "hmp/geometry.hpp"
-#include "hmp/motion_parser.hpp"
-#include "hmp/photometric.hpp"
+#include "nets/pair_forward.hpp"
 
 namespace epc::train {
 namespace {
@@ -49,30 +47,35 @@ SummaryWriter::SummaryWriter(Context& ctx, nets::Model& model, const data::Plana
   m.w = target.width;
   m.h = target.height;
   m.target = target;
-  const Shape img{1, 3, m.h, m.w};
-  const Tensor t = g.input(img, "summary_target"), p = g.input(img, "summary_prev"), n = g.input(img, "summary_next");
-  const Tensor k = g.input(Shape{1, 4}, "summary_K");
-  const nets::DepthOutput dt = model.depth().forward(g, t, false);
-  const nets::DepthOutput dn = model.depth().forward(g, n, false);
-  const nets::MotionOutput mo = model.motion().forward(g, t, {p, n}, false);
-  const Tensor f_ts = model.flow().forward(g, t, n).full, f_st = model.flow().forward(g, n, t).full;
-  m.depth = ops::slice_channels(g, dt.depth[0], 0, 1);
-  m.edges = dt.edges.empty() ? Tensor() : dt.edges[0];
-  m.flow = f_ts;
-  const Tensor T = hmp::pose_vec2mat(g, mo.pose[1]);
-  const hmp::MotionParse parse =
-      hmp::parse_motion(g, m.depth, ops::slice_channels(g, dn.depth[0], 0, 1), f_ts, f_st, T, k);
-  m.vis = parse.visibility;
-  m.mask = mo.mask.empty() ? Tensor() : ops::slice_channels(g, mo.mask[0], 1, 1);
-  m.motion = ops::mul(g, parse.object, m.mask.defined() ? ops::mul(g, parse.visibility, m.mask) : parse.visibility);
-  const Tensor synth = hmp::inverse_warp(g, n, m.depth, T, k);
-  m.error = hmp::photometric_map(g, t, synth, 0.0f);  // mean over channels of |I_t - I^_t|
+  const Shape img{1, 3, m.h, m.w}, pair{2, 3, m.h, m.w};
+  nets::PairInputs in;
+  in.pair_ts = g.input(pair, "summary_target_next");
+  in.pair_st = g.input(pair, "summary_next_target");
+  in.target = ops::slice_batch(g, in.pair_ts, 0, 1);
+  in.next = ops::slice_batch(g, in.pair_ts, 1, 1);
+  in.prev = g.input(img, "summary_prev");
+  in.K = g.input(Shape{1, 4}, "summary_K");
+  const nets::DepthOutput depth = model.depth().forward(g, in.pair_ts, false);  // D_t and D_t+1
+  in.depth_t = ops::slice_channels(g, ops::slice_batch(g, depth.depth[0], 0, 1), 0, 1);
+  in.depth_next = ops::slice_channels(g, ops::slice_batch(g, depth.depth[0], 1, 1), 0, 1);
+  const nets::PairOutputs p = nets::pair_forward(g, model.flow(), model.motion(), in, {.rigid_error = true});
+  m.depth = in.depth_t;
+  m.edges = depth.edges.empty() ? Tensor() : ops::slice_batch(g, depth.edges[0], 0, 1);
+  m.flow = p.flow_ts;
+  m.vis = p.parse.visibility;
+  m.mask = p.mask;
+  m.motion = ops::mul(g, p.parse.object, m.mask.defined() ? ops::mul(g, p.parse.visibility, m.mask) : p.parse.visibility);
+  m.error = p.rigid_error;
   for (const Tensor& x : {m.depth, m.edges, m.flow, m.vis, m.mask, m.motion, m.error})
     if (x.defined()) g.fetch(x);
-  g.set_input(t, target.data);
-  g.set_input(p, prev.data);
-  g.set_input(n, next.data);
-  g.set_input(k, K);
+  std::vector<float> both(target.data);
+  both.insert(both.end(), next.data.begin(), next.data.end());
+  g.set_input(in.pair_ts, both);
+  both.assign(next.data.begin(), next.data.end());
+  both.insert(both.end(), target.data.begin(), target.data.end());
+  g.set_input(in.pair_st, both);
+  g.set_input(in.prev, prev.data);
+  g.set_input(in.K, K);
 }
 
 SummaryWriter::~SummaryWriter() = default;

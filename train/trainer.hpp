@@ -1,16 +1,25 @@
 #pragma once
-// The EPC training procedure (sec. 3.2, 4.1): the depth-and-motion stage, the flow stage and
-// the HMP stage in order, each a StageGraph replayed over loader batches; logs
-// (metrics.jsonl), progress, checkpoints (keep the last K), validation with the depth metrics
-// on held-out drives and a visual summary, exact resume, and a stop on a non-finite loss.
+// The EPC training procedure (sec. 3.2, 4.1): the stages of train/stage_spec.hpp in order,
+// each a StageGraph replayed over loader batches; logs (metrics.jsonl), progress, checkpoints
+// (keep the last K), validation on held-out drives with a visual summary, exact resume, and a
+// stop on a non-finite loss. The walk through one step: docs/training.md.
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
-#include <functional>
+#include <fstream>
+#include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "engine/context.hpp"
+#include "engine/optim.hpp"
+#include "nets/model.hpp"
+#include "train/checkpoints.hpp"
 #include "train/config.hpp"
+#include "train/progress.hpp"
+#include "train/stage_graph.hpp"
+#include "train/validation.hpp"
 
 namespace epc::train {
 
@@ -37,9 +46,47 @@ struct TrainResult {
   double first_loss = 0, last_loss = 0;  // of the last stage run in this call (means of the first / last log window)
 };
 
-TrainResult train(Context& ctx, const TrainConfig& config, const TrainOptions& options);
+class Trainer {
+ public:
+  Trainer(Context& ctx, const TrainConfig& config, const TrainOptions& options);
+  ~Trainer();
+  TrainResult run();  // every stage from where the run stands
 
-// Checkpoints of a run, oldest first ("checkpoints/step_NNNNNNNN.safetensors").
-std::vector<std::filesystem::path> list_checkpoints(const std::filesystem::path& out_dir);
+ private:
+  // The loss terms averaged over one log window.
+  struct Window {
+    int64_t steps = 0;
+    StepLosses sum;
+    std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+  };
+  bool run_stage(const StageSpec& spec);  // false: stopped at options.max_steps
+  StepLosses step(StageGraph& graph, data::Loader& loader, int64_t step, int64_t steps);
+  void log(const StageGraph& graph, int64_t step, int64_t steps, Window& window);
+  void checkpoint(const StageSpec& spec, int64_t stage_step, const data::LoaderState& loader);
+  void validate(const StageSpec& spec);
+  Adam& optimizer(ParamGroup group) { return group == ParamGroup::Flow ? flow_adam_ : geometry_adam_; }
+  bool out_of_steps() const { return options_.max_steps && global_ >= *options_.max_steps; }
+
+  Context& ctx_;
+  const TrainConfig& config_;
+  const TrainOptions& options_;
+  const std::string config_text_;
+  TrainData data_;
+  nets::Model model_;
+  Adam geometry_adam_, flow_adam_;
+  Checkpoints checkpoints_;
+  RunPosition start_;   // where this call starts (a resumed position, or the beginning)
+  int64_t global_ = 0;  // steps done in all
+  std::ofstream log_;
+  Progress progress_;
+  std::unique_ptr<Validator> validator_;
+  data::Batch batch_;  // the last batch (its buffers are reused)
+  TrainResult result_;
+  bool first_window_ = true;
+  double rate_ = 0;  // steps per second of the last window
+};
+
+// Trainer(ctx, config, options).run().
+TrainResult train(Context& ctx, const TrainConfig& config, const TrainOptions& options);
 
 }  // namespace epc::train

@@ -73,9 +73,9 @@ void BM_TrainStep(benchmark::State& state, Stage stage, StepSize size) {
     const auto before = c.allocator().stats().in_use;
     nets::Model model(c, config.model);
     model.init(1);
-    Adam adam(stage == Stage::Flow ? model.flow_params() : model.geometry_params(),
-              {train::stage_config(config, stage).lr});
-    auto step = std::make_unique<train::StageGraph>(c, model, config, stage, adam);
+    const train::StageSpec& spec = train::stage_spec(stage);
+    Adam adam(train::parameters(model, spec.trains), {train::stage_config(config, stage).lr});
+    auto step = std::make_unique<train::StageGraph>(c, model, config, spec, adam);
     step->set_batch(random_batch(config, train::stage_config(config, stage).batch, 7));
     step->run();  // warm-up
     for (auto _ : state) {

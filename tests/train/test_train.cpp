@@ -245,7 +245,8 @@ TEST(StageGraph, StackedStagesRunWithTensorsOverOneBinding) {
     return o;
   }());
   for (Stage stage : {Stage::Flow, Stage::Hmp}) {
-    data::Loader loader(ds, loader_options(c, stage));
+    const StageSpec& spec = stage_spec(stage);
+    data::Loader loader(ds, loader_options(c, spec));
     data::Batch batch;
     ASSERT_TRUE(loader.next(batch));
     std::vector<std::vector<std::pair<std::string, float>>> terms;
@@ -256,11 +257,13 @@ TEST(StageGraph, StackedStagesRunWithTensorsOverOneBinding) {
       try {
         nets::Model model(test::ctx(), c.model);
         model.init(3);
-        Adam adam(stage == Stage::Flow ? model.flow_params() : model.geometry_params(), {1e-4f});
-        StageGraph g(test::ctx(), model, c, stage, adam, /*profile=*/profiled);
+        Adam adam(parameters(model, spec.trains), {1e-4f});
+        StageGraph g(test::ctx(), model, c, spec, adam, {.profile = profiled});
         g.set_batch(batch);
         g.run();  // also applies one Adam step: compare the losses, which come before it
-        terms.push_back(g.terms());
+        const StepLosses losses = g.losses();
+        terms.push_back(losses.terms);
+        terms.back().emplace_back("loss", losses.total);
         if (profiled) {  // conv2d's forward dispatches: more when it slices
           size_t n = 0;
           for (const OpProfile& r : g.profile())

@@ -1,0 +1,77 @@
+#include "train/checkpoints.hpp"
+
+#include <algorithm>
+#include <cstdio>
+
+#include "engine/error.hpp"
+
+namespace epc::train {
+
+namespace fs = std::filesystem;
+
+std::vector<fs::path> list_checkpoints(const fs::path& out_dir) {
+  std::vector<fs::path> out;
+  const fs::path dir = out_dir / "checkpoints";
+  if (!fs::is_directory(dir)) return out;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (name.starts_with("step_") && name.ends_with(".safetensors")) out.push_back(e.path());
+  }
+  std::sort(out.begin(), out.end());  // zero-padded step numbers sort as numbers
+  return out;
+}
+
+Checkpoints::Checkpoints(const fs::path& out_dir, std::string config_text, int keep)
+    : dir_(out_dir / "checkpoints"), config_text_(std::move(config_text)), keep_(keep) {
+  fs::create_directories(dir_);
+  for (const auto& f : list_checkpoints(out_dir)) kept_.push_back(f);
+}
+
+fs::path Checkpoints::save(nets::Model& model, Adam& geometry, Adam& flow, const RunPosition& at) {
+  char name[64];
+  std::snprintf(name, sizeof name, "step_%08lld.safetensors", static_cast<long long>(at.global_step));
+  const fs::path file = dir_ / name;
+  const StageSpec& spec = kStageSpecs[size_t(at.stage)];
+  model.save(file,
+             {{"epc.train.config", config_text_},
+              {"epc.train.stage", std::to_string(at.stage)},
+              {"epc.train.stage_name", spec.name},
+              {"epc.train.stage_step", std::to_string(at.stage_step)},
+              {"epc.train.global_step", std::to_string(at.global_step)},
+              {"epc.train.loader_epoch", std::to_string(at.loader.epoch)},
+              {"epc.train.loader_position", std::to_string(at.loader.position)}},
+             &geometry, &flow);
+  if (kept_.empty() || kept_.back() != file) kept_.push_back(file);
+  while (int(kept_.size()) > keep_) {
+    fs::remove(kept_.front());
+    kept_.pop_front();
+  }
+  last_ = file;
+  last_step_ = at.global_step;
+  return file;
+}
+
+RunPosition Checkpoints::resume(nets::Model& model, Adam& geometry, Adam& flow) {
+  if (kept_.empty()) throw Error("--resume: no checkpoint in " + dir_.string());
+  const fs::path file = kept_.back();
+  const std::map<std::string, std::string> meta = model.load(file, &geometry, &flow);
+  auto get = [&](const char* key) -> const std::string& {
+    const auto it = meta.find(key);
+    if (it == meta.end()) throw Error("checkpoint " + file.string() + ": no '" + key + "' to resume from");
+    return it->second;
+  };
+  if (get("epc.train.config") != config_text_)
+    throw Error("--resume: the configuration differs from the one " + file.string() +
+                " was trained with; an exact resume needs the same configuration");
+  RunPosition at;
+  at.stage = std::stoi(get("epc.train.stage"));
+  at.stage_step = std::stoll(get("epc.train.stage_step"));
+  at.global_step = std::stoll(get("epc.train.global_step"));
+  at.loader.epoch = std::stoull(get("epc.train.loader_epoch"));
+  at.loader.position = std::stoull(get("epc.train.loader_position"));
+  if (at.stage < 0 || at.stage >= int(std::size(kStageSpecs)))
+    throw Error("checkpoint " + file.string() + ": stage " + std::to_string(at.stage) + " is not a stage");
+  return at;
+}
+
+}  // namespace epc::train

@@ -1,0 +1,52 @@
+#pragma once
+// The checkpoints of a run folder: RUN/checkpoints/step_NNNNNNNN.safetensors, the last K kept,
+// each with the model, both optimizers and where the run stands (the position below), so that
+// --resume continues bit for bit.
+#include <cstdint>
+#include <deque>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "data/loader.hpp"
+#include "engine/optim.hpp"
+#include "nets/model.hpp"
+#include "train/stage_spec.hpp"
+
+namespace epc::train {
+
+// Checkpoints of a run, oldest first.
+std::vector<std::filesystem::path> list_checkpoints(const std::filesystem::path& out_dir);
+
+// Where a run stands: the stage, the steps done in it and in all, and the stage's loader.
+struct RunPosition {
+  int stage = 0;
+  int64_t stage_step = 0, global_step = 0;
+  data::LoaderState loader;
+};
+
+class Checkpoints {
+ public:
+  // config_text: the configuration the run trains with, stored in every checkpoint and
+  // compared on resume.
+  Checkpoints(const std::filesystem::path& out_dir, std::string config_text, int keep);
+  // Writes the checkpoint of `at` and removes the oldest beyond `keep`; returns its file.
+  std::filesystem::path save(nets::Model& model, Adam& geometry, Adam& flow, const RunPosition& at);
+  // Loads the newest checkpoint into the model and optimizers and returns its position; an
+  // Error if there is none or it was written with another configuration.
+  RunPosition resume(nets::Model& model, Adam& geometry, Adam& flow);
+  bool any() const { return !kept_.empty(); }
+  const std::filesystem::path& last() const { return last_; }  // empty before the first save
+  int64_t last_saved_step() const { return last_step_; }
+
+ private:
+  std::filesystem::path dir_;
+  std::string config_text_;
+  int keep_;
+  std::deque<std::filesystem::path> kept_;
+  std::filesystem::path last_;
+  int64_t last_step_ = -1;
+};
+
+}  // namespace epc::train

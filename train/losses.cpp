@@ -1,0 +1,135 @@
+#include "train/losses.hpp"
+
+#include <algorithm>
+
+#include "engine/ops/concat.hpp"
+#include "engine/ops/elementwise.hpp"
+#include "engine/ops/reduce.hpp"
+#include "engine/ops/resize.hpp"
+#include "engine/ops/warp.hpp"
+#include "hmp/geometry.hpp"
+#include "hmp/losses.hpp"
+#include "hmp/normals.hpp"
+#include "hmp/photometric.hpp"
+#include "hmp/smoothness.hpp"
+#include "hmp/visibility.hpp"
+
+namespace epc::train {
+
+using namespace epc::ops;
+
+namespace {
+
+Tensor channel(Graph& g, const Tensor& x, int c) { return slice_channels(g, x, c, 1); }
+
+Tensor resize_to(Graph& g, const Tensor& x, int64_t h, int64_t w) {
+  return x.shape()[2] == h && x.shape()[3] == w ? x : resize_bilinear(g, x, h, w);
+}
+
+// x / mean(x): the depth regularisers act on mean-normalised depth so that their weights do
+// not depend on the scene's scale (monodepth2 normalises disparity the same way).
+Tensor mean_normalised(Graph& g, const Tensor& x) { return div(g, x, reshape(g, mean(g, x), Shape{1, 1, 1, 1})); }
+
+Tensor weighted(Graph& g, const Tensor& x, float w) { return w == 1.0f ? x : scale(g, x, w); }
+
+Tensor sum_of(Graph& g, const Tensor& sum, const Tensor& x) { return sum.defined() ? add(g, sum, x) : x; }
+
+}  // namespace
+
+Tensor view_synthesis_loss(Graph& g, const std::vector<ScaleViews>& scales, const std::vector<Tensor>& depth_scales,
+                           const std::vector<Tensor>& poses, const StereoPoses& stereo, const MovingPixels& moving,
+                           const LossConfig& loss) {
+  const int64_t h = scales.at(0).images.target.shape()[2], w = scales.at(0).images.target.shape()[3];
+  const float beta = loss.beta;
+  const bool upsample = loss.upsample_scales;
+  std::vector<Tensor> T;
+  for (const Tensor& p : poses) T.push_back(hmp::pose_vec2mat(g, p));
+  Tensor sum;
+  auto rigid_error = [&](const Tensor& target, const Tensor& source, const Tensor& depth, const Tensor& transform,
+                         const Tensor& K, Tensor* valid) {
+    return hmp::photometric_map(g, target, hmp::inverse_warp(g, source, depth, transform, K, valid), beta);
+  };
+  const int count = std::min<int>(loss.scales, int(depth_scales.size()));
+  for (int s = 0; s < count; ++s) {
+    const Tensor d = depth_scales[size_t(s)];  // [N,2,h_s,w_s]: left (target) and right view
+    const ScaleViews& at = scales.at(upsample ? 0 : size_t(s));
+    const Views& im = at.images;
+    auto resolution = [&](const Tensor& x) { return upsample ? resize_to(g, x, h, w) : x; };
+    const Tensor dt = resolution(channel(g, d, 0));
+    Tensor S, flow_error;
+    if (moving.mask.defined()) {
+      const int64_t hs = im.target.shape()[2], ws = im.target.shape()[3];
+      S = resize_to(g, moving.mask, hs, ws);
+      const Tensor f = scale(g, resize_to(g, moving.flow, hs, ws), float(ws) / float(w));
+      flow_error = hmp::photometric_map(g, im.target, flow_warp(g, im.next, f), beta);
+    }
+    for (size_t j = 0; j < T.size(); ++j) {
+      Tensor valid;
+      Tensor error = rigid_error(im.target, im.temporal(j), dt, T[j], at.K, &valid);
+      if (S.defined())
+        error = j == 1 ? add(g, mul(g, affine(g, S, -1.0f, 1.0f), error), mul(g, S, flow_error))
+                       : mul(g, affine(g, stop_gradient(g, S), -1.0f, 1.0f), error);
+      sum = sum_of(g, sum, hmp::masked_mean(g, error, valid));
+    }
+    if (stereo.to_stereo.defined()) {
+      Tensor valid;
+      Tensor error = rigid_error(im.target, im.stereo, dt, stereo.to_stereo, at.K, &valid);
+      sum = sum_of(g, sum, hmp::masked_mean(g, error, valid));
+      // The other direction of the stereo pair: the right view's depth (channel 1) synthesises
+      // the right image from the target with the known inverse pose.
+      error = rigid_error(im.stereo, im.target, resolution(channel(g, d, 1)), stereo.from_stereo, at.K, &valid);
+      sum = sum_of(g, sum, hmp::masked_mean(g, error, valid));
+    }
+  }
+  return scale(g, sum, 1.0f / float(count));
+}
+
+DneLoss dne_loss(Graph& g, const Tensor& depth, const Tensor& edges, const Tensor& K, const LossConfig& loss) {
+  const hmp::DneTerms t = hmp::dne_losses(g, mean_normalised(g, depth), K, edges, loss.edge_alpha);
+  DneLoss out{Tensor(), t.depth, t.normal, t.edge};
+  out.total = add(g, weighted(g, t.depth, loss.dne_depth), weighted(g, t.normal, loss.dne_normal));
+  out.total = add(g, out.total, weighted(g, t.edge, loss.dne_edge));
+  return out;
+}
+
+Tensor disparity_smoothness_loss(Graph& g, const Tensor& depth, const Tensor& image) {
+  return hmp::smoothness(g, mean_normalised(g, reciprocal(g, depth)), image, 1);
+}
+
+FlowLoss flow_loss(Graph& g, const Views& v, const Tensor& flow_ts, const Tensor& flow_st, const LossConfig& loss) {
+  const float beta = loss.beta;
+  // Visibility of view t's pixels in s from the range map of F_s->t (Wang et al. 2018).
+  const Tensor v_t = hmp::visibility(g, flow_st), v_s = hmp::visibility(g, flow_ts);
+  const Tensor l_t = hmp::masked_mean(g, hmp::photometric_map(g, v.target, flow_warp(g, v.next, flow_ts), beta), v_t);
+  const Tensor l_s = hmp::masked_mean(g, hmp::photometric_map(g, v.next, flow_warp(g, v.target, flow_st), beta), v_s);
+  FlowLoss out;
+  out.photometric = add(g, l_t, l_s);
+  out.smoothness = add(g, hmp::smoothness(g, scale(g, flow_ts, 1.0f / 20.0f), v.target, 1),
+                       hmp::smoothness(g, scale(g, flow_st, 1.0f / 20.0f), v.next, 1));
+  out.occluded = affine(g, mean(g, v_t), -1.0f, 1.0f);
+  return out;
+}
+
+HmpLoss hmp_loss(Graph& g, const Tensor& depth_t, const Tensor& edges_t, const hmp::MotionParse& p,
+                 const Tensor& flow_ts, const Tensor& flow_st, const Tensor& S, const LossConfig& loss) {
+  const Tensor one_minus_S = affine(g, S, -1.0f, 1.0f);
+  // In units of the mean target depth: in metres a depth network lowers the 3-D terms by
+  // shrinking the whole scene (docs/hmp.md, "scale").
+  const Tensor unit = reshape(g, reciprocal(g, mean(g, depth_t)), Shape{1, 1, 1, 1});
+  const Tensor background = mul(g, p.background, unit), scene = mul(g, p.scene_flow, unit);
+  // L_st: V (1 - S) |M_b - M^_b|, M^_b = V (1 - S) M (eq. 3), the mean over x, y, z and pixels
+  // (x3, the per-pixel L1 norm, was measured worse on moving objects: docs/training.md).
+  // Only where the flows agree (forward-backward consistent, docs/training.md): a weak flow's
+  // wrong correspondences would pull the depths instead.
+  const Tensor reliable = mul(g, p.visibility, hmp::flow_consistency(g, flow_ts, flow_st));
+  const Tensor st_weight = mul(g, reliable, one_minus_S);
+  HmpLoss out;
+  out.st = mean(g, mul(g, abs(g, sub(g, background, scene)), st_weight));
+  // L_ms on M_d = V S (M - M_b) (eq. 1's object motion), kappa from the edges of I_t.
+  const Tensor kappa = hmp::edge_affinity(g, edges_t, loss.edge_alpha);
+  out.ms = mean(g, hmp::motion_smoothness(g, mul(g, p.object, unit), kappa, mul(g, reliable, S)));
+  out.vis = mean(g, hmp::neg_log_one_minus(g, S));
+  return out;
+}
+
+}  // namespace epc::train

@@ -1,0 +1,77 @@
+#pragma once
+// The training losses of EPC composed from the ops of hmp/ (sec. 3.2, eq. 3-6): free functions
+// of tensors and the loss config, each tested on its own with finite differences
+// (tests/train/test_losses.cpp). The stages that add them up: train/stage_graph.cpp; the
+// sources and the deviations from the paper: docs/training.md.
+#include <vector>
+
+#include "engine/graph.hpp"
+#include "hmp/motion_parser.hpp"
+#include "train/config.hpp"
+
+namespace epc::train {
+
+// The loss images of one sample at one resolution (undefined where a stage does not read one).
+struct Views {
+  Tensor target, prev, next, stereo;  // I_t, I_t-1, I_t+1, the right image of I_t
+  // The view MotionNet's source j stands for (sources in time order: t-1, t+1).
+  const Tensor& temporal(size_t j) const { return j == 0 ? prev : next; }
+};
+
+// Views and intrinsics [N,4] at one view-synthesis scale.
+struct ScaleViews {
+  Views images;
+  Tensor K;
+};
+
+// The known stereo transforms [N,4,4], target -> right camera and back; undefined: monocular.
+struct StereoPoses {
+  Tensor to_stereo, from_stereo;
+};
+
+// The hmp stage's moving pixels: the mask S_t of source t+1 and the flow F_t->t+1, both at
+// the input size; undefined: every pixel is explained by the rigid motion.
+struct MovingPixels {
+  Tensor mask, flow;
+};
+
+// L_vs (eq. 4, 6): per scale the masked photometric error (L1 + SSIM, beta) of every temporal
+// source warped by (D_t, T_t->s) and, with stereo, of the right image warped by the known
+// pose and of the target warped into the right view by its own depth; summed over sources,
+// averaged over scales. depth_scales [N,2,h_s,w_s] (left, right), poses [N,6] per source.
+// scales: the views at each scale (index 0 the input size); with loss.upsample_scales only
+// index 0 is read and the depths are upsampled to it. With moving pixels, source t+1 is
+// explained per pixel by the rigid motion with weight 1 - S and by the flow with weight S,
+// and source t-1 drops the pixels S marks (S held constant there).
+Tensor view_synthesis_loss(Graph& g, const std::vector<ScaleViews>& scales, const std::vector<Tensor>& depth_scales,
+                           const std::vector<Tensor>& poses, const StereoPoses& stereo, const MovingPixels& moving,
+                           const LossConfig& loss);
+
+// L_dne of one depth map [N,1,H,W] (mean-normalised) with the edges E [N,1,H,W]: the weighted
+// sum and its three parts.
+struct DneLoss {
+  Tensor total, depth, normal, edge;
+};
+DneLoss dne_loss(Graph& g, const Tensor& depth, const Tensor& edges, const Tensor& K, const LossConfig& loss);
+
+// Edge-aware smoothness of the mean-normalised disparity 1 / depth [N,1,H,W] (optional).
+Tensor disparity_smoothness_loss(Graph& g, const Tensor& depth, const Tensor& image);
+
+// The flow stage's losses of both directions: the photometric error on visible pixels (V of
+// each view from the range map of the opposite flow), the edge-aware smoothness of F / 20,
+// and the occluded fraction of the target (logged, not trained).
+struct FlowLoss {
+  Tensor photometric, smoothness, occluded;
+};
+FlowLoss flow_loss(Graph& g, const Views& views, const Tensor& flow_ts, const Tensor& flow_st, const LossConfig& loss);
+
+// The HMP terms (eq. 3) in units of the mean target depth: L_st = mean of |M_b - M| weighted
+// by V (1 - S) where the flows agree, L_ms = the edge-aware smoothness of M_d weighted by V S
+// there, L_vis = mean of -log(1 - S). depth_t and edges_t [N,1,H,W], S [N,1,H,W].
+struct HmpLoss {
+  Tensor st, ms, vis;
+};
+HmpLoss hmp_loss(Graph& g, const Tensor& depth_t, const Tensor& edges_t, const hmp::MotionParse& parse,
+                 const Tensor& flow_ts, const Tensor& flow_st, const Tensor& mask, const LossConfig& loss);
+
+}  // namespace epc::train

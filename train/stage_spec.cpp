@@ -1,0 +1,26 @@
+#include "train/stage_spec.hpp"
+
+namespace epc::train {
+
+const StageSpec& stage_spec(Stage s) { return kStageSpecs[size_t(s)]; }
+
+int64_t stage_steps(const TrainConfig& c, const StageSpec& s) {
+  if (s.stage == Stage::Hmp && !c.hmp) return 0;
+  return (c.*s.schedule).steps;
+}
+
+data::LoaderOptions loader_options(const TrainConfig& c, const StageSpec& s) {
+  data::LoaderOptions o;
+  o.batch_size = (c.*s.schedule).batch;
+  o.width = int(c.model.width);
+  o.height = int(c.model.height);
+  o.shuffle = true;
+  o.seed = c.seed * 1000003ull + s.seed_salt;
+  o.augment = c.data.augment;
+  o.stereo = uses_stereo(c, s);
+  o.keep_unjittered = c.data.augment;
+  o.threads = c.data.threads;
+  return o;
+}
+
+}  // namespace epc::train
