@@ -1,5 +1,6 @@
 #include "tests/support/op_harness.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -54,6 +55,40 @@ OpResult OpGraph::run() {
   for (size_t i = 0; i < in_.size(); ++i)
     if (grads_[i].defined()) r.grads[i] = g_.read(grads_[i]);
   return r;
+}
+
+void expect_directional_gradients(const std::vector<HostTensor>& inputs, const DeviceOp& op,
+                                  const std::vector<bool>& check, const std::vector<double>& h, double rtol,
+                                  double atol, const std::string& what) {
+  const std::vector<float> dy{1.0f};
+  const OpResult r = run_op(inputs, op, &dy, check);
+  ASSERT_EQ(r.output.size(), 1u) << what << ": the op must return one value";
+  for (size_t i = 0; i < inputs.size(); ++i) {
+    if (!check[i]) continue;
+    ASSERT_EQ(r.grads[i].size(), inputs[i].data.size()) << what << ": no gradient for input " << i;
+    // Along the gradient itself (scaled to entries of at most 1: its derivative stands out of
+    // the float noise) and along a random direction.
+    double largest = 0;
+    for (float v : r.grads[i]) largest = std::max(largest, double(std::abs(v)));
+    HostTensor along_gradient{inputs[i].shape, r.grads[i]};
+    for (float& v : along_gradient.data) v = largest > 0 ? float(double(v) / largest) : 0.0f;
+    const HostTensor directions[2] = {along_gradient, random_tensor(inputs[i].shape, uint32_t(1000 + i))};
+    for (const HostTensor& v : directions) {
+      double analytic = 0;
+      for (size_t k = 0; k < v.data.size(); ++k) analytic += double(r.grads[i][k]) * double(v.data[k]);
+      auto value_at = [&](double step) {
+        std::vector<HostTensor> moved = inputs;
+        for (size_t k = 0; k < v.data.size(); ++k) moved[i].data[k] += float(step * double(v.data[k]));
+        return double(run_op(moved, op).output.at(0));
+      };
+      const double numeric = (value_at(h[i]) - value_at(-h[i])) / (2.0 * h[i]);
+      // Float rounding of the value and of the sums inside: some units in its last place, over 2h.
+      const double noise = 32.0 * std::abs(double(r.output[0])) * 0x1p-23 / (2.0 * h[i]);
+      EXPECT_LE(std::abs(analytic - numeric), atol + noise + rtol * std::abs(numeric))
+          << what << ", input " << i << (&v == &directions[0] ? ", along the gradient: " : ", along a random direction: ")
+          << analytic << ", central difference " << numeric;
+    }
+  }
 }
 
 void expect_bitwise_replay(const std::vector<HostTensor>& inputs, const DeviceOp& op, const std::vector<float>* dy,

@@ -57,6 +57,17 @@ std::vector<double> to_double(const std::vector<float>& v);
 std::vector<double> finite_difference(const ReferenceOp& ref, const std::vector<HostTensor>& inputs, size_t which,
                                       const std::vector<float>& dy, double h = 1e-5);
 
+// For a scalar-valued op: the gradient of each input marked in `check` against central
+// differences of the device op itself along the gradient and a random direction (step h[i]
+// for input i), in
+// float: for composed functions (a training loss) with no double reference. Passes where
+// |<grad, v> - (f(x + h v) - f(x - h v)) / 2h| <= atol + rtol * |that difference| + the float
+// rounding of f over 2h (32 units in the last place of f(x)). Kinks (|.|, max, clamps, the
+// bilinear cells) that the step crosses blur the difference: hence a relative tolerance.
+void expect_directional_gradients(const std::vector<HostTensor>& inputs, const DeviceOp& op,
+                                  const std::vector<bool>& check, const std::vector<double>& h, double rtol,
+                                  double atol, const std::string& what);
+
 // Expects f to throw an Error whose message contains every one of `parts`.
 void expect_error(const std::function<void()>& f, const std::vector<std::string>& parts);
 

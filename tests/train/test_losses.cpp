@@ -1,0 +1,199 @@
+// The training losses of train/losses.hpp on small inputs: gradients against central
+// differences of the device functions themselves, and the moving-pixel blend's gradient for
+// the mask S written out by hand.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "engine/ops/concat.hpp"
+#include "engine/ops/elementwise.hpp"
+#include "engine/ops/warp.hpp"
+#include "hmp/geometry.hpp"
+#include "hmp/motion_parser.hpp"
+#include "hmp/photometric.hpp"
+#include "tests/support/op_harness.hpp"
+#include "train/losses.hpp"
+
+namespace epc::train {
+namespace {
+
+using test::HostTensor;
+
+constexpr int64_t kH = 8, kW = 16;
+
+// Smooth images: the photometric terms then change smoothly with the warps.
+HostTensor smooth_image(int64_t h, int64_t w, float phase) {
+  HostTensor t{Shape{1, 3, h, w}, {}};
+  for (int64_t c = 0; c < 3; ++c)
+    for (int64_t y = 0; y < h; ++y)
+      for (int64_t x = 0; x < w; ++x) {
+        const double u = double(x) * 16.0 / double(w), v = double(y) * 8.0 / double(h);
+        t.data.push_back(float(0.5 + 0.3 * std::sin(0.6 * u + 1.1 * double(c) + phase) * std::cos(0.5 * v - phase)));
+      }
+  return t;
+}
+
+HostTensor filled(const Shape& s, float lo, float hi, uint32_t seed) { return test::random_tensor(s, seed, lo, hi); }
+
+HostTensor intrinsics(int64_t h, int64_t w) {
+  return {Shape{1, 4}, {float(w) * 0.5f, float(w) * 0.5f, float(w) * 0.5f - 0.5f, float(h) * 0.5f - 0.5f}};
+}
+
+// A pure translation [1,4,4].
+HostTensor translation(float tx, float ty) {
+  HostTensor t{Shape{1, 4, 4}, std::vector<float>(16, 0.0f)};
+  for (int k = 0; k < 4; ++k) t.data[size_t(k) * 5] = 1.0f;
+  t.data[3] = tx;
+  t.data[7] = ty;
+  return t;
+}
+
+// Camera motions that move every pixel by 0.2-0.8 px in x and y at depths 3-4 (fx = fy = 8):
+// no pixel's sample sits on the border of the valid region, whose indicator is a step (a
+// central difference across it is no derivative). Rotations stay small.
+HostTensor pose(float tx, float ty, uint32_t seed) {
+  HostTensor p = filled(Shape{1, 6}, -0.002f, 0.002f, seed);
+  p.data[0] = tx;
+  p.data[1] = ty;
+  return p;
+}
+
+// Inputs of view_synthesis_loss at two scales, with stereo and the moving-pixel blend.
+enum VsInput {
+  kDepth0, kDepth1, kPosePrev, kPoseNext, kMask, kFlow,
+  kTarget0, kPrev0, kNext0, kStereo0, kTarget1, kPrev1, kNext1, kStereo1, kK0, kK1, kToStereo, kFromStereo,
+  kVsInputs
+};
+
+std::vector<HostTensor> vs_inputs() {
+  std::vector<HostTensor> in(kVsInputs);
+  in[kDepth0] = filled(Shape{1, 2, kH, kW}, 3.0f, 4.0f, 1);
+  in[kDepth1] = filled(Shape{1, 2, kH / 2, kW / 2}, 3.0f, 4.0f, 2);
+  in[kPosePrev] = pose(-0.2f, -0.1f, 3);
+  in[kPoseNext] = pose(0.2f, 0.1f, 4);
+  in[kMask] = filled(Shape{1, 1, kH, kW}, 0.2f, 0.8f, 5);
+  in[kFlow] = filled(Shape{1, 2, kH, kW}, -0.8f, 0.8f, 6);
+  const float phases[4] = {0.0f, 0.3f, -0.25f, 0.5f};
+  for (int i = 0; i < 4; ++i) {
+    in[size_t(kTarget0 + i)] = smooth_image(kH, kW, phases[i]);
+    in[size_t(kTarget1 + i)] = smooth_image(kH / 2, kW / 2, phases[i]);
+  }
+  in[kK0] = intrinsics(kH, kW);
+  in[kK1] = intrinsics(kH / 2, kW / 2);
+  in[kToStereo] = translation(-0.3f, 0.1f);
+  in[kFromStereo] = translation(0.3f, -0.1f);
+  return in;
+}
+
+Tensor view_synthesis(Graph& g, const std::vector<Tensor>& in, int scales, bool moving) {
+  LossConfig l;
+  l.scales = scales;
+  const std::vector<ScaleViews> views = {
+      {{in[kTarget0], in[kPrev0], in[kNext0], in[kStereo0]}, in[kK0]},
+      {{in[kTarget1], in[kPrev1], in[kNext1], in[kStereo1]}, in[kK1]}};
+  const MovingPixels m = moving ? MovingPixels{in[kMask], in[kFlow]} : MovingPixels{};
+  return view_synthesis_loss(g, views, {in[kDepth0], in[kDepth1]}, {in[kPosePrev], in[kPoseNext]},
+                             {in[kToStereo], in[kFromStereo]}, m, l);
+}
+
+std::vector<bool> marks(size_t n, std::initializer_list<int> which) {
+  std::vector<bool> m(n, false);
+  for (int i : which) m[size_t(i)] = true;
+  return m;
+}
+
+TEST(Losses, ViewSynthesisGradientsMatchCentralDifferences) {
+  const auto in = vs_inputs();
+  std::vector<double> h(kVsInputs, 1e-3);
+  h[kPosePrev] = h[kPoseNext] = 1e-4;
+  for (bool moving : {false, true}) {
+    SCOPED_TRACE(moving ? "moving pixels" : "rigid");
+    // Not S: source t-1 reads it through a stop-gradient, which a difference sees (the next
+    // test pins its gradient exactly).
+    const std::vector<bool> check =
+        moving ? marks(kVsInputs, {kDepth0, kDepth1, kPosePrev, kPoseNext, kFlow, kTarget0})
+               : marks(kVsInputs, {kDepth0, kDepth1, kPosePrev, kPoseNext, kStereo0});
+    test::expect_directional_gradients(
+        in, [&](Graph& g, const std::vector<Tensor>& t) { return view_synthesis(g, t, 2, moving); }, check, h, 5e-2,
+        0.0, "view_synthesis_loss");
+  }
+}
+
+// With the blend, source t+1's error is (1 - S) e_rigid + S e_flow and source t-1's drops the
+// pixels S marks with S held constant: dL/dS = V (e_flow - e_rigid) / sum(V) at one scale.
+TEST(Losses, MaskGetsItsGradientFromFlowErrorMinusRigidError) {
+  const auto in = vs_inputs();
+  const std::vector<float> dy{1.0f};
+  const test::OpResult r = test::run_op(
+      in, [&](Graph& g, const std::vector<Tensor>& t) { return view_synthesis(g, t, 1, true); }, &dy,
+      marks(kVsInputs, {kMask}));
+  // e_rigid, e_flow and V of source t+1, by the same ops, concatenated as [3,H,W].
+  const test::OpResult parts = test::run_op(in, [&](Graph& g, const std::vector<Tensor>& t) {
+    Tensor valid;
+    const Tensor d = ops::slice_channels(g, t[kDepth0], 0, 1);
+    const Tensor rigid = hmp::photometric_map(
+        g, t[kTarget0], hmp::inverse_warp(g, t[kNext0], d, hmp::pose_vec2mat(g, t[kPoseNext]), t[kK0], &valid), 0.5f);
+    const Tensor flow = hmp::photometric_map(g, t[kTarget0], ops::flow_warp(g, t[kNext0], t[kFlow]), 0.5f);
+    return ops::concat_channels(g, {rigid, flow, valid});
+  });
+  const size_t n = size_t(kH * kW);
+  double valid_sum = 0;
+  for (size_t p = 0; p < n; ++p) valid_sum += parts.output[2 * n + p];
+  ASSERT_GT(valid_sum, 0.5 * double(n));
+  std::vector<double> expected(n);
+  for (size_t p = 0; p < n; ++p)
+    expected[p] = double(parts.output[2 * n + p]) * (double(parts.output[n + p]) - double(parts.output[p])) / valid_sum;
+  test::expect_close(r.grads[kMask], expected, 1e-7, 1e-4, "dL_vs/dS");
+}
+
+TEST(Losses, DneGradientsMatchCentralDifferences) {
+  const std::vector<HostTensor> in = {filled(Shape{1, 1, kH, kW}, 2.0f, 4.0f, 11), filled(Shape{1, 1, kH, kW}, 0.0f, 0.3f, 12),
+                                      intrinsics(kH, kW)};
+  test::expect_directional_gradients(
+      in, [](Graph& g, const std::vector<Tensor>& t) { return dne_loss(g, t[0], t[1], t[2], LossConfig{}).total; },
+      {true, true, false}, {1e-3, 1e-4, 0.0}, 5e-2, 0.0, "dne_loss");
+}
+
+// V comes from the range maps of the flows and carries no gradient by design, so the check is
+// on the images (the flows' gradients are the warp and smoothness ops' own tests).
+TEST(Losses, FlowLossGradientsMatchCentralDifferences) {
+  const std::vector<HostTensor> in = {smooth_image(kH, kW, 0.0f), smooth_image(kH, kW, 0.4f),
+                                      filled(Shape{1, 2, kH, kW}, -0.8f, 0.8f, 21), filled(Shape{1, 2, kH, kW}, -0.8f, 0.8f, 22)};
+  test::expect_directional_gradients(
+      in,
+      [](Graph& g, const std::vector<Tensor>& t) {
+        const FlowLoss f = flow_loss(g, Views{t[0], Tensor(), t[1], Tensor()}, t[2], t[3], LossConfig{});
+        return ops::add(g, f.photometric, ops::scale(g, f.smoothness, 0.5f));
+      },
+      {true, true, false, false}, {1e-3, 1e-3, 0.0, 0.0}, 5e-2, 0.0, "flow_loss");
+}
+
+// Every HMP term through the motion parse, weighted 1 / 2 / 3 so that a wrong sign or a lost
+// term shows. The flows (V and the consistency weight carry no gradient) stay fixed.
+TEST(Losses, HmpGradientsMatchCentralDifferences) {
+  enum { kDt, kDs, kFts, kFst, kPose, kK, kEdges, kS, kCount };
+  std::vector<HostTensor> in(kCount);
+  in[kDt] = filled(Shape{1, 1, kH, kW}, 3.0f, 4.0f, 31);
+  in[kDs] = filled(Shape{1, 1, kH, kW}, 3.0f, 4.0f, 32);
+  in[kFts] = filled(Shape{1, 2, kH, kW}, -0.6f, 0.6f, 33);
+  in[kFst] = in[kFts];
+  for (float& v : in[kFst].data) v = -v;  // consistent flows: the terms see most pixels
+  in[kPose] = pose(0.2f, 0.1f, 34);
+  in[kK] = intrinsics(kH, kW);
+  in[kEdges] = filled(Shape{1, 1, kH, kW}, 0.0f, 0.3f, 35);
+  in[kS] = filled(Shape{1, 1, kH, kW}, 0.2f, 0.8f, 36);
+  std::vector<double> h(kCount, 1e-3);
+  h[kPose] = h[kEdges] = 1e-4;
+  test::expect_directional_gradients(
+      in,
+      [&](Graph& g, const std::vector<Tensor>& t) {
+        const hmp::MotionParse p =
+            hmp::parse_motion(g, t[kDt], t[kDs], t[kFts], t[kFst], hmp::pose_vec2mat(g, t[kPose]), t[kK]);
+        const HmpLoss l = hmp_loss(g, t[kDt], t[kEdges], p, t[kFts], t[kFst], t[kS], LossConfig{});
+        return ops::add(g, ops::add(g, l.st, ops::scale(g, l.ms, 2.0f)), ops::scale(g, l.vis, 3.0f));
+      },
+      marks(kCount, {kDt, kDs, kPose, kEdges, kS}), h, 5e-2, 0.0, "hmp_loss");
+}
+
+}  // namespace
+}  // namespace epc::train
