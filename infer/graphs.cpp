@@ -62,7 +62,7 @@ DepthGraph::DepthGraph(Context& ctx, const InferenceNets& nets, int batch, Graph
     : graph_(ctx, options), batch_(batch), width_(int(nets.config().width)), height_(int(nets.config().height)) {
   if (batch < 1) throw Error("--batch must be >= 1");
   image_ = graph_.input({batch, 3, height_, width_}, "infer.image");
-  const nets::DepthOutput out = nets.depth().forward(graph_, image_, false);
+  const nets::DepthOutput out = nets.depth().forward(graph_, image_, nets::Mode::Infer);
   depth_ = ops::slice_channels(graph_, out.depth[0], 0, 1);  // the view of the input image itself
   graph_.fetch(depth_);
   graph_.finish();

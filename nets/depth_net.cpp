@@ -60,7 +60,7 @@ void DepthNet::check_input(const Shape& image) const {
                 std::to_string(config_.height) + ", " + std::to_string(config_.width_px) + "]");
 }
 
-std::vector<Tensor> DepthNet::run_decoder(Graph& g, const Decoder& d, const std::vector<Tensor>& skips, bool training,
+std::vector<Tensor> DepthNet::run_decoder(Graph& g, const Decoder& d, const std::vector<Tensor>& skips, Mode mode,
                                           Trace* trace) const {
   std::vector<Tensor> preds;  // coarse to fine
   Tensor x = skips[6];
@@ -69,29 +69,29 @@ std::vector<Tensor> DepthNet::run_decoder(Graph& g, const Decoder& d, const std:
     // The size this level works at: that of encoder level `level - 1`, or the input.
     const Tensor& ref = level >= 2 ? skips[size_t(level - 2)] : Tensor();
     const int64_t h = level >= 2 ? ref.shape()[2] : config_.height, w = level >= 2 ? ref.shape()[3] : config_.width_px;
-    Tensor up = match_size(g, d.up[size_t(i)](g, x, training, trace), h, w);
+    Tensor up = match_size(g, d.up[size_t(i)](g, x, mode, trace), h, w);
     std::vector<Tensor> parts{up};
     if (level >= 2) parts.push_back(ref);
     if (level <= 3) parts.push_back(ops::resize_bilinear(g, preds.back(), h, w));
-    x = d.iconv[size_t(i)](g, ops::concat_channels(g, parts), training, trace);
-    if (level <= 4) preds.push_back(d.head[size_t(4 - level)](g, x, training, trace));
+    x = d.iconv[size_t(i)](g, ops::concat_channels(g, parts), mode, trace);
+    if (level <= 4) preds.push_back(d.head[size_t(4 - level)](g, x, mode, trace));
   }
   return {preds.rbegin(), preds.rend()};  // fine to coarse
 }
 
-DepthOutput DepthNet::forward(Graph& g, const Tensor& image, bool training, Trace* trace) const {
+DepthOutput DepthNet::forward(Graph& g, const Tensor& image, Mode mode, Trace* trace) const {
   check_input(image.shape());
   std::vector<Tensor> skips;
   Tensor x = image;
   for (size_t i = 0; i < 7; ++i) {
-    x = enc_b_[i](g, enc_a_[i](g, x, training, trace), training, trace);
+    x = enc_b_[i](g, enc_a_[i](g, x, mode, trace), mode, trace);
     skips.push_back(x);
   }
   DepthOutput out;
   const float min_disp = 1.0f / config_.max_depth, max_disp = 1.0f / config_.min_depth;
-  for (const Tensor& s : run_decoder(g, depth_, skips, training, trace))
+  for (const Tensor& s : run_decoder(g, depth_, skips, mode, trace))
     out.depth.push_back(ops::reciprocal(g, ops::affine(g, s, max_disp - min_disp, min_disp)));
-  if (config_.edges) out.edges = run_decoder(g, edge_, skips, training, trace);
+  if (config_.edges) out.edges = run_decoder(g, edge_, skips, mode, trace);
   return out;
 }
 

@@ -33,7 +33,7 @@ class DepthNet {
   DepthNet(ParameterSet& ps, const DepthNetConfig& config, const std::string& prefix = "depth");
 
   // image [N,3,H,W] in [0, 1] at the configured size.
-  DepthOutput forward(Graph& g, const Tensor& image, bool training, Trace* trace = nullptr) const;
+  DepthOutput forward(Graph& g, const Tensor& image, Mode mode, Trace* trace = nullptr) const;
   int64_t param_count() const;
   const DepthNetConfig& config() const { return config_; }
   // Throws unless [N,3,H,W] matches the configured size (multiples of 32).
@@ -46,7 +46,7 @@ class DepthNet {
     std::vector<ConvBlock> head;    // 4 prediction convs (levels 4..1)
   };
   Decoder make_decoder(const Scope& s, int64_t outputs) const;
-  std::vector<Tensor> run_decoder(Graph& g, const Decoder& d, const std::vector<Tensor>& skips, bool training,
+  std::vector<Tensor> run_decoder(Graph& g, const Decoder& d, const std::vector<Tensor>& skips, Mode mode,
                                   Trace* trace) const;
 
   DepthNetConfig config_;

@@ -61,11 +61,12 @@ FlowNet::FlowNet(ParameterSet& ps, const FlowNetConfig& config, const std::strin
   }
 }
 
+// PWC-Net has no batch norm: its blocks run the same in either Mode.
 std::vector<Tensor> FlowNet::pyramid(Graph& g, const Tensor& image, Trace* trace) const {
   std::vector<Tensor> feats;
   Tensor x = image;
   for (const auto& level : pyr_) {
-    for (const ConvBlock& b : level) x = b(g, x, false, trace);
+    for (const ConvBlock& b : level) x = b(g, x, Mode::Infer, trace);
     feats.push_back(x);
   }
   return feats;
@@ -86,15 +87,15 @@ FlowOutput FlowNet::forward(Graph& g, const Tensor& image1, const Tensor& image2
     if (level < 6) b = ops::flow_warp(g, b, ops::scale(g, up_flow, kFlowScale / float(1 << level)));
     Tensor corr = ops::leaky_relu(g, ops::correlation(g, a, b, config_.max_displacement), 0.1f);
     x = level == 6 ? corr : ops::concat_channels(g, {corr, a, up_flow, up_feat});
-    for (const ConvBlock& c : lv.dense) x = ops::concat_channels(g, {c(g, x, false, trace), x});
-    Tensor flow = lv.predict(g, x, false, trace);
+    for (const ConvBlock& c : lv.dense) x = ops::concat_channels(g, {c(g, x, Mode::Infer, trace), x});
+    Tensor flow = lv.predict(g, x, Mode::Infer, trace);
     if (level == 2) {
       Tensor c = x;
-      for (const ConvBlock& b2 : context_) c = b2(g, c, false, trace);
+      for (const ConvBlock& b2 : context_) c = b2(g, c, Mode::Infer, trace);
       flow = ops::add(g, flow, c);
     } else {
-      up_flow = lv.up_flow(g, flow, false, trace);
-      up_feat = lv.up_feat(g, x, false, trace);
+      up_flow = lv.up_flow(g, flow, Mode::Infer, trace);
+      up_feat = lv.up_feat(g, x, Mode::Infer, trace);
     }
     raw.push_back(flow);
   }

@@ -20,9 +20,9 @@ std::optional<ops::BatchNorm2d> make_bn(const Scope& s, int64_t c, bool enabled)
 int64_t count(const Tensor& t) { return t.defined() ? t.numel() : 0; }
 int64_t count(const std::optional<ops::BatchNorm2d>& bn) { return bn ? bn->gamma.numel() + bn->beta.numel() : 0; }
 
-Tensor finish(Graph& g, Tensor y, const std::optional<ops::BatchNorm2d>& bn, Act act, bool training) {
-  if (bn && act == Act::Relu) return ops::batch_norm2d(g, y, *bn, training, /*relu=*/true);  // one pass
-  if (bn) y = ops::batch_norm2d(g, y, *bn, training);
+Tensor finish(Graph& g, Tensor y, const std::optional<ops::BatchNorm2d>& bn, Act act, Mode mode) {
+  if (bn && act == Act::Relu) return ops::batch_norm2d(g, y, *bn, mode == Mode::Train, /*relu=*/true);  // one pass
+  if (bn) y = ops::batch_norm2d(g, y, *bn, mode == Mode::Train);
   return activate(g, y, act);
 }
 
@@ -56,11 +56,11 @@ ConvBlock::ConvBlock(const Scope& s, int64_t cin, int64_t cout, int k, int strid
   bn = make_bn(s, cout, batch_norm);
 }
 
-Tensor ConvBlock::operator()(Graph& g, const Tensor& x, bool training, Trace* trace) const {
+Tensor ConvBlock::operator()(Graph& g, const Tensor& x, Mode mode, Trace* trace) const {
   Tensor y;  // without batch norm, (leaky) relus run in the conv's epilogue
   if (!bn && act == Act::LeakyRelu) y = ops::conv2d_leaky_relu(g, x, weight, bias, p, kLeakySlope);
   else if (!bn && act == Act::Relu) y = ops::conv2d_relu(g, x, weight, bias, p);
-  else y = finish(g, ops::conv2d(g, x, weight, bias, p), bn, act, training);
+  else y = finish(g, ops::conv2d(g, x, weight, bias, p), bn, act, mode);
   if (trace) trace->push_back({name, y.shape(), param_count()});
   return y;
 }
@@ -74,9 +74,9 @@ UpconvBlock::UpconvBlock(const Scope& s, int64_t cin, int64_t cout, bool batch_n
   bn = make_bn(s, cout, batch_norm);
 }
 
-Tensor UpconvBlock::operator()(Graph& g, const Tensor& x, bool training, Trace* trace) const {
+Tensor UpconvBlock::operator()(Graph& g, const Tensor& x, Mode mode, Trace* trace) const {
   Tensor y = finish(g, ops::conv_transpose2d(g, x, weight, bias, ops::ConvTranspose2dParams::square(2, 1)), bn, act,
-                    training);
+                    mode);
   if (trace) trace->push_back({name, y.shape(), param_count()});
   return y;
 }

@@ -40,6 +40,10 @@ using Trace = std::vector<LayerInfo>;
 
 enum class Act { None, Relu, LeakyRelu, Sigmoid };
 
+// How a network runs: Train normalises with the batch's statistics and updates the running
+// ones; Infer uses the running statistics (validation, summaries, inference).
+enum class Mode { Train, Infer };
+
 // conv2d -> optional batch norm -> activation. With batch norm the conv has no bias.
 struct ConvBlock {
   std::string name;
@@ -51,7 +55,7 @@ struct ConvBlock {
   ConvBlock() = default;
   // "Same" padding: dilation * (k - 1) / 2.
   ConvBlock(const Scope& s, int64_t cin, int64_t cout, int k, int stride, int dilation, bool batch_norm, Act act);
-  Tensor operator()(Graph& g, const Tensor& x, bool training, Trace* trace = nullptr) const;
+  Tensor operator()(Graph& g, const Tensor& x, Mode mode, Trace* trace = nullptr) const;
   int64_t param_count() const;
 };
 
@@ -64,7 +68,7 @@ struct UpconvBlock {
 
   UpconvBlock() = default;
   UpconvBlock(const Scope& s, int64_t cin, int64_t cout, bool batch_norm, Act act);
-  Tensor operator()(Graph& g, const Tensor& x, bool training, Trace* trace = nullptr) const;
+  Tensor operator()(Graph& g, const Tensor& x, Mode mode, Trace* trace = nullptr) const;
   int64_t param_count() const;
 };
 

@@ -44,7 +44,7 @@ MotionNet::MotionNet(ParameterSet& ps, const MotionNetConfig& config, const std:
   }
 }
 
-MotionOutput MotionNet::forward(Graph& g, const Tensor& target, const std::vector<Tensor>& sources, bool training,
+MotionOutput MotionNet::forward(Graph& g, const Tensor& target, const std::vector<Tensor>& sources, Mode mode,
                                 Trace* trace) const {
   const Shape want{target.shape()[0], 3, config_.height, config_.width_px};
   if (target.shape() != want)
@@ -59,12 +59,12 @@ MotionOutput MotionNet::forward(Graph& g, const Tensor& target, const std::vecto
   Tensor x = ops::concat_channels(g, frames);
   std::vector<Tensor> skips;
   for (const ConvBlock& b : enc_) {
-    x = b(g, x, training, trace);
+    x = b(g, x, mode, trace);
     skips.push_back(x);
   }
   MotionOutput out;
   const int64_t N = target.shape()[0];
-  Tensor pose = ops::scale(g, ops::mean_spatial(g, pose_(g, skips[6], training, trace)), kPoseScale);
+  Tensor pose = ops::scale(g, ops::mean_spatial(g, pose_(g, skips[6], mode, trace)), kPoseScale);
   for (int s = 0; s < config_.sources; ++s)
     out.pose.push_back(ops::reshape(g, ops::slice_channels(g, pose, 6 * s, 6), Shape{N, 6}));
   if (!config_.mask) return out;
@@ -72,12 +72,12 @@ MotionOutput MotionNet::forward(Graph& g, const Tensor& target, const std::vecto
   for (int level = 7, i = 0; level >= 1; --level, ++i) {
     const int64_t h = level >= 2 ? skips[size_t(level - 2)].shape()[2] : config_.height;
     const int64_t w = level >= 2 ? skips[size_t(level - 2)].shape()[3] : config_.width_px;
-    std::vector<Tensor> parts{match_size(g, up_[size_t(i)](g, x, training, trace), h, w)};
+    std::vector<Tensor> parts{match_size(g, up_[size_t(i)](g, x, mode, trace), h, w)};
     if (level >= 2) parts.push_back(skips[size_t(level - 2)]);
     if (level <= 3) parts.push_back(ops::resize_bilinear(g, masks.back(), h, w));
-    x = iconv_[size_t(i)](g, ops::concat_channels(g, parts), training, trace);
+    x = iconv_[size_t(i)](g, ops::concat_channels(g, parts), mode, trace);
     if (level <= 4)
-      masks.push_back(ops::sigmoid(g, ops::affine(g, head_[size_t(4 - level)](g, x, training, trace), 1.0f, kMaskPriorLogit)));
+      masks.push_back(ops::sigmoid(g, ops::affine(g, head_[size_t(4 - level)](g, x, mode, trace), 1.0f, kMaskPriorLogit)));
   }
   out.mask.assign(masks.rbegin(), masks.rend());
   return out;

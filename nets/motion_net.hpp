@@ -45,7 +45,7 @@ class MotionNet {
   MotionNet(ParameterSet& ps, const MotionNetConfig& config, const std::string& prefix = "motion");
 
   // target [N,3,H,W], sources: `config.sources` tensors of the same shape.
-  MotionOutput forward(Graph& g, const Tensor& target, const std::vector<Tensor>& sources, bool training,
+  MotionOutput forward(Graph& g, const Tensor& target, const std::vector<Tensor>& sources, Mode mode,
                        Trace* trace = nullptr) const;
   int64_t param_count() const;
   const MotionNetConfig& config() const { return config_; }

@@ -22,7 +22,7 @@ PairOutputs pair_forward(Graph& g, const FlowNet& flow, const MotionNet& motion,
   PairOutputs out;
   const std::vector<Tensor> sources =
       mc.sources == 2 ? std::vector<Tensor>{in.prev, in.next} : std::vector<Tensor>{in.next};
-  out.motion = motion.forward(g, in.target, sources, options.training);
+  out.motion = motion.forward(g, in.target, sources, options.mode);
   if (in.pair_st.defined()) {
     std::tie(out.flow_ts, out.flow_st) = flows_both_ways(g, flow, in.pair_ts, in.pair_st);
   } else {

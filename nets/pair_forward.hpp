@@ -24,7 +24,7 @@ struct PairInputs {
 };
 
 struct PairOptions {
-  bool training = false;      // MotionNet in training mode (batch statistics)
+  Mode mode = Mode::Infer;  // MotionNet with batch statistics (Train) or the running ones
   bool rigid_error = false;   // also the rigid-warp error (summary and inference)
 };
 

@@ -124,8 +124,8 @@ Tensor StageGraph::dne_term(const Tensor& depth, const Tensor& edges, const std:
 void StageGraph::record_depth_motion() {
   const Inputs& in = *in_;
   const LossConfig& l = config_.loss;
-  const nets::DepthOutput d = model_.depth().forward(g_, in.net.target, true);
-  const nets::MotionOutput m = model_.motion().forward(g_, in.net.target, {in.net.prev, in.net.next}, true);
+  const nets::DepthOutput d = model_.depth().forward(g_, in.net.target, nets::Mode::Train);
+  const nets::MotionOutput m = model_.motion().forward(g_, in.net.target, {in.net.prev, in.net.next}, nets::Mode::Train);
   add_term("vs", view_synthesis_loss(g_, in.loss, d.depth, m.pose, in.stereo, {}, l), l.vs);
   const Tensor d_t = channel(g_, d.depth[0], 0);
   add_term("dne", dne_term(d_t, d.edges[0], ""), l.dne);
@@ -148,7 +148,7 @@ void StageGraph::record_hmp() {
   const int64_t n = batch_;
   // D_t and D_t+1: one batch of 2N, split per scale.
   nets::DepthOutput dt, ds;
-  const nets::DepthOutput both = model_.depth().forward(g_, in.pair_ts, true);
+  const nets::DepthOutput both = model_.depth().forward(g_, in.pair_ts, nets::Mode::Train);
   for (const Tensor& d : both.depth) {
     dt.depth.push_back(slice_batch(g_, d, 0, n));
     ds.depth.push_back(slice_batch(g_, d, n, n));
@@ -167,7 +167,7 @@ void StageGraph::record_hmp() {
   pair.depth_next = channel(g_, ds.depth[0], 0);
   pair.K = in.loss[0].K;
   // The frozen FlowNet (its parameters require no gradient here).
-  const nets::PairOutputs p = nets::pair_forward(g_, model_.flow(), model_.motion(), pair, {.training = true});
+  const nets::PairOutputs p = nets::pair_forward(g_, model_.flow(), model_.motion(), pair, {.mode = nets::Mode::Train});
 
   const HmpLoss h = hmp_loss(g_, pair.depth_t, dt.edges[0], p.parse, p.flow_ts, p.flow_st, p.mask, l);
   add_term("st", h.st, l.st);

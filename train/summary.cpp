@@ -55,7 +55,7 @@ SummaryWriter::SummaryWriter(Context& ctx, nets::Model& model, const data::Plana
   in.next = ops::slice_batch(g, in.pair_ts, 1, 1);
   in.prev = g.input(img, "summary_prev");
   in.K = g.input(Shape{1, 4}, "summary_K");
-  const nets::DepthOutput depth = model.depth().forward(g, in.pair_ts, false);  // D_t and D_t+1
+  const nets::DepthOutput depth = model.depth().forward(g, in.pair_ts, nets::Mode::Infer);  // D_t and D_t+1
   in.depth_t = ops::slice_channels(g, ops::slice_batch(g, depth.depth[0], 0, 1), 0, 1);
   in.depth_next = ops::slice_channels(g, ops::slice_batch(g, depth.depth[0], 1, 1), 0, 1);
   const nets::PairOutputs p = nets::pair_forward(g, model.flow(), model.motion(), in, {.rigid_error = true});

@@ -109,7 +109,7 @@ Validator::Validator(Context& ctx, nets::Model& model, const TrainConfig& c, con
   }
   graph_ = std::make_unique<Graph>(ctx);
   input_ = graph_->input(Shape{1, 3, c.model.height, c.model.width}, "val_image");
-  depth_ = ops::slice_channels(*graph_, model.depth().forward(*graph_, input_, false).depth[0], 0, 1);
+  depth_ = ops::slice_channels(*graph_, model.depth().forward(*graph_, input_, nets::Mode::Infer).depth[0], 0, 1);
   graph_->fetch(depth_);
 }
 

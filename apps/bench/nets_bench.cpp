@@ -40,7 +40,7 @@ Tensor record(Graph& g, ParameterSet& ps, Net which, const Size& s, bool backwar
     g.use_parameters(ps);
     Tensor x = g.input(img, "image");
     fill_input(g, x, 1);
-    out = keep->forward(g, x, true, trace).depth[0];
+    out = keep->forward(g, x, nets::Mode::Train, trace).depth[0];
   } else if (which == Net::Motion) {
     std::unique_ptr<nets::MotionNet> keep;  // the recording holds the tensors it needs
     keep = std::make_unique<nets::MotionNet>(ps, nets::MotionNetConfig{s.width, s.h, s.w, 2});
@@ -49,7 +49,7 @@ Tensor record(Graph& g, ParameterSet& ps, Net which, const Size& s, bool backwar
     g.use_parameters(ps);
     Tensor t = g.input(img, "target"), a = g.input(img, "prev"), b = g.input(img, "next");
     for (const Tensor& x : {t, a, b}) fill_input(g, x, 2);
-    out = keep->forward(g, t, {a, b}, true, trace).mask[0];
+    out = keep->forward(g, t, {a, b}, nets::Mode::Train, trace).mask[0];
   } else {
     std::unique_ptr<nets::FlowNet> keep;  // the recording holds the tensors it needs
     keep = std::make_unique<nets::FlowNet>(ps, nets::FlowNetConfig{s.width, s.h, s.w});

@@ -245,7 +245,7 @@ TEST_F(PipelineTest, DepthOfTheInferenceNetIsTheModelsDepth) {
   const std::vector<data::Map> depth = graph.run({&images[0], &images[1]});
   Graph g(epc::test::ctx());
   const Tensor x = g.input({2, 3, 64, 128}, "x");
-  const Tensor full = model.depth().forward(g, x, false).depth[0];  // with the edge decoder and batch norm
+  const Tensor full = model.depth().forward(g, x, nets::Mode::Infer).depth[0];  // with the edge decoder and batch norm
   g.fetch(full);
   std::vector<float> both = images[0];
   both.insert(both.end(), images[1].begin(), images[1].end());

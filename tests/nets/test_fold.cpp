@@ -86,7 +86,7 @@ TEST(FoldBatchNorm, DepthNetComputesTheSameDepth) {
 
   Graph g(test::ctx());
   const Tensor x = g.input({2, 3, kH, kW}, "x");
-  const nets::DepthOutput a = p.net.forward(g, x, false), b = p.fnet.forward(g, x, false);
+  const nets::DepthOutput a = p.net.forward(g, x, nets::Mode::Infer), b = p.fnet.forward(g, x, nets::Mode::Infer);
   for (const auto& t : {a.depth, b.depth})
     for (const Tensor& d : t) g.fetch(d);
   g.set_input(x, image(7, 2));
@@ -107,7 +107,7 @@ TEST(FoldBatchNorm, MotionNetComputesTheSamePoseAndMask) {
 
   Graph g(test::ctx());
   const Tensor t = g.input({2, 3, kH, kW}, "t"), s0 = g.input({2, 3, kH, kW}, "s0"), s1 = g.input({2, 3, kH, kW}, "s1");
-  const nets::MotionOutput a = p.net.forward(g, t, {s0, s1}, false), b = p.fnet.forward(g, t, {s0, s1}, false);
+  const nets::MotionOutput a = p.net.forward(g, t, {s0, s1}, nets::Mode::Infer), b = p.fnet.forward(g, t, {s0, s1}, nets::Mode::Infer);
   for (const nets::MotionOutput* m : {&a, &b}) {
     for (const Tensor& q : m->pose) g.fetch(q);
     for (const Tensor& k : m->mask) g.fetch(k);

@@ -94,7 +94,7 @@ TEST(NetVariants, DepthNetAgreesUnderEveryKernelVariant) {
       [](ParameterSet& ps) -> Forward {
         auto net = std::make_shared<nets::DepthNet>(ps, nets::DepthNetConfig{0.125, 64, 64});
         return [net](Graph& g, const std::vector<Tensor>& in) {
-          auto out = net->forward(g, in[0], true);
+          auto out = net->forward(g, in[0], nets::Mode::Train);
           Tensor loss = ops::add(g, ops::mean(g, ops::square(g, out.depth[0])), ops::mean(g, out.edges[1]));
           return std::vector<Tensor>{out.depth[0], out.depth[3], out.edges[0], loss};
         };
@@ -107,7 +107,7 @@ TEST(NetVariants, MotionNetAgreesUnderEveryKernelVariant) {
       [](ParameterSet& ps) -> Forward {
         auto net = std::make_shared<nets::MotionNet>(ps, nets::MotionNetConfig{0.125, 64, 64, 2});
         return [net](Graph& g, const std::vector<Tensor>& in) {
-          auto out = net->forward(g, in[0], {in[1], in[2]}, true);
+          auto out = net->forward(g, in[0], {in[1], in[2]}, nets::Mode::Train);
           Tensor loss = ops::add(g, ops::mean(g, ops::square(g, out.pose[1])), ops::mean(g, out.mask[0]));
           return std::vector<Tensor>{out.pose[0], out.pose[1], out.mask[0], loss};
         };

@@ -130,14 +130,14 @@ TEST(Nets, OutputShapesAtTwoSizesAndWidths) {
       ps.materialize();
       Graph g(c);
       Tensor img = g.input(Shape{2, 3, h, w}, "img"), a = g.input(Shape{2, 3, h, w}, "a"), b = g.input(Shape{2, 3, h, w}, "b");
-      auto dep = d.forward(g, img, true);
+      auto dep = d.forward(g, img, nets::Mode::Train);
       ASSERT_EQ(dep.depth.size(), 4u);
       ASSERT_EQ(dep.edges.size(), 4u);
       for (int s = 0; s < 4; ++s) {
         EXPECT_EQ(dep.depth[size_t(s)].shape(), (Shape{2, 2, h >> s, w >> s}));
         EXPECT_EQ(dep.edges[size_t(s)].shape(), (Shape{2, 1, h >> s, w >> s}));
       }
-      auto mo = m.forward(g, img, {a, b}, true);
+      auto mo = m.forward(g, img, {a, b}, nets::Mode::Train);
       ASSERT_EQ(mo.pose.size(), 2u);
       EXPECT_EQ(mo.pose[0].shape(), (Shape{2, 6}));
       for (int s = 0; s < 4; ++s) EXPECT_EQ(mo.mask[size_t(s)].shape(), (Shape{2, 2, h >> s, w >> s}));
@@ -157,7 +157,7 @@ TEST(Nets, BadSizesAreRejected) {
   nets::DepthNet d(ok, {0.125, 64, 64});
   ok.materialize();
   Graph g(test::ctx());
-  EXPECT_THROW(d.forward(g, g.input(Shape{1, 3, 64, 96}, "wrong"), true), Error);
+  EXPECT_THROW(d.forward(g, g.input(Shape{1, 3, 64, 96}, "wrong"), nets::Mode::Train), Error);
 }
 
 TEST(Nets, InitialisationIsSeeded) {
@@ -230,7 +230,7 @@ TEST(Nets, DepthNetGradientsMatchFiniteDifferences) {
   Graph g(c);
   g.use_parameters(ps);
   Tensor img = g.input(image.shape, "img");
-  auto out = net.forward(g, img, false);
+  auto out = net.forward(g, img, nets::Mode::Infer);
   Tensor wmap = g.input(out.depth[0].shape(), "w");
   // On disparity (1 / depth, affine in the sigmoid): depth itself is 1/x-steep near max_depth.
   Tensor disp = ops::reciprocal(g, out.depth[0]);
@@ -255,7 +255,7 @@ TEST(Nets, MotionNetGradientsMatchFiniteDifferences) {
   Graph g(c);
   g.use_parameters(ps);
   Tensor t = g.input(Shape{2, 3, 64, 64}, "t"), a = g.input(Shape{2, 3, 64, 64}, "a"), b = g.input(Shape{2, 3, 64, 64}, "b");
-  auto out = net.forward(g, t, {a, b}, false);  // inference-mode batch norm, as for DepthNet
+  auto out = net.forward(g, t, {a, b}, nets::Mode::Infer);  // inference-mode batch norm, as for DepthNet
   Tensor wpose = g.input(Shape{2, 6}, "wp"), wmask = g.input(out.mask[1].shape(), "wm");
   Tensor loss = ops::add(g, ops::sum(g, ops::mul(g, ops::sub(g, out.pose[0], out.pose[1]), wpose)),
                          ops::mean(g, ops::mul(g, out.mask[1], wmask)));
@@ -306,7 +306,7 @@ TEST(Nets, DepthNetOverfitsAFixedDepthMap) {
   Graph g(c);
   g.use_parameters(ps);
   Tensor img = g.input(Shape{2, 3, 64, 64}, "img"), target = g.input(Shape{2, 2, 64, 64}, "target");
-  auto out = net.forward(g, img, true);
+  auto out = net.forward(g, img, nets::Mode::Train);
   Tensor loss = ops::mean(g, ops::square(g, ops::sub(g, out.depth[0], target)));
   g.fetch(loss);
   g.backward(loss);
