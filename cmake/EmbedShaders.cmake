@@ -3,7 +3,7 @@
 # the file and line ("ERROR: shaders/x.comp:12: ...").
 function(epc_embed_shaders target shader_dir)
   file(GLOB shader_sources CONFIGURE_DEPENDS ${shader_dir}/*.comp)
-  file(GLOB shader_includes CONFIGURE_DEPENDS ${shader_dir}/common/*.glsl)
+  file(GLOB shader_includes CONFIGURE_DEPENDS ${shader_dir}/common/*.glsl ${shader_dir}/common/*.h)
   set(out_dir ${CMAKE_CURRENT_BINARY_DIR}/shaders)
   file(MAKE_DIRECTORY ${out_dir})
   set(headers "")

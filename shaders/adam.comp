@@ -6,7 +6,7 @@
 // MODE 0: L2 weight decay added to the gradient (PyTorch Adam); 1: decoupled (AdamW).
 // Buckets are padded to a multiple of 4 floats, so every access is a whole vec4.
 #include "epc.glsl"
-layout(local_size_x = EW_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint MODE = 0;
 layout(std430, binding = 0) buffer Param { vec4 w[]; };
 layout(std430, binding = 1) readonly buffer Grad { vec4 g[]; };

@@ -6,14 +6,14 @@
 // window holds it (3x3 stride 1: 6 loads per row for 4 outputs instead of 12).
 #include "epc.glsl"
 #include "pool.glsl"
-layout(local_size_x = 64) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const bool VEC4 = false;  // OW % 4 == 0
 layout(std430, binding = 0) readonly buffer X { float x[]; };
 layout(std430, binding = 1) writeonly buffer Y { float y[]; };
 layout(std430, binding = 1) writeonly buffer Y4 { vec4 y4[]; };
 
 void main() {
-  const uint t = flat_invocation(64u);
+  const uint t = flat_invocation(EPC_LOCAL);
   const uint run = t % pc.runs;
   const uint row = t / pc.runs;  // plane * OH + oy
   if (row >= pc.planes * pc.OH) return;

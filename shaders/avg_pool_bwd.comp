@@ -6,12 +6,12 @@
 // in increasing order (fixed order, no atomics: the same bits on every run).
 #include "epc.glsl"
 #include "pool.glsl"
-layout(local_size_x = 64) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(std430, binding = 0) readonly buffer DY { float dy[]; };
 layout(std430, binding = 1) buffer DX { float dx[]; };
 
 void main() {
-  const uint t = flat_invocation(64u);
+  const uint t = flat_invocation(EPC_LOCAL);
   const uint run = t % pc.runs;
   const uint row = t / pc.runs;  // plane * H + iy
   if (row >= pc.planes * pc.H) return;

@@ -7,7 +7,7 @@
 // Degenerate intrinsics (fx or fy zero, any entry non-finite): every point of that batch
 // element is NaN. Non-finite depth propagates by IEEE rules.
 #include "geometry.glsl"
-layout(local_size_x = GEO_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint GROUPS = 4;
 layout(std430, binding = 0) readonly buffer D { float d[]; };
 layout(std430, binding = 0) readonly buffer D4 { vec4 d4[]; };
@@ -17,7 +17,7 @@ layout(std430, binding = 2) writeonly buffer P4 { vec4 pt4[]; };
 layout(push_constant) uniform Push { uint n, w, hw, chunks; } p;
 void main() {
   uint b, first;
-  if (!geo_chunk(flat_invocation(GEO_LOCAL), p.n, p.chunks, GROUPS, b, first)) return;
+  if (!geo_chunk(flat_invocation(EPC_LOCAL), p.n, p.chunks, GROUPS, b, first)) return;
   const uint hw = p.hw;
   const bool fast = (hw & 3u) == 0u;
   const vec4 kk = k[b];

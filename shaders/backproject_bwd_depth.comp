@@ -4,7 +4,7 @@
 // d depth (=, or += when accumulate) dot(d points, K^-1 h(p)); zero where the intrinsics
 // are degenerate (see backproject.comp).
 #include "geometry.glsl"
-layout(local_size_x = GEO_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint GROUPS = 4;
 layout(std430, binding = 0) readonly buffer K { vec4 k[]; };
 layout(std430, binding = 1) readonly buffer DP { float dp[]; };
@@ -14,7 +14,7 @@ layout(std430, binding = 2) buffer DD4 { vec4 dd4[]; };
 layout(push_constant) uniform Push { uint n, w, hw, chunks, accumulate; } p;
 void main() {
   uint b, first;
-  if (!geo_chunk(flat_invocation(GEO_LOCAL), p.n, p.chunks, GROUPS, b, first)) return;
+  if (!geo_chunk(flat_invocation(EPC_LOCAL), p.n, p.chunks, GROUPS, b, first)) return;
   const uint hw = p.hw;
   const bool fast = (hw & 3u) == 0u;
   const vec4 kk = k[b];

@@ -5,7 +5,7 @@
 // invocation owns 16 consecutive values of one (n, c) plane, so no index division.
 #include "epc.glsl"
 #include "batch_norm.glsl"
-layout(local_size_x = BN_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const bool RELU = false;  // y = relu(...), as unary_ops' max(x, 0)
 layout(std430, binding = 0) readonly buffer X { float x[]; };
 layout(std430, binding = 0) readonly buffer X4 { vec4 x4[]; };
@@ -18,7 +18,7 @@ float bn_act(float v) { return RELU ? max(v, 0.0) : v; }
 vec4 bn_act(vec4 v) { return RELU ? max(v, vec4(0.0)) : v; }
 void main() {
   uint c = gl_WorkGroupID.y, n = gl_WorkGroupID.z;
-  uint begin = (gl_WorkGroupID.x * BN_LOCAL + gl_LocalInvocationID.x) * EW_CHUNK;
+  uint begin = (gl_WorkGroupID.x * EPC_LOCAL + gl_LocalInvocationID.x) * EW_CHUNK;
   if (begin >= pc.HW) return;
   float scale = stats[2u * c + 1u] * gamma[c];
   float shift = beta[c] - stats[2u * c] * scale;

@@ -5,7 +5,7 @@
 // statistics (TRAINING), or gamma * invstd * dy with running statistics (constants).
 #include "epc.glsl"
 #include "batch_norm.glsl"
-layout(local_size_x = BN_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const bool TRAINING = true;
 layout(std430, binding = 0) readonly buffer X { float x[]; };
 layout(std430, binding = 0) readonly buffer X4 { vec4 x4[]; };
@@ -21,7 +21,7 @@ layout(std430, binding = 6) readonly buffer Y4 { vec4 y4[]; };
 layout(constant_id = 1) const bool RELU = false;
 void main() {
   uint c = gl_WorkGroupID.y, n = gl_WorkGroupID.z;
-  uint begin = (gl_WorkGroupID.x * BN_LOCAL + gl_LocalInvocationID.x) * EW_CHUNK;
+  uint begin = (gl_WorkGroupID.x * EPC_LOCAL + gl_LocalInvocationID.x) * EW_CHUNK;
   if (begin >= pc.HW) return;
   float mean = stats[2u * c], invstd = stats[2u * c + 1u];
   float k = gamma[c] * invstd;

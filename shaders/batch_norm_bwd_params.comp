@@ -4,13 +4,13 @@
 // the two means the data gradient needs.
 #include "epc.glsl"
 #include "batch_norm.glsl"
-layout(local_size_x = BN_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(std430, binding = 0) readonly buffer Part { float part[]; };
 layout(std430, binding = 1) buffer DGamma { float dgamma[]; };
 layout(std430, binding = 2) buffer DBeta { float dbeta[]; };
 layout(std430, binding = 3) writeonly buffer Coef { float coef[]; };  // [C][2]: mean(dy), mean(dy*xhat)
 void main() {
-  uint c = flat_invocation(BN_LOCAL);
+  uint c = flat_invocation(EPC_LOCAL);
   if (c >= pc.C) return;
   float s = 0.0, sx = 0.0;
   uint first = c * pc.N * pc.Q;

@@ -3,7 +3,7 @@
 // Backward pass 1: per chunk, sum(dy) and sum(dy * xhat) with xhat = (x - mean) * invstd.
 #include "epc.glsl"
 #include "batch_norm.glsl"
-layout(local_size_x = BN_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(std430, binding = 0) readonly buffer X { float x[]; };
 layout(std430, binding = 0) readonly buffer X4 { vec4 x4[]; };
 layout(std430, binding = 1) readonly buffer DY { float dy[]; };
@@ -15,7 +15,7 @@ layout(std430, binding = 4) readonly buffer Y4 { vec4 y4[]; };
 layout(constant_id = 0) const bool RELU = false;
 float grad(uint i) { return RELU ? relu_mask(dy[i], y[i]) : dy[i]; }
 void main() {
-  uint j = flat_invocation(BN_LOCAL);
+  uint j = flat_invocation(EPC_LOCAL);
   if (j >= pc.C * pc.N * pc.Q) return;
   uint q = j % pc.Q, n = (j / pc.Q) % pc.N, c = j / (pc.Q * pc.N);
   uint begin = q * pc.L, end = min(begin + pc.L, pc.HW);

@@ -6,14 +6,14 @@
 // TRAINING == false: the statistics come from the running averages instead.
 #include "epc.glsl"
 #include "batch_norm.glsl"
-layout(local_size_x = BN_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const bool TRAINING = true;
 layout(std430, binding = 0) readonly buffer Part { float part[]; };
 layout(std430, binding = 1) buffer RunMean { float run_mean[]; };
 layout(std430, binding = 2) buffer RunVar { float run_var[]; };
 layout(std430, binding = 3) writeonly buffer Stats { float stats[]; };  // [C][2]
 void main() {
-  uint c = flat_invocation(BN_LOCAL);
+  uint c = flat_invocation(EPC_LOCAL);
   if (c >= pc.C) return;
   if (!TRAINING) {
     stats[2u * c] = run_mean[c];

@@ -4,12 +4,12 @@
 // (mean first, then squared deviations) for accuracy.
 #include "epc.glsl"
 #include "batch_norm.glsl"
-layout(local_size_x = BN_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(std430, binding = 0) readonly buffer X { float x[]; };
 layout(std430, binding = 0) readonly buffer X4 { vec4 x4[]; };
 layout(std430, binding = 1) writeonly buffer Part { float part[]; };  // [C][N][Q][3]
 void main() {
-  uint j = flat_invocation(BN_LOCAL);
+  uint j = flat_invocation(EPC_LOCAL);
   if (j >= pc.C * pc.N * pc.Q) return;
   uint q = j % pc.Q, n = (j / pc.Q) % pc.N, c = j / (pc.Q * pc.N);
   uint begin = q * pc.L, end = min(begin + pc.L, pc.HW);

@@ -6,7 +6,7 @@
 // where an operand is broadcast along the row.
 #include "epc.glsl"
 #include "binary_ops.glsl"
-layout(local_size_x = EW_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint OP = 0;
 layout(constant_id = 1) const bool BROADCAST = false;
 layout(constant_id = 2) const bool ROW_CHUNKS = false;

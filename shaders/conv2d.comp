@@ -4,8 +4,9 @@
 // conv2d_direct). One invocation computes OCB output channels of one output pixel;
 // consecutive invocations take consecutive pixels so that input loads are contiguous.
 // Grid: x strides over pixels, y over channel blocks, z over batch images (from pc.n0).
+#include "epc.glsl"
 #include "conv2d_push.glsl"
-layout(local_size_x = 64) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint OCB = 8;
 layout(std430, binding = 0) readonly buffer X { float x[]; };
 layout(std430, binding = 1) readonly buffer Wt { float w[]; };
@@ -15,7 +16,7 @@ void main() {
   const uint ocg = gl_WorkGroupID.y * OCB;
   const uint n = pc.n0 + gl_WorkGroupID.z;
   const uint ohw = pc.OH * pc.OW, kk = pc.KH * pc.KW;
-  for (uint pix = gl_GlobalInvocationID.x; pix < ohw; pix += gl_NumWorkGroups.x * 64u) {
+  for (uint pix = gl_GlobalInvocationID.x; pix < ohw; pix += gl_NumWorkGroups.x * EPC_LOCAL) {
     const uint oy = pix / pc.OW, ox = pix % pc.OW;
     float acc[OCB];
     for (uint j = 0u; j < OCB; ++j) acc[j] = 0.0;

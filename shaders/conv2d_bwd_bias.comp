@@ -4,13 +4,14 @@
 // over the output rows (n, oy) of split s, in order. conv2d_bwd_weight_reduce then sums the
 // splits in order (and adds to db when accumulating): no atomics, no barriers, no subgroup
 // operations, the same bits on every run. Invocation i takes channel i % OC of split i / OC.
+#include "epc.glsl"
 #include "conv2d_push.glsl"
-layout(local_size_x = 64) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(std430, binding = 0) readonly buffer DY { float dy[]; };
 layout(std430, binding = 1) writeonly buffer Part { float part[]; };  // [splits][OC]
 void main() {
   const uint total = pc.OC * pc.splits;
-  for (uint i = gl_GlobalInvocationID.x; i < total; i += gl_NumWorkGroups.x * 64u) {
+  for (uint i = gl_GlobalInvocationID.x; i < total; i += gl_NumWorkGroups.x * EPC_LOCAL) {
     const uint oc = i % pc.OC, split = i / pc.OC;
     const uint row0 = split * pc.split_rows, row1 = min(row0 + pc.split_rows, pc.N * pc.OH);
     float s = 0.0;

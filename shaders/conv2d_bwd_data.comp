@@ -4,8 +4,9 @@
 // conv2d_direct in its transposed mode): a gather, one invocation per input element summing
 // over the output pixels and channels that read it, in a fixed order (no atomics).
 // Grid: x strides over pixels, y over input channels, z over batch images (from pc.n0).
+#include "epc.glsl"
 #include "conv2d_push.glsl"
-layout(local_size_x = 64) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(std430, binding = 0) readonly buffer DY { float dy[]; };
 layout(std430, binding = 1) readonly buffer Wt { float w[]; };
 layout(std430, binding = 2) buffer DX { float dx[]; };
@@ -13,7 +14,7 @@ void main() {
   const uint c = gl_WorkGroupID.y;
   const uint n = pc.n0 + gl_WorkGroupID.z;
   const uint hw = pc.H * pc.W;
-  for (uint pix = gl_GlobalInvocationID.x; pix < hw; pix += gl_NumWorkGroups.x * 64u) {
+  for (uint pix = gl_GlobalInvocationID.x; pix < hw; pix += gl_NumWorkGroups.x * EPC_LOCAL) {
     const int iy = int(pix / pc.W), ix = int(pix % pc.W);
     float acc = 0.0;
     for (uint ky = 0u; ky < pc.KH; ++ky) {

@@ -6,13 +6,13 @@
 // for bit (same order: channels in order, then one multiply by inv_c).
 #include "epc.glsl"
 #include "correlation_gpu.glsl"
-layout(local_size_x = 64) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(std430, binding = 0) readonly buffer A { float a[]; };
 layout(std430, binding = 1) readonly buffer B { float b[]; };
 layout(std430, binding = 2) writeonly buffer Out { float o[]; };
 
 void main() {
-  const uint i = flat_invocation(64u);
+  const uint i = flat_invocation(EPC_LOCAL);
   if (i >= pc.groups) return;
   const uint hw = pc.H * pc.W, q = i % hw, k = (i / hw) % pc.K, n = i / (hw * pc.K);
   const int y = int(q / pc.W), x = int(q % pc.W);

@@ -3,7 +3,7 @@
 #extension GL_EXT_control_flow_attributes : require
 // y = value
 #include "epc.glsl"
-layout(local_size_x = EW_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(std430, binding = 0) writeonly buffer Out { float y[]; };
 layout(std430, binding = 0) writeonly buffer Out4 { vec4 y4[]; };
 layout(push_constant) uniform P { uint n; float value; } p;

@@ -6,12 +6,12 @@
 // into the gradient or added to it. If any dy was non-finite the whole gradient is NaN.
 #include "epc.glsl"
 #include "sample.glsl"
-layout(local_size_x = 64) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(std430, binding = 0) readonly buffer Acc { uint acc[]; };
 layout(std430, binding = 1) buffer DX { float dx[]; };
 
 void main() {
-  const uint i = flat_invocation(64u);
+  const uint i = flat_invocation(EPC_LOCAL);
   if (i >= pc.count) return;
   const uint bits = acc[pc.hdr];
   float v = 0.0;

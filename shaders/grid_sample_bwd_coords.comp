@@ -7,7 +7,7 @@
 // each output pixel, so deterministic. Non-finite coordinates get 0 (all taps outside).
 #include "epc.glsl"
 #include "sample.glsl"
-layout(local_size_x = 64) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const bool FLOW = false;
 layout(constant_id = 1) const bool VEC4 = false;  // Ho * Wo % 4 == 0
 // LIST = true: the fallback of the tiled path (grid_sample_tile.comp, BWD): invocation
@@ -69,7 +69,7 @@ void process_run(uint n, uint p0, uint nch, bool live) {
 }
 
 void main() {
-  const uint t = flat_invocation(64u);
+  const uint t = flat_invocation(EPC_LOCAL);
   if (!LIST) {
     if (t >= pc.N * pc.runs) return;
     process_run(t / pc.runs, (t % pc.runs) * R, pc.C, true);

@@ -10,7 +10,7 @@
 // weight bits) goes to ent[start[image pixel] + rank[4 t + k]].
 #include "epc.glsl"
 #include "sample.glsl"
-layout(local_size_x = 64) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const bool FLOW = false;
 layout(constant_id = 1) const bool FILL = false;
 layout(std430, binding = 0) readonly buffer Crd { float crd[]; };
@@ -19,7 +19,7 @@ layout(std430, binding = 2) buffer Rank { uint rank[]; };
 layout(std430, binding = 3) writeonly buffer Ent { uvec2 ent[]; };
 
 void main() {
-  const uint t = flat_invocation(64u);
+  const uint t = flat_invocation(EPC_LOCAL);
   const uint P = pc.Ho * pc.Wo;
   if (t >= pc.N * P) return;
   const uint n = t / P, p = t % P;

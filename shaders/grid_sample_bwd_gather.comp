@@ -14,7 +14,7 @@
 // Cost per entry and CB channels: CB / 4 + 1 loads and ~8 vector ops per channel, no atomics.
 #include "epc.glsl"
 #include "sample.glsl"
-layout(local_size_x = 64) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint CB = 8u;  // channels per pass over a list (multiple of 4)
 layout(std430, binding = 0) readonly buffer Start { uint start[]; };  // N*H*W + 1 list starts
 layout(std430, binding = 1) readonly buffer Ent { uvec2 ent[]; };
@@ -23,7 +23,7 @@ layout(std430, binding = 3) readonly buffer Hdr { uint hdr[]; };
 layout(std430, binding = 4) buffer DX { float dx[]; };
 
 void main() {
-  const uint t = flat_invocation(64u);
+  const uint t = flat_invocation(EPC_LOCAL);
   const uint hw = pc.H * pc.W, P = pc.Ho * pc.Wo, CQ = (pc.C + 3u) / 4u;
   if (t >= pc.N * hw) return;
   const uint n = t / hw, i = t % hw;

@@ -10,7 +10,7 @@
 // Precision: |rounding| <= 0.5 * 2^-e <= M * 2^-30 per contribution.
 #include "epc.glsl"
 #include "sample.glsl"
-layout(local_size_x = 64) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const bool FLOW = false;
 // PIX1: one output pixel per invocation (tiled and generic variants: coalesced coordinate and
 // dy loads on GPUs), else runs of 4 (lanes8). The sums do not depend on it.
@@ -32,7 +32,7 @@ void main() {
   const uint bits = acc[pc.hdr];
   if (bits == 0u || bits >= 0x7f800000u) return;  // all-zero dy, or non-finite (pass 3 writes NaN)
   const int e = min(29 - (int(bits >> 23u) - 127), 126);  // as the gather (2^e a float there)
-  const uint t = flat_invocation(64u);
+  const uint t = flat_invocation(EPC_LOCAL);
   if (t >= pc.N * pc.runs) return;
   const uint n = t / pc.runs, p0 = (t % pc.runs) * R;
   const uint P = pc.Ho * pc.Wo;

@@ -10,7 +10,7 @@
 // Invocation: 4 pixels x 4 channels (4 loads, a register transpose, 4 vec4 stores).
 #include "epc.glsl"
 #include "sample.glsl"
-layout(local_size_x = 64) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const bool VEC4 = false;  // P % 4 == 0
 layout(std430, binding = 0) readonly buffer DY { float dy[]; };
 layout(std430, binding = 0) readonly buffer DY4 { vec4 dy4[]; };
@@ -18,7 +18,7 @@ layout(std430, binding = 1) writeonly buffer DT4 { vec4 dyt4[]; };
 layout(std430, binding = 2) buffer Hdr { uint hdr[]; };
 
 void main() {
-  const uint t = flat_invocation(64u);
+  const uint t = flat_invocation(EPC_LOCAL);
   const uint P = pc.Ho * pc.Wo, CQ = (pc.C + 3u) / 4u;
   uint m = 0u;
   if (t < pc.N * pc.runs * CQ) {

@@ -14,7 +14,7 @@
 //   MODE 7: store only (no loads), storage buffer   MODE 8: store only, imageStore
 //   MODE 9: FMA peak: 16 register accumulators, 256 iterations of 16 FMAs each, no loads
 #include "epc.glsl"
-layout(local_size_x = 64) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint MODE = 0u;
 layout(push_constant) uniform P { uint n; } pc;  // floats (multiple of 16)
 layout(std430, binding = 0) readonly buffer In { float x[]; };

@@ -6,7 +6,7 @@
 // over channels when BCAST (mask [N,1,H,W] for x [N,C,H,W]: m index = n * HW + hw). Fixed
 // chunks and a fixed order: the same bits on every replay.
 #include "epc.glsl"
-layout(local_size_x = 64) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const bool BCAST = false;
 layout(constant_id = 1) const bool VEC = false;  // chunk and (broadcast) HW multiples of 4
 layout(std430, binding = 0) readonly buffer X { float x[]; };
@@ -40,7 +40,7 @@ void mask_step(inout MaskWalk w, uint step) {
 }
 
 void main() {
-  uint j = flat_invocation(64u);
+  uint j = flat_invocation(EPC_LOCAL);
   if (j >= p.parts) return;
   uint begin = j * p.chunk, end = min(begin + p.chunk, p.n);
   MaskWalk w = mask_walk(begin);

@@ -7,7 +7,7 @@
 //   WRT 1 (mask, one invocation per mask element):   dm = g (sum_c x_c - reps * y * [den > eps]) / den'
 // (reps = the number of x elements each mask element covers: C when broadcast, else 1).
 #include "epc.glsl"
-layout(local_size_x = EW_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint WRT = 0;
 layout(constant_id = 1) const bool BCAST = false;
 layout(std430, binding = 0) readonly buffer X { float x[]; };
@@ -35,7 +35,7 @@ void main() {
     }
     return;
   }
-  uint j = flat_invocation(EW_LOCAL);
+  uint j = flat_invocation(EPC_LOCAL);
   uint count = BCAST ? p.n / p.reps : p.n;
   if (j >= count) return;
   float sx = 0.0;

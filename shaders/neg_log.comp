@@ -4,7 +4,7 @@
 // hmp::neg_log_one_minus (L_vis of EPC eq. 3): y = -log(1 - clamp(s, 0, hi)), hi = 1 - 1e-6
 // (push constant), so that s = 1 gives a large finite loss (-log(1e-6) = 13.8) instead of inf.
 #include "epc.glsl"
-layout(local_size_x = EW_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(std430, binding = 0) readonly buffer X { float x[]; };
 layout(std430, binding = 0) readonly buffer X4 { vec4 x4[]; };
 layout(std430, binding = 1) writeonly buffer Y { float y[]; };

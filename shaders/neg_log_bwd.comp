@@ -4,7 +4,7 @@
 // Gradient of y = -log(1 - clamp(s, 0, hi)): ds = dy / (1 - s) on the closed interval
 // [0, hi] (as torch.clamp passes it), 0 outside, where the clamp is active.
 #include "epc.glsl"
-layout(local_size_x = EW_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(std430, binding = 0) readonly buffer X { float x[]; };
 layout(std430, binding = 0) readonly buffer X4 { vec4 x4[]; };
 layout(std430, binding = 1) readonly buffer DY { float dy[]; };

@@ -7,12 +7,12 @@
 // One invocation per batch element.
 #include "geometry.glsl"
 #include "geometry_pose.glsl"
-layout(local_size_x = GEO_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(std430, binding = 0) readonly buffer V { float v[]; };
 layout(std430, binding = 1) writeonly buffer T { float t[]; };
 layout(push_constant) uniform Push { uint n; } p;
 void main() {
-  const uint b = flat_invocation(GEO_LOCAL);
+  const uint b = flat_invocation(EPC_LOCAL);
   if (b >= p.n) return;
   const uint o = b * 16u, q = b * 6u;
   float R[9];

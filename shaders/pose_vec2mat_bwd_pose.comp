@@ -6,13 +6,13 @@
 // of T is constant.
 #include "geometry.glsl"
 #include "geometry_pose.glsl"
-layout(local_size_x = GEO_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(std430, binding = 0) readonly buffer V { float v[]; };
 layout(std430, binding = 1) readonly buffer DT { float dt[]; };
 layout(std430, binding = 2) buffer DV { float dv[]; };
 layout(push_constant) uniform Push { uint n, accumulate; } p;
 void main() {
-  const uint b = flat_invocation(GEO_LOCAL);
+  const uint b = flat_invocation(EPC_LOCAL);
   if (b >= p.n) return;
   const uint o = b * 16u, q = b * 6u;
   const float ax = v[q + 3u], ay = v[q + 4u], az = v[q + 5u];

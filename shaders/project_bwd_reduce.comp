@@ -6,12 +6,12 @@
 // dT [N,4,4] (=, or += when accumulate), rows 0..2 from the 12 sums, row 3 zero.
 // Invocation (b, q, k) with k fastest, so that neighbouring lanes read neighbouring floats.
 #include "epc.glsl"
-layout(local_size_x = 64) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(std430, binding = 0) readonly buffer I { float x[]; };
 layout(std430, binding = 1) buffer O { float y[]; };
 layout(push_constant) uniform Push { uint n, parts, outs, seg, final_level, accumulate; } p;
 void main() {
-  const uint inv = flat_invocation(64u);
+  const uint inv = flat_invocation(EPC_LOCAL);
   const uint kout = p.final_level != 0u ? 16u : 12u;
   const uint k = inv % kout, rest = inv / kout;
   const uint q = rest % p.outs, b = rest / p.outs;

@@ -5,7 +5,7 @@
 // a run of 4 consecutive outputs of one row (one vec4 store when W2 % 4 == 0).
 #include "epc.glsl"
 #include "resize.glsl"
-layout(local_size_x = 64) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint MODE = 0u;
 layout(constant_id = 1) const bool VEC4 = false;  // W2 % 4 == 0
 layout(std430, binding = 0) readonly buffer X { float x[]; };
@@ -13,7 +13,7 @@ layout(std430, binding = 1) writeonly buffer Y { float y[]; };
 layout(std430, binding = 1) writeonly buffer Y4 { vec4 y4[]; };
 
 void main() {
-  const uint t = flat_invocation(64u);
+  const uint t = flat_invocation(EPC_LOCAL);
   const uint run = t % pc.runs;
   const uint row = t / pc.runs;  // plane * H2 + oy
   if (row >= pc.planes * pc.H2) return;

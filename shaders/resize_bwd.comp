@@ -8,7 +8,7 @@
 // is the exact transpose of the forward. No atomics: the same bits on every run.
 #include "epc.glsl"
 #include "resize.glsl"
-layout(local_size_x = 64) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint MODE = 0u;
 layout(std430, binding = 0) readonly buffer DY { float dy[]; };
 layout(std430, binding = 1) buffer DX { float dx[]; };
@@ -23,7 +23,7 @@ float wx_of(uint ox, uint ix) {
 }
 
 void main() {
-  const uint t = flat_invocation(64u);
+  const uint t = flat_invocation(EPC_LOCAL);
   const uint run = t % pc.runs;
   const uint row = t / pc.runs;  // plane * H + iy
   if (row >= pc.planes * pc.H) return;

@@ -8,7 +8,7 @@
 // Degenerate intrinsics (see geometry.glsl): M is NaN for the whole batch element; other
 // non-finite inputs propagate by IEEE rules.
 #include "geometry.glsl"
-layout(local_size_x = GEO_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint GROUPS = 4;
 layout(std430, binding = 0) readonly buffer DT { float dt[]; };
 layout(std430, binding = 0) readonly buffer DT4 { vec4 dt4[]; };
@@ -22,7 +22,7 @@ layout(std430, binding = 4) writeonly buffer M4 { vec4 m4[]; };
 layout(push_constant) uniform Push { uint n, w, hw, chunks; } p;
 void main() {
   uint b, first;
-  if (!geo_chunk(flat_invocation(GEO_LOCAL), p.n, p.chunks, GROUPS, b, first)) return;
+  if (!geo_chunk(flat_invocation(EPC_LOCAL), p.n, p.chunks, GROUPS, b, first)) return;
   const uint hw = p.hw;
   const bool fast = (hw & 3u) == 0u;
   const vec4 kk = kin[b];

@@ -8,7 +8,7 @@
 // Each output is written, or added to when its accumulate bit is set. Zero where the
 // intrinsics are degenerate.
 #include "geometry.glsl"
-layout(local_size_x = GEO_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint GROUPS = 4;
 layout(constant_id = 1) const bool WANT_DT = true;
 layout(constant_id = 2) const bool WANT_F = true;
@@ -30,7 +30,7 @@ layout(std430, binding = 6) buffer GDS4 { vec4 gds4[]; };
 layout(push_constant) uniform Push { uint n, w, hw, chunks, accumulate; } p;
 void main() {
   uint b, first;
-  if (!geo_chunk(flat_invocation(GEO_LOCAL), p.n, p.chunks, GROUPS, b, first)) return;
+  if (!geo_chunk(flat_invocation(EPC_LOCAL), p.n, p.chunks, GROUPS, b, first)) return;
   const uint hw = p.hw;
   const bool fast = (hw & 3u) == 0u;
   const vec4 kk = kin[b];

@@ -3,7 +3,7 @@
 #extension GL_EXT_control_flow_attributes : require
 // Gradient of y = scale * sum(x): dx (=, +=) scale * dy[0].
 #include "epc.glsl"
-layout(local_size_x = EW_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(std430, binding = 0) readonly buffer DY { float dy[]; };
 layout(std430, binding = 1) buffer DX { float dx[]; };
 layout(std430, binding = 1) buffer DX4 { vec4 dx4[]; };

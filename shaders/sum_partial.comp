@@ -3,7 +3,8 @@
 #extension GL_EXT_control_flow_attributes : require
 // First pass of a deterministic sum: partial j sums the contiguous chunk
 // [j * chunk, (j + 1) * chunk) in order (chunk is a multiple of 16, so vec4 loads are aligned).
-layout(local_size_x = 64) in;
+#include "epc.glsl"
+layout(local_size_x = EPC_LOCAL) in;
 layout(std430, binding = 0) readonly buffer X { float x[]; };
 layout(std430, binding = 0) readonly buffer X4 { vec4 x4[]; };
 layout(std430, binding = 1) writeonly buffer Part { float part[]; };

@@ -4,7 +4,7 @@
 // y = f(x) for the element-wise functions of engine/ops/elementwise.hpp (OP selects f).
 #include "epc.glsl"
 #include "unary_ops.glsl"
-layout(local_size_x = EW_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint OP = 0;
 layout(std430, binding = 0) readonly buffer X { float x[]; };
 layout(std430, binding = 0) readonly buffer X4 { vec4 x4[]; };

@@ -5,7 +5,7 @@
 // V = 1 where the sum wrapped (WRAP: acc [N,2,H,W] with the wrap flags in plane 1), else
 // min(sum * 2^-16, 1) (exact: sums below 2^16 are exact multiples of 2^-16 in float).
 #include "geometry.glsl"
-layout(local_size_x = GEO_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint GROUPS = 4;
 layout(constant_id = 1) const bool WRAP = true;
 layout(std430, binding = 0) readonly buffer A { uint acc[]; };
@@ -15,7 +15,7 @@ layout(std430, binding = 1) writeonly buffer V4 { vec4 vis4[]; };
 layout(push_constant) uniform Push { uint n, w, hw, chunks; } p;
 void main() {
   uint b, first;
-  if (!geo_chunk(flat_invocation(GEO_LOCAL), p.n, p.chunks, GROUPS, b, first)) return;
+  if (!geo_chunk(flat_invocation(EPC_LOCAL), p.n, p.chunks, GROUPS, b, first)) return;
   const uint hw = p.hw;
   const bool fast = (hw & 3u) == 0u;
   const uint sums = b * (WRAP ? 2u : 1u) * hw, wraps = sums + hw;

@@ -20,7 +20,7 @@
 // (planes of H*W < 2^16 pixels: a sum is at most H*W*2^16 < 2^32, no wrap possible), [N,1,H,W].
 // Non-finite flow, or a target with all four taps outside the image, adds nothing.
 #include "geometry.glsl"
-layout(local_size_x = GEO_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint GROUPS = 4;
 layout(constant_id = 1) const bool WRAP = true;
 layout(std430, binding = 0) readonly buffer F { float fl[]; };
@@ -60,7 +60,7 @@ void split(float c, out int cell, out uint frac) {
 
 void main() {
   uint b, first;
-  if (!geo_chunk(flat_invocation(GEO_LOCAL), p.n, p.chunks, GROUPS, b, first)) return;
+  if (!geo_chunk(flat_invocation(EPC_LOCAL), p.n, p.chunks, GROUPS, b, first)) return;
   const uint hw = p.hw;
   const bool fast = (hw & 3u) == 0u;
   const uint sums = b * (WRAP ? 2u : 1u) * hw;

@@ -10,7 +10,6 @@ layout(push_constant) uniform BnPush {
   float eps;
   uint flags;         // bit 0: accumulate dx, bit 1: accumulate dgamma, bit 2: accumulate dbeta
 } pc;
-#define BN_LOCAL 64
 
 // The backward of a fused relu: dy times relu'(x) = (y > 0 ? 1 : 0), as unary_bwd computes it.
 float relu_mask(float dy, float y) { return dy * (y > 0.0 ? 1.0 : 0.0); }

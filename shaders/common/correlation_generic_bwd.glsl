@@ -9,13 +9,13 @@
 #define CORRELATION_GENERIC_BWD_GLSL
 #include "epc.glsl"
 #include "correlation_gpu.glsl"
-layout(local_size_x = 64) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(std430, binding = 0) readonly buffer G { float gr[]; };   // upstream gradient [N,K,H,W]
 layout(std430, binding = 1) readonly buffer S { float src[]; };  // b (for da) or a (for db)
 layout(std430, binding = 2) buffer DX { float dx[]; };
 
 void main() {
-  const uint i = flat_invocation(64u);
+  const uint i = flat_invocation(EPC_LOCAL);
   if (i >= pc.groups) return;
   const uint hw = pc.H * pc.W, q = i % hw, nc = i / hw, n = nc / pc.C;
   const int y = int(q / pc.W), x = int(q % pc.W);

@@ -11,8 +11,6 @@
 
 #include "epc.glsl"
 
-#define GEO_LOCAL 64
-
 // Projection clamp and invalid-coordinate sentinel; keep equal to hmp::kMinProjectDepth and
 // hmp::kInvalidCoord (hmp/geometry.hpp).
 const float GEO_Z_MIN = 1e-3;

@@ -16,7 +16,7 @@
 // buffer that project_bwd_reduce.comp sums in a fixed order.
 #include "geometry.glsl"
 
-layout(local_size_x = GEO_LOCAL) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint GROUPS = 4;
 
 layout(std430, binding = 0) readonly buffer S { float src[]; };
@@ -43,7 +43,7 @@ layout(push_constant) uniform Push { uint n, w, hw, chunks; } p;
 bvec4 geo_and(bvec4 a, bvec4 b) { return bvec4(uvec4(a) & uvec4(b)); }
 
 void main() {
-  const uint inv = flat_invocation(GEO_LOCAL);
+  const uint inv = flat_invocation(EPC_LOCAL);
   uint b, first;
   if (!geo_chunk(inv, p.n, p.chunks, GROUPS, b, first)) return;
   const uint hw = p.hw;

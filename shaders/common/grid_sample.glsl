@@ -14,7 +14,7 @@
 #define GRID_SAMPLE_GLSL
 #include "epc.glsl"
 #include "sample.glsl"
-layout(local_size_x = 64) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const bool FLOW = false;
 layout(constant_id = 1) const bool VALID = false;  // binding 3 receives the validity mask
 layout(constant_id = 2) const bool VEC4 = false;   // Ho * Wo % 4 == 0 (LIST: Wo % 4 == 0)
@@ -92,7 +92,7 @@ void process_run(uint n, uint p0, uint nch) {
 }
 
 void main() {
-  const uint t = flat_invocation(64u);
+  const uint t = flat_invocation(EPC_LOCAL);
   if (!LIST) {
     if (t >= pc.N * pc.runs) return;
     process_run(t / pc.runs, (t % pc.runs) * R, pc.C);

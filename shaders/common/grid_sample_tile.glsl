@@ -22,7 +22,7 @@
 #define GRID_SAMPLE_TILE_GLSL
 #include "epc.glsl"
 #include "sample.glsl"
-layout(local_size_x = 64) in;
+layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const bool FLOW = false;
 layout(constant_id = 1) const bool VALID = false;
 layout(constant_id = 2) const uint L = 16u;   // block width (multiple of 4)
@@ -48,7 +48,7 @@ layout(std430, binding = 3) buffer Valid4 { vec4 valid4[]; };  // BWD: d/d(coord
 layout(std430, binding = 4) buffer List { uint list[]; };
 
 void main() {
-  const uint t = flat_invocation(64u);
+  const uint t = flat_invocation(EPC_LOCAL);
   if (t >= pc.N * pc.bx * pc.by) return;
   const uint n = t / (pc.bx * pc.by), byi = (t / pc.bx) % pc.by, bxi = t % pc.bx;
   const uint x0b = bxi * L, y0b = byi * RB;
