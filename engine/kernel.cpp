@@ -32,12 +32,6 @@ std::string hex_uuid(const uint8_t* u) {
 
 }  // namespace
 
-uint32_t spec_float(float f) {
-  uint32_t u;
-  std::memcpy(&u, &f, 4);
-  return u;
-}
-
 std::filesystem::path KernelCache::default_cache_dir() {
   if (const char* d = std::getenv("EPC_CACHE_DIR"); d && *d) return d;
   if (const char* x = std::getenv("XDG_CACHE_HOME"); x && *x) return std::filesystem::path(x) / "epc";

@@ -9,13 +9,17 @@
 // VkBufferView (see Binding in recorder.hpp). On lavapipe (Mesa 22.3) a storage-buffer access
 // whose address differs per lane is a per-lane loop with a branch and a bounds check per
 // element, while texel fetches go through the sampler's branch-free SIMD fetch code.
+#include <bit>
+#include <concepts>
 #include <cstdint>
 #include <filesystem>
+#include <initializer_list>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <string>
 #include <tuple>
+#include <type_traits>
 #include <vector>
 
 #include <vulkan/vulkan.h>
@@ -37,8 +41,50 @@ struct Kernel {
 
 constexpr uint32_t kMaxPushConstantBytes = 128;
 
-// Specialization constants are 32-bit words; floats are passed by their bits.
-uint32_t spec_float(float f);
+// ---- How ops name what they pass to a kernel (docs/kernels.md, "The C++ side") ----------
+// Specialization constants: a spec struct per kernel, declared next to the op that records
+// it, with named members and constants() listing them in the order of the shader's
+// constant_ids:
+//   struct ResizeSpec {  // shaders/resize.comp
+//     uint32_t mode = 0;   // MODE: 0 bilinear, 1 nearest
+//     bool vec4 = false;   // VEC4: W2 % 4 == 0
+//     std::vector<uint32_t> constants() const { return spec_words(mode, vec4); }
+//   };
+//   kernels().get("resize", 2, ResizeSpec{.mode = mode, .vec4 = W2 % 4 == 0});
+
+// One constant as its 32-bit word: a bool as VkBool32 (0 or 1), an enum by its value, a float
+// by its bits, a 32-bit integer as it is; anything wider does not compile.
+template <class T>
+constexpr uint32_t spec_word(T v) {
+  if constexpr (std::is_same_v<T, bool>) {
+    return v ? 1u : 0u;
+  } else if constexpr (std::is_enum_v<T>) {
+    static_assert(sizeof(T) <= 4, "a specialization constant is a 32-bit word");
+    return static_cast<uint32_t>(v);
+  } else if constexpr (std::is_same_v<T, float>) {
+    return std::bit_cast<uint32_t>(v);
+  } else {
+    static_assert(std::is_integral_v<T> && sizeof(T) == 4, "a specialization constant is a 32-bit word");
+    return static_cast<uint32_t>(v);
+  }
+}
+// The words of constant_ids 0, 1, ... in order.
+template <class... T>
+std::vector<uint32_t> spec_words(T... v) {
+  return {spec_word(v)...};
+}
+
+template <class S>
+concept KernelSpec = requires(const S& s) {
+  { s.constants() } -> std::same_as<std::vector<uint32_t>>;
+};
+
+// Binding indices as get()'s texel_bindings / image_bindings mask: binding_bits({0, 1}).
+constexpr uint32_t binding_bits(std::initializer_list<uint32_t> bindings) {
+  uint32_t bits = 0;
+  for (uint32_t b : bindings) bits |= 1u << b;
+  return bits;
+}
 
 class KernelCache {
  public:
@@ -49,6 +95,11 @@ class KernelCache {
 
   const Kernel& get(const std::string& shader, uint32_t bindings, const std::vector<uint32_t>& spec = {},
                     uint32_t texel_bindings = 0, uint32_t image_bindings = 0);
+  // The same with a kernel's spec struct (above): how ops call it.
+  const Kernel& get(const std::string& shader, uint32_t bindings, const KernelSpec auto& spec,
+                    uint32_t texel_bindings = 0, uint32_t image_bindings = 0) {
+    return get(shader, bindings, spec.constants(), texel_bindings, image_bindings);
+  }
 
   size_t pipeline_count() const;
   // How often get() was asked for this shader (any spec): shows which variant an op recorded.

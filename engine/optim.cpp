@@ -8,6 +8,19 @@
 #include "engine/ops/op_common.hpp"
 
 namespace epc {
+namespace {
+
+struct AdamSpec {  // shaders/adam.comp
+  bool decoupled = false;  // MODE 1: decoupled weight decay (AdamW), 0: L2 added to the gradient
+  std::vector<uint32_t> constants() const { return spec_words(decoupled); }
+};
+struct AdamPush {  // P of shaders/adam.comp
+  uint32_t n;
+  float beta1, beta2, eps, weight_decay;
+};
+static_assert(sizeof(AdamPush) == 20);
+
+}  // namespace
 
 Adam::Adam(ParameterSet& params, AdamOptions options) : params_(params), options_(options) {
   if (!params.materialized()) throw Error("Adam: materialize() the parameter set first");
@@ -39,13 +52,12 @@ void Adam::record_step(Graph& g) {
   Graph::OpScope scope(g, "adam");
   if (!g.backward_done()) throw Error("adam: record the step after backward()");
   Tensor hyper = g.input(Shape{4}, "adam.hyper");
-  const Kernel& k = g.ctx().kernels().get("adam", 5, {options_.decoupled_weight_decay ? 1u : 0u});
+  const Kernel& k = g.ctx().kernels().get("adam", 5, AdamSpec{.decoupled = options_.decoupled_weight_decay});
   const auto& buckets = params_.buckets();
   for (size_t i = 0; i < buckets.size(); ++i) {
     const uint32_t n = ops::detail::u32(buckets[i].floats, "adam");
     if (n % 4 != 0) throw Error("adam: bucket of " + std::to_string(n) + " floats is not vec4-padded");
-    struct { uint32_t n; float beta1, beta2, eps, weight_decay; } push{n, options_.beta1, options_.beta2, options_.eps,
-                                                                       options_.weight_decay};
+    const AdamPush push{n, options_.beta1, options_.beta2, options_.eps, options_.weight_decay};
     g.rec().dispatch("adam", k,
                      {{buckets[i].values, Access::ReadWrite}, {buckets[i].grads, Access::Read},
                       {m_[i], Access::ReadWrite}, {v_[i], Access::ReadWrite}, {hyper, Access::Read}},

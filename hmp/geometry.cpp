@@ -10,16 +10,45 @@ namespace epc::hmp {
 namespace {
 
 using detail::kGroups;
-using detail::kLocal;
+using detail::PixelBwdPush;
+using detail::PixelPush;
 using ops::detail::grid;
+using ops::detail::require_defined;
 using ops::detail::u32;
 
-struct PixelPush {
-  uint32_t n, w, hw, chunks;
+// backproject.comp, backproject_bwd_depth.comp and scene_flow.comp: GROUPS only.
+struct GeoSpec {
+  std::vector<uint32_t> constants() const { return spec_words(kGroups); }
 };
-struct PixelBwdPush {
-  uint32_t n, w, hw, chunks, accumulate;
+// project.comp and rigid_flow.comp (common/geometry_project.glsl, forward).
+struct ProjectSpec {
+  bool flow = false;  // FLOW: write p_s - p (rigid flow) instead of p_s
+  std::vector<uint32_t> constants() const { return spec_words(kGroups, flow); }
 };
+// project_bwd.comp and rigid_flow_bwd.comp (common/geometry_project.glsl, backward).
+struct ProjectBwdSpec {
+  bool want_src = true, want_t = true;  // WANT_SRC, WANT_T: which gradients to write
+  std::vector<uint32_t> constants() const { return spec_words(kGroups, want_src, want_t); }
+};
+struct SceneFlowBwdSpec {  // scene_flow_bwd.comp
+  bool want_dt = true, want_f = true, want_ds = true;  // WANT_DT, WANT_F, WANT_DS
+  std::vector<uint32_t> constants() const { return spec_words(kGroups, want_dt, want_f, want_ds); }
+};
+// Bits of scene_flow_bwd.comp's accumulate: add into d depth_t, d flow, d depth_s_warped.
+constexpr uint32_t kAccDepthT = 1, kAccFlow = 2, kAccDepthS = 4;
+
+struct ReducePush {  // Push of project_bwd_reduce.comp
+  uint32_t n, parts, outs, seg, final_level, accumulate;
+};
+static_assert(sizeof(ReducePush) == 24);
+struct PosePush {  // Push of pose_vec2mat.comp
+  uint32_t n;
+};
+static_assert(sizeof(PosePush) == 4);
+struct PoseBwdPush {  // Push of pose_vec2mat_bwd_pose.comp
+  uint32_t n, accumulate;
+};
+static_assert(sizeof(PoseBwdPush) == 8);
 
 PixelPush pixel_push(const Shape& image, const char* op) {
   const int64_t hw = image[2] * image[3];
@@ -27,7 +56,7 @@ PixelPush pixel_push(const Shape& image, const char* op) {
   return {uint32_t(image[0]), uint32_t(image[3]), uint32_t(hw), detail::chunks(hw)};
 }
 
-std::array<uint32_t, 3> pixel_grid(const PixelPush& p) { return grid(int64_t(p.n) * p.chunks, kLocal); }
+std::array<uint32_t, 3> pixel_grid(const PixelPush& p) { return grid(int64_t(p.n) * p.chunks); }
 
 Access out_access(const GradTarget& t) { return t.accumulate ? Access::ReadWrite : Access::Write; }
 
@@ -42,13 +71,11 @@ void reduce_transform_grad(Graph& gg, const std::string& op, Tensor part, int64_
     const uint32_t outs = final_level ? 1 : ops::detail::div_up(parts, kSeg);
     const uint32_t kout = final_level ? 16 : 12;
     Tensor out = final_level ? dT.grad : gg.alloc(Shape{n, int64_t(outs), 12}, op + ".dT partial");
-    struct {
-      uint32_t n, parts, outs, seg, final_level, accumulate;
-    } push{uint32_t(n), parts, outs, kSeg, final_level, final_level && dT.accumulate};
+    const ReducePush push{uint32_t(n), parts, outs, kSeg, final_level, final_level && dT.accumulate};
     const double elems = double(n) * parts * 12;
     gg.rec().dispatch(op + "_bwd_reduce", k,
                       {{part, Access::Read}, {out, final_level && dT.accumulate ? Access::ReadWrite : Access::Write}},
-                      push, grid(int64_t(n) * outs * kout, 64), {elems, 4.0 * (elems + double(n) * outs * kout)});
+                      push, grid(int64_t(n) * outs * kout), {elems, 4.0 * (elems + double(n) * outs * kout)});
     if (final_level) return;
     part = out;
     parts = outs;
@@ -65,7 +92,7 @@ void projection_backward(Graph& gg, const std::string& op, const char* shader, c
   if (!want_src && !want_t) return;
   Tensor part;
   if (want_t) part = gg.alloc(Shape{int64_t(pp.n), int64_t(pp.chunks), 12}, op + ".dT partial");
-  const Kernel& k = gg.ctx().kernels().get(shader, 6, {kGroups, uint32_t(want_src), uint32_t(want_t)});
+  const Kernel& k = gg.ctx().kernels().get(shader, 6, ProjectBwdSpec{.want_src = want_src, .want_t = want_t});
   const bool acc = want_src && ds->accumulate;
   PixelBwdPush push{pp.n, pp.w, pp.hw, pp.chunks, uint32_t(acc)};
   // An unwanted output is bound to a read-only stand-in (dy) that the shader never writes.
@@ -104,7 +131,7 @@ Tensor depth_projection(Graph& g, const char* op, const Tensor& depth, const Ten
   detail::check_transform(op, transform, depth, "depth");
   detail::check_intrinsics(op, intrinsics, depth, "depth");
   const PixelPush pp = pixel_push(depth.shape(), op);
-  const Kernel& k = g.ctx().kernels().get("rigid_flow", 4, {kGroups, uint32_t(flow)});
+  const Kernel& k = g.ctx().kernels().get("rigid_flow", 4, ProjectSpec{.flow = flow});
   Tensor y = g.alloc(Shape{depth.shape()[0], 2, depth.shape()[2], depth.shape()[3]},
                      std::string(op) + "(" + depth.name() + ")");
   const double pixels = double(pp.n) * pp.hw;
@@ -119,14 +146,8 @@ Tensor depth_projection(Graph& g, const char* op, const Tensor& depth, const Ten
 
 namespace detail {
 
-void require_defined(const char* op, const char* role, const Tensor& t) {
-  if (!t.defined()) throw Error(std::string(op) + ": " + role + " is undefined");
-}
-
 namespace {
-std::string describe(const char* role, const Tensor& t) {
-  return std::string(role) + " '" + t.name() + "' " + t.shape().str();
-}
+std::string describe(const char* role, const Tensor& t) { return std::string(role) + " " + ops::detail::describe(t); }
 }  // namespace
 
 void check_image(const char* op, const char* role, const Tensor& t, int64_t channels) {
@@ -184,7 +205,7 @@ Tensor backproject(Graph& g, const Tensor& depth, const Tensor& intrinsics) {
   detail::check_image(op, "depth", depth, 1);
   detail::check_intrinsics(op, intrinsics, depth, "depth");
   const PixelPush pp = pixel_push(depth.shape(), op);
-  const Kernel& k = g.ctx().kernels().get("backproject", 3, {kGroups});
+  const Kernel& k = g.ctx().kernels().get("backproject", 3, GeoSpec{});
   Tensor y = g.alloc(Shape{depth.shape()[0], 3, depth.shape()[2], depth.shape()[3]}, "backproject(" + depth.name() + ")");
   const double pixels = double(pp.n) * pp.hw;
   g.rec().dispatch(op, k, {{depth, Access::Read}, {intrinsics, Access::Read}, {y, Access::Write}}, pp, pixel_grid(pp),
@@ -193,7 +214,7 @@ Tensor backproject(Graph& g, const Tensor& depth, const Tensor& intrinsics) {
     g.record_backward(op, {y}, [=](Graph& gg) {
       GradTarget dd = gg.grad_target(depth);
       PixelBwdPush push{pp.n, pp.w, pp.hw, pp.chunks, dd.accumulate};
-      const Kernel& bk = gg.ctx().kernels().get("backproject_bwd_depth", 3, {kGroups});
+      const Kernel& bk = gg.ctx().kernels().get("backproject_bwd_depth", 3, GeoSpec{});
       gg.rec().dispatch("backproject_bwd", bk,
                         {{intrinsics, Access::Read}, {gg.grad(y), Access::Read}, {dd.grad, out_access(dd)}}, push,
                         pixel_grid(pp), {pixels * 7, (16.0 + 4.0 * dd.accumulate) * pixels});
@@ -205,7 +226,7 @@ Tensor backproject(Graph& g, const Tensor& depth, const Tensor& intrinsics) {
 Tensor pose_vec2mat(Graph& g, const Tensor& pose6) {
   const char* op = "pose_vec2mat";
   Graph::OpScope scope(g, op);
-  detail::require_defined(op, "pose", pose6);
+  require_defined(op, "pose", pose6);
   if (pose6.shape().rank() != 2 || pose6.shape()[1] != 6)
     throw Error(std::string(op) + ": pose '" + pose6.name() + "' " + pose6.shape().str() +
                 " must be [N, 6] = (tx, ty, tz, rx, ry, rz)");
@@ -213,21 +234,17 @@ Tensor pose_vec2mat(Graph& g, const Tensor& pose6) {
   u32(n * 16, op);
   const Kernel& k = g.ctx().kernels().get("pose_vec2mat", 2);
   Tensor y = g.alloc(Shape{n, 4, 4}, "pose_vec2mat(" + pose6.name() + ")");
-  struct {
-    uint32_t n;
-  } push{uint32_t(n)};
-  g.rec().dispatch(op, k, {{pose6, Access::Read}, {y, Access::Write}}, push, grid(n, kLocal),
+  const PosePush push{uint32_t(n)};
+  g.rec().dispatch(op, k, {{pose6, Access::Read}, {y, Access::Write}}, push, grid(n),
                    {double(n) * 40, double(n) * 4 * (6 + 16)});
   if (g.needs_grad({pose6})) {
     g.record_backward(op, {y}, [=](Graph& gg) {
       GradTarget dp = gg.grad_target(pose6);
-      struct {
-        uint32_t n, accumulate;
-      } bp{uint32_t(n), dp.accumulate};
+      const PoseBwdPush bp{uint32_t(n), dp.accumulate};
       const Kernel& bk = gg.ctx().kernels().get("pose_vec2mat_bwd_pose", 3);
       gg.rec().dispatch("pose_vec2mat_bwd", bk,
                         {{pose6, Access::Read}, {gg.grad(y), Access::Read}, {dp.grad, out_access(dp)}}, bp,
-                        grid(n, kLocal), {double(n) * 120, double(n) * 4 * (6 + 16 + 6)});
+                        grid(n), {double(n) * 120, double(n) * 4 * (6 + 16 + 6)});
     });
   }
   return y;
@@ -240,7 +257,7 @@ Tensor project(Graph& g, const Tensor& points, const Tensor& transform, const Te
   detail::check_transform(op, transform, points, "points");
   detail::check_intrinsics(op, intrinsics, points, "points");
   const PixelPush pp = pixel_push(points.shape(), op);
-  const Kernel& k = g.ctx().kernels().get("project", 4, {kGroups});
+  const Kernel& k = g.ctx().kernels().get("project", 4, ProjectSpec{.flow = false});
   Tensor y = g.alloc(Shape{points.shape()[0], 2, points.shape()[2], points.shape()[3]}, "project(" + points.name() + ")");
   const double pixels = double(pp.n) * pp.hw;
   g.rec().dispatch(op, k,
@@ -269,7 +286,7 @@ Tensor scene_flow_3d(Graph& g, const Tensor& depth_t, const Tensor& flow, const 
   detail::check_same_nhw(op, "depth_s_warped", depth_s_warped, "depth_t", depth_t);
   detail::check_intrinsics(op, intrinsics, depth_t, "depth_t");
   const PixelPush pp = pixel_push(depth_t.shape(), op);
-  const Kernel& k = g.ctx().kernels().get("scene_flow", 5, {kGroups});
+  const Kernel& k = g.ctx().kernels().get("scene_flow", 5, GeoSpec{});
   Tensor y = g.alloc(Shape{depth_t.shape()[0], 3, depth_t.shape()[2], depth_t.shape()[3]},
                      "scene_flow_3d(" + depth_t.name() + ", " + flow.name() + ", " + depth_s_warped.name() + ")");
   const double pixels = double(pp.n) * pp.hw;
@@ -289,11 +306,11 @@ Tensor scene_flow_3d(Graph& g, const Tensor& depth_t, const Tensor& flow, const 
       if (want_dt) gdt = gg.grad_target(depth_t);
       if (want_f) gf = gg.grad_target(flow);
       if (want_ds) gds = gg.grad_target(depth_s_warped);
-      PixelBwdPush push{pp.n, pp.w, pp.hw, pp.chunks,
-                        uint32_t(want_dt && gdt.accumulate) | uint32_t(want_f && gf.accumulate) << 1 |
-                            uint32_t(want_ds && gds.accumulate) << 2};
-      const Kernel& bk = gg.ctx().kernels().get("scene_flow_bwd", 7,
-                                                {kGroups, uint32_t(want_dt), uint32_t(want_f), uint32_t(want_ds)});
+      const uint32_t accumulate = (want_dt && gdt.accumulate ? kAccDepthT : 0) | (want_f && gf.accumulate ? kAccFlow : 0) |
+                                  (want_ds && gds.accumulate ? kAccDepthS : 0);
+      const PixelBwdPush push{pp.n, pp.w, pp.hw, pp.chunks, accumulate};
+      const Kernel& bk = gg.ctx().kernels().get(
+          "scene_flow_bwd", 7, SceneFlowBwdSpec{.want_dt = want_dt, .want_f = want_f, .want_ds = want_ds});
       // Unwanted outputs are bound to a read-only stand-in (dy) that the shader never writes.
       auto out = [&](bool want, const GradTarget& t) {
         return want ? Binding{t.grad, out_access(t)} : Binding{dy, Access::Read};

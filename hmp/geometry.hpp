@@ -75,22 +75,35 @@ Tensor inverse_warp(Graph& g, const Tensor& image_s, const Tensor& depth_t, cons
 namespace detail {
 
 // Work split of the per-pixel geometry kernels (shaders/common/geometry.glsl): every
-// invocation owns kGroups groups of 4 consecutive pixels of one plane.
+// invocation owns kGroups groups of 4 consecutive pixels of one plane (GROUPS, their
+// constant_id 0).
 constexpr uint32_t kGroups = 4;
 constexpr uint32_t kPixelsPerInvocation = 4 * kGroups;
-constexpr uint32_t kLocal = 64;  // GEO_LOCAL
 
 // Invocations per [H*W] plane.
 inline uint32_t chunks(int64_t hw) { return uint32_t((hw + kPixelsPerInvocation - 1) / kPixelsPerInvocation); }
+
+// The push constants of the per-pixel kernels: `Push` of backproject.comp, scene_flow.comp,
+// visibility.comp and common/geometry_project.glsl (forward), chunks(hw) invocations per plane.
+struct PixelPush {
+  uint32_t n, w, hw, chunks;
+};
+static_assert(sizeof(PixelPush) == 16);
+// `Push` of backproject_bwd_depth.comp, scene_flow_bwd.comp, common/geometry_project.glsl
+// (backward).
+struct PixelBwdPush {
+  uint32_t n, w, hw, chunks, accumulate;
+};
+static_assert(sizeof(PixelBwdPush) == 20);
 
 // The backward pass of rigid_flow / reproject alone (for benchmarks): writes d_depth and / or
 // d_transform (null: not wanted) from d_flow [N,2,H,W].
 void rigid_flow_backward(Graph& g, const Tensor& depth, const Tensor& transform, const Tensor& intrinsics,
                          const Tensor& d_flow, const Tensor* d_depth, const Tensor* d_transform);
 
-// Argument checks shared by the hmp ops; each throws an Error naming the op, the argument's
-// role and name, and the shapes involved.
-void require_defined(const char* op, const char* role, const Tensor& t);
+// Argument checks shared by the hmp ops (with ops::detail::require_defined of
+// engine/ops/op_common.hpp); each throws an Error naming the op, the argument's role and
+// name, and the shapes involved.
 // t is defined and [N, channels, H, W].
 void check_image(const char* op, const char* role, const Tensor& t, int64_t channels);
 // a and b have the same N, H and W.

@@ -12,7 +12,7 @@
 namespace epc::hmp {
 namespace loss_detail {
 
-std::string describe(const Tensor& t) { return "'" + t.name() + "' " + t.shape().str(); }
+using ops::detail::describe;
 
 void fail(const char* op, const std::string& what) { throw Error(std::string(op) + ": " + what); }
 
@@ -52,14 +52,55 @@ std::array<uint32_t, 3> pixel_grid(Graph& g, uint64_t planes, uint32_t h, uint32
 
 }  // namespace loss_detail
 
-using loss_detail::describe;
+namespace {
+
 using loss_detail::fail;
+using ops::detail::describe;
+
+struct MaskedMeanSpec {  // shaders/masked_mean.comp
+  bool bcast = false;  // BCAST: an [N,1,H,W] mask for an [N,C,H,W] input
+  bool vec = false;    // VEC: chunks and (broadcast) planes are multiples of 4
+  std::vector<uint32_t> constants() const { return spec_words(bcast, vec); }
+};
+struct MaskedMeanBwdSpec {  // shaders/masked_mean_bwd.comp
+  uint32_t wrt = 0;  // WRT: 0 the input, 1 the mask
+  bool bcast = false;
+  std::vector<uint32_t> constants() const { return spec_words(wrt, bcast); }
+};
+struct MaskedMeanPush {  // P of masked_mean.comp
+  uint32_t n, parts, chunk, chw, hw, reps;
+};
+static_assert(sizeof(MaskedMeanPush) == 24);
+struct MaskedMeanFinalPush {  // P of masked_mean_final.comp
+  uint32_t parts;
+  float eps;
+};
+static_assert(sizeof(MaskedMeanFinalPush) == 8);
+struct MaskedMeanBwdPush {  // P of masked_mean_bwd.comp
+  uint32_t n, chw, hw, reps;
+  float eps;
+  uint32_t accumulate;
+};
+static_assert(sizeof(MaskedMeanBwdPush) == 24);
+struct NegLogPush {  // P of neg_log.comp
+  uint32_t n;
+  float hi;
+};
+static_assert(sizeof(NegLogPush) == 8);
+struct NegLogBwdPush {  // P of neg_log_bwd.comp
+  uint32_t n;
+  float hi;
+  uint32_t accumulate;
+};
+static_assert(sizeof(NegLogBwdPush) == 12);
+
+}  // namespace
 
 Tensor masked_mean(Graph& g, const Tensor& x, const Tensor& mask, float eps) {
   const char* op = "masked_mean";
   Graph::OpScope scope(g, op);
-  ops::detail::require_defined(x, op, "input");
-  ops::detail::require_defined(mask, op, "mask");
+  ops::detail::require_defined(op, "input", x);
+  ops::detail::require_defined(op, "mask", mask);
   if (!(eps > 0.0f) || !std::isfinite(eps)) fail(op, "eps must be positive and finite, got " + std::to_string(eps));
   bool bcast = false;
   uint32_t reps = 1, chw = 1, hw = 1;
@@ -77,16 +118,15 @@ Tensor masked_mean(Graph& g, const Tensor& x, const Tensor& mask, float eps) {
   const uint32_t n = ops::detail::u32(x.numel(), op);
   const int64_t chunk = (int64_t(ops::detail::div_up(n, std::min<int64_t>(2048, n))) + 15) / 16 * 16;
   const uint32_t parts = ops::detail::div_up(n, chunk);
-  const bool vec = !bcast || hw % 4 == 0;
-  const Kernel& k1 = g.ctx().kernels().get("masked_mean", 3, {uint32_t(bcast), uint32_t(vec)});
+  const Kernel& k1 = g.ctx().kernels().get("masked_mean", 3, MaskedMeanSpec{.bcast = bcast, .vec = !bcast || hw % 4 == 0});
   const Kernel& k2 = g.ctx().kernels().get("masked_mean_final", 3);
   Tensor part = g.alloc(Shape{int64_t(parts), 2}, "masked_mean.partial");
   Tensor aux = g.alloc(Shape{2}, "masked_mean.sums");
   Tensor y = g.alloc(Shape{1}, "masked_mean(" + x.name() + ", " + mask.name() + ")");
-  struct { uint32_t n, parts, chunk, chw, hw, reps; } p1{n, parts, uint32_t(chunk), chw, hw, reps};
+  const MaskedMeanPush p1{n, parts, uint32_t(chunk), chw, hw, reps};
   g.rec().dispatch(op, k1, {{x, Access::Read}, {mask, Access::Read}, {part, Access::Write}}, p1,
-                   ops::detail::grid(parts, 64), {2.0 * n, double(x.bytes() + mask.bytes())});
-  struct { uint32_t parts; float eps; } p2{parts, eps};
+                   ops::detail::grid(parts), {2.0 * n, double(x.bytes() + mask.bytes())});
+  const MaskedMeanFinalPush p2{parts, eps};
   g.rec().dispatch(op, k2, {{part, Access::Read}, {y, Access::Write}, {aux, Access::Write}}, p2, {1, 1, 1},
                    {2.0 * parts, 8.0 * parts});
   if (g.needs_grad({x, mask})) {
@@ -95,9 +135,9 @@ Tensor masked_mean(Graph& g, const Tensor& x, const Tensor& mask, float eps) {
         const Tensor& t = wrt == 0 ? x : mask;
         if (!t.requires_grad()) continue;
         GradTarget d = gg.grad_target(t);
-        const Kernel& kb = gg.ctx().kernels().get("masked_mean_bwd", 5, {wrt, uint32_t(bcast)});
-        struct { uint32_t n, chw, hw, reps; float eps; uint32_t accumulate; } bp{n, chw, hw, reps, eps, d.accumulate};
-        const auto groups = wrt == 0 ? ops::detail::ew_grid(n) : ops::detail::grid(mask.numel(), 64);
+        const Kernel& kb = gg.ctx().kernels().get("masked_mean_bwd", 5, MaskedMeanBwdSpec{.wrt = wrt, .bcast = bcast});
+        const MaskedMeanBwdPush bp{n, chw, hw, reps, eps, d.accumulate};
+        const auto groups = wrt == 0 ? ops::detail::ew_grid(n) : ops::detail::grid(mask.numel());
         gg.rec().dispatch(std::string(op) + "_bwd", kb,
                           {{x, Access::Read}, {mask, Access::Read}, {aux, Access::Read}, {gg.grad(y), Access::Read},
                            {d.grad, d.accumulate ? Access::ReadWrite : Access::Write}},
@@ -111,18 +151,18 @@ Tensor masked_mean(Graph& g, const Tensor& x, const Tensor& mask, float eps) {
 Tensor neg_log_one_minus(Graph& g, const Tensor& s) {
   const char* op = "neg_log_one_minus";
   Graph::OpScope scope(g, op);
-  ops::detail::require_defined(s, op, "input");
+  ops::detail::require_defined(op, "input", s);
   const uint32_t n = ops::detail::u32(s.numel(), op);
   const Kernel& k = g.ctx().kernels().get("neg_log", 2);
   Tensor y = g.alloc(s.shape(), "neg_log_one_minus(" + s.name() + ")");
-  struct { uint32_t n; float hi; } push{n, kNegLogMax};
+  const NegLogPush push{n, kNegLogMax};
   g.rec().dispatch(op, k, {{s, Access::Read}, {y, Access::Write}}, push, ops::detail::ew_grid(n),
                    {3.0 * n, 2.0 * double(s.bytes())});
   if (g.needs_grad({s})) {
     g.record_backward(op, {y}, [=](Graph& gg) {
       GradTarget d = gg.grad_target(s);
       const Kernel& kb = gg.ctx().kernels().get("neg_log_bwd", 3);
-      struct { uint32_t n; float hi; uint32_t accumulate; } bp{n, kNegLogMax, d.accumulate};
+      const NegLogBwdPush bp{n, kNegLogMax, d.accumulate};
       gg.rec().dispatch(std::string(op) + "_bwd", kb,
                         {{s, Access::Read}, {gg.grad(y), Access::Read},
                          {d.grad, d.accumulate ? Access::ReadWrite : Access::Write}},

@@ -39,8 +39,6 @@ struct Dims {
   uint64_t numel() const { return uint64_t(n) * c * h * w; }
 };
 
-// "'name' [2, 3, 4, 5]"
-std::string describe(const Tensor& t);
 // Defined and of rank 4 ([N,C,H,W]), or Error("<op>: <what> 'name' [..] must be ...").
 Dims dims4(const Tensor& t, const char* op, const char* what);
 // Error("<op>: <what>") helper.

@@ -8,22 +8,31 @@
 #include "engine/kernel.hpp"
 #include "engine/ops/op_common.hpp"
 #include "engine/ops/reduce.hpp"
+#include "hmp/geometry.hpp"
 #include "hmp/losses.hpp"
 #include "hmp/smoothness.hpp"
 
 namespace epc::hmp {
 namespace {
 
-using loss_detail::describe;
+using detail::check_intrinsics;
 using loss_detail::fail;
+using ops::detail::describe;
 
 Access grad_access(const GradTarget& t) { return t.accumulate ? Access::ReadWrite : Access::Write; }
 
-void check_intrinsics(const Tensor& K, uint32_t n, const char* op) {
-  ops::detail::require_defined(K, op, "intrinsics");
-  if (K.shape() != Shape{int64_t(n), 4})
-    fail(op, "intrinsics " + describe(K) + " must be [N,4] = (fx, fy, cx, cy) with N = " + std::to_string(n));
-}
+struct DepthNormalBwdSpec {  // shaders/depth_normal_bwd.comp
+  uint32_t wrt = 0;  // WRT: 0 depth, 1 normals, 2 kappa
+  std::vector<uint32_t> constants() const { return spec_words(wrt); }
+};
+struct PlanesPush {  // P of normals.comp and depth_normal.comp
+  uint32_t N, H, W;
+};
+static_assert(sizeof(PlanesPush) == 12);
+struct PlanesBwdPush {  // P of normals_bwd.comp and depth_normal_bwd.comp
+  uint32_t N, H, W, accumulate;
+};
+static_assert(sizeof(PlanesBwdPush) == 16);
 
 }  // namespace
 
@@ -33,12 +42,12 @@ Tensor normals_from_depth(Graph& g, const Tensor& depth, const Tensor& K) {
   const loss_detail::Dims d = loss_detail::dims4(depth, op, "depth");
   if (d.c != 1) fail(op, "depth " + describe(depth) + " must be [N,1,H,W]");
   if (d.h < 2 || d.w < 2) fail(op, "depth " + describe(depth) + ": H and W must be at least 2");
-  check_intrinsics(K, d.n, op);
+  check_intrinsics(op, K, depth, "depth");
   ops::detail::u32(int64_t(d.numel()) * 3, op);
   const Kernel& k = g.ctx().kernels().get("normals", 4);
   Tensor normals = g.alloc(Shape{int64_t(d.n), 3, int64_t(d.h), int64_t(d.w)}, "normals(" + depth.name() + ")");
   Tensor invlen = g.alloc(depth.shape(), "normals.inverse_length");
-  struct { uint32_t N, H, W; } push{d.n, d.h, d.w};
+  const PlanesPush push{d.n, d.h, d.w};
   const auto groups = loss_detail::pixel_grid(g, d.n, d.h, d.w, op);
   g.rec().dispatch(op, k, {{depth, Access::Read}, {K, Access::Read}, {normals, Access::Write}, {invlen, Access::Write}},
                    push, groups, {150.0 * double(d.numel()), double(depth.bytes() * 2 + normals.bytes())});
@@ -46,7 +55,7 @@ Tensor normals_from_depth(Graph& g, const Tensor& depth, const Tensor& K) {
     g.record_backward(op, {normals}, [=](Graph& gg) {
       GradTarget dt = gg.grad_target(depth);
       const Kernel& kb = gg.ctx().kernels().get("normals_bwd", 6);
-      struct { uint32_t N, H, W, accumulate; } bp{d.n, d.h, d.w, dt.accumulate};
+      const PlanesBwdPush bp{d.n, d.h, d.w, dt.accumulate};
       const Tensor gn = gg.grad(normals);
       gg.rec().dispatch(std::string(op) + "_bwd", kb,
                         {{depth, Access::Read}, {K, Access::Read}, {normals, Access::Read}, {invlen, Access::Read},
@@ -69,10 +78,10 @@ Tensor depth_normal_smoothness(Graph& g, const Tensor& depth, const Tensor& norm
   const loss_detail::Dims dk = loss_detail::dims4(kappa, op, "kappa");
   if (dk.n != d.n || dk.c != 2 || dk.h != d.h || dk.w != d.w)
     fail(op, "kappa " + describe(kappa) + " must be [N,2,H,W] for depth " + describe(depth));
-  check_intrinsics(K, d.n, op);
+  check_intrinsics(op, K, depth, "depth");
   const Kernel& k = g.ctx().kernels().get("depth_normal", 5);
   Tensor out = g.alloc(depth.shape(), "depth_normal_smoothness(" + depth.name() + ")");
-  struct { uint32_t N, H, W; } push{d.n, d.h, d.w};
+  const PlanesPush push{d.n, d.h, d.w};
   const auto groups = loss_detail::pixel_grid(g, d.n, d.h, d.w, op);
   g.rec().dispatch(op, k,
                    {{depth, Access::Read}, {normals, Access::Read}, {K, Access::Read}, {kappa, Access::Read},
@@ -86,8 +95,8 @@ Tensor depth_normal_smoothness(Graph& g, const Tensor& depth, const Tensor& norm
         const Tensor& t = *targets[wrt];
         if (!t.requires_grad()) continue;
         GradTarget dt = gg.grad_target(t);
-        const Kernel& kb = gg.ctx().kernels().get("depth_normal_bwd", 6, {wrt});
-        struct { uint32_t N, H, W, accumulate; } bp{d.n, d.h, d.w, dt.accumulate};
+        const Kernel& kb = gg.ctx().kernels().get("depth_normal_bwd", 6, DepthNormalBwdSpec{.wrt = wrt});
+        const PlanesBwdPush bp{d.n, d.h, d.w, dt.accumulate};
         static const char* names[3] = {"_bwd_depth", "_bwd_normals", "_bwd_kappa"};
         gg.rec().dispatch(std::string(op) + names[wrt], kb,
                           {{depth, Access::Read}, {normals, Access::Read}, {K, Access::Read}, {kappa, Access::Read},
@@ -109,7 +118,7 @@ DneTerms dne_losses(Graph& g, const Tensor& depth, const Tensor& K, const Tensor
   if (d.c != 1 || de.c != 1 || de.n != d.n || de.h != d.h || de.w != d.w)
     fail(op, "depth " + describe(depth) + " and edge map " + describe(E) + " must both be [N,1,H,W]");
   if (d.h < 2 || d.w < 2) fail(op, "depth " + describe(depth) + ": H and W must be at least 2");
-  check_intrinsics(K, d.n, op);
+  check_intrinsics(op, K, depth, "depth");
   if (!(alpha >= 0.0f) || !std::isfinite(alpha)) fail(op, "alpha must be finite and >= 0, got " + std::to_string(alpha));
   DneTerms t;
   t.kappa = edge_affinity(g, E, alpha);

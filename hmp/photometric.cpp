@@ -12,28 +12,54 @@
 namespace epc::hmp {
 namespace {
 
-using loss_detail::describe;
 using loss_detail::fail;
+using ops::detail::describe;
 
-// MODE 0: ssim_loss_map, MODE 1: photometric_map (see shaders/ssim.comp).
+// MODE of ssim.comp and ssim_bwd.comp.
+enum SsimMode : uint32_t { kSsimLoss = 0, kPhotometric = 1 };
+
+struct SsimSpec {  // shaders/ssim.comp
+  SsimMode mode = kSsimLoss;
+  bool store = false;  // STORE: write the sensitivities the backward reads
+  bool vec = false;    // VEC: W % 4 == 0
+  std::vector<uint32_t> constants() const { return spec_words(mode, store, vec); }
+};
+struct SsimBwdSpec {  // shaders/ssim_bwd.comp
+  uint32_t wrt = 0;  // WRT: 0 x (target), 1 y (synth)
+  SsimMode mode = kSsimLoss;
+  bool vec = false;
+  std::vector<uint32_t> constants() const { return spec_words(wrt, mode, vec); }
+};
+struct SsimPush {  // P of ssim.comp
+  uint32_t N, C, H, W;
+  float beta;
+};
+static_assert(sizeof(SsimPush) == 20);
+struct SsimBwdPush {  // P of ssim_bwd.comp
+  uint32_t N, C, H, W;
+  float scale, l1;
+  uint32_t accumulate;
+};
+static_assert(sizeof(SsimBwdPush) == 28);
+
 Tensor ssim_op(Graph& g, const Tensor& x, const Tensor& y, bool photometric, float beta, const char* op) {
   Graph::OpScope scope(g, op);
   const loss_detail::Dims d = loss_detail::dims4(x, op, photometric ? "target" : "x");
   loss_detail::dims4(y, op, photometric ? "synth" : "y");
-  if (x.shape() != y.shape()) fail(op, "shapes differ: " + describe(x) + " vs " + describe(y));
+  ops::detail::require_same_shape(op, x, y);
   if (d.h < 2 || d.w < 2) fail(op, describe(x) + ": H and W must be at least 2 (reflection padding)");
   if (photometric && !(beta >= 0.0f && std::isfinite(beta)))
     fail(op, "beta must be finite and >= 0, got " + std::to_string(beta));
-  const uint32_t mode = photometric ? 1u : 0u;
+  const SsimMode mode = photometric ? kPhotometric : kSsimLoss;
   const bool vec = d.w % 4 == 0;
   const bool grad = g.needs_grad({x, y});
-  const Kernel& k = g.ctx().kernels().get("ssim", 4, {mode, uint32_t(grad), uint32_t(vec)});
+  const Kernel& k = g.ctx().kernels().get("ssim", 4, SsimSpec{.mode = mode, .store = grad, .vec = vec});
   const Shape out_shape = photometric ? Shape{int64_t(d.n), 1, int64_t(d.h), int64_t(d.w)} : x.shape();
   Tensor out = g.alloc(out_shape, std::string(op) + "(" + x.name() + ", " + y.name() + ")");
   Tensor sens = grad ? g.alloc(Shape{4, int64_t(d.n * d.c), int64_t(d.h), int64_t(d.w)}, std::string(op) + ".sens")
                      : loss_detail::unused_binding(g);
   ops::detail::u32(int64_t(sens.numel()), op);
-  struct { uint32_t N, C, H, W; float beta; } push{d.n, d.c, d.h, d.w, beta};
+  const SsimPush push{d.n, d.c, d.h, d.w, beta};
   const uint32_t rows = loss_detail::kSsimRows;
   const auto fwd_groups = loss_detail::block_grid(g, photometric ? d.n : uint64_t(d.n) * d.c, d.h, d.w, rows, op);
   const auto bwd_groups = loss_detail::block_grid(g, uint64_t(d.n) * d.c, d.h, d.w, rows, op);
@@ -49,10 +75,9 @@ Tensor ssim_op(Graph& g, const Tensor& x, const Tensor& y, bool photometric, flo
         const Tensor& t = wrt == 0 ? x : y;
         if (!t.requires_grad()) continue;
         GradTarget dt = gg.grad_target(t);
-        const Kernel& kb = gg.ctx().kernels().get("ssim_bwd", 5, {wrt, mode, uint32_t(vec)});
-        struct { uint32_t N, C, H, W; float scale, l1; uint32_t accumulate; } bp{
-            d.n, d.c, d.h, d.w, photometric ? beta / float(d.c) : 1.0f, photometric ? 1.0f / float(d.c) : 0.0f,
-            dt.accumulate};
+        const Kernel& kb = gg.ctx().kernels().get("ssim_bwd", 5, SsimBwdSpec{.wrt = wrt, .mode = mode, .vec = vec});
+        const SsimBwdPush bp{d.n, d.c, d.h, d.w, photometric ? beta / float(d.c) : 1.0f,
+                             photometric ? 1.0f / float(d.c) : 0.0f, dt.accumulate};
         const Tensor dy = gg.grad(out);
         gg.rec().dispatch(std::string(op) + "_bwd", kb,
                           {{x, Access::Read}, {y, Access::Read}, {sens, Access::Read}, {dy, Access::Read},

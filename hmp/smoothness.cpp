@@ -14,10 +14,71 @@
 namespace epc::hmp {
 namespace {
 
-using loss_detail::describe;
 using loss_detail::fail;
+using ops::detail::describe;
 
 Access grad_access(const GradTarget& t) { return t.accumulate ? Access::ReadWrite : Access::Write; }
+
+// motion_smoothness.comp and motion_smoothness_bwd_kappa.comp (common/loss_motion.glsl).
+struct PairSmoothnessSpec {
+  bool masked = true;     // MASKED: the field is multiplied by the mask S
+  bool magnitude = true;  // MAG: with the magnitude term
+  bool vec = false;       // VEC: W % 4 == 0
+  std::vector<uint32_t> constants() const { return spec_words(masked, magnitude, vec); }
+};
+struct PairSmoothnessBwdSpec {  // motion_smoothness_bwd_motion.comp
+  PairSmoothnessSpec pair;
+  uint32_t wrt = 0;  // WRT: 0 the field, 1 the mask
+  std::vector<uint32_t> constants() const { return spec_words(pair.masked, pair.magnitude, pair.vec, wrt); }
+};
+struct PairSmoothnessPush {  // P of motion_smoothness.comp
+  uint32_t N, Cm, H, W;
+};
+static_assert(sizeof(PairSmoothnessPush) == 16);
+// P of motion_smoothness_bwd_motion.comp and motion_smoothness_bwd_kappa.comp.
+struct PairSmoothnessBwdPush {
+  uint32_t N, Cm, H, W, accumulate;
+};
+static_assert(sizeof(PairSmoothnessBwdPush) == 20);
+
+struct SmoothnessSpec {  // smoothness.comp and smoothness_bwd.comp
+  uint32_t order = 1;  // ORDER: 1 or 2
+  bool vec = false;    // VEC: W % 4 == 0
+  std::vector<uint32_t> constants() const { return spec_words(order, vec); }
+};
+struct SmoothnessPush {  // P of smoothness.comp
+  uint32_t N, K, C, H, W;
+  float inv_nx, inv_ny;
+  uint32_t runs;
+};
+static_assert(sizeof(SmoothnessPush) == 32);
+struct SmoothnessBwdPush {  // P of smoothness_bwd.comp
+  uint32_t N, K, C, H, W;
+  float inv_nx, inv_ny;
+  uint32_t accumulate;
+};
+static_assert(sizeof(SmoothnessBwdPush) == 32);
+
+struct EdgeAffinitySpec {  // edge_affinity.comp
+  Affinity form = Affinity::Exp;  // MODE
+  bool vec = false;               // VEC: W % 4 == 0
+  std::vector<uint32_t> constants() const { return spec_words(form, vec); }
+};
+struct EdgeAffinityBwdSpec {  // edge_affinity_bwd.comp
+  Affinity form = Affinity::Exp;  // MODE
+  std::vector<uint32_t> constants() const { return spec_words(form); }
+};
+struct EdgeAffinityPush {  // P of edge_affinity.comp
+  uint32_t N, H, W;
+  float alpha;
+};
+static_assert(sizeof(EdgeAffinityPush) == 16);
+struct EdgeAffinityBwdPush {  // P of edge_affinity_bwd.comp
+  uint32_t N, H, W;
+  float alpha;
+  uint32_t accumulate;
+};
+static_assert(sizeof(EdgeAffinityBwdPush) == 20);
 
 // motion_smoothness (masked, with the magnitude term) and normal_smoothness (neither).
 Tensor pair_smoothness(Graph& g, const Tensor& M, const Tensor& kappa, const Tensor* S, bool magnitude,
@@ -32,12 +93,12 @@ Tensor pair_smoothness(Graph& g, const Tensor& M, const Tensor& kappa, const Ten
     if (ds.n != d.n || ds.c != 1 || ds.h != d.h || ds.w != d.w)
       fail(op, "mask " + describe(*S) + " must be [N,1,H,W] for the field " + describe(M));
   }
-  const bool masked = S != nullptr, vec = d.w % 4 == 0;
+  const bool masked = S != nullptr;
   const Tensor mask = masked ? *S : loss_detail::unused_binding(g);
-  const std::vector<uint32_t> spec{uint32_t(masked), uint32_t(magnitude), uint32_t(vec)};
+  const PairSmoothnessSpec spec{.masked = masked, .magnitude = magnitude, .vec = d.w % 4 == 0};
   const Kernel& k = g.ctx().kernels().get("motion_smoothness", 4, spec);
   Tensor out = g.alloc(Shape{int64_t(d.n), 1, int64_t(d.h), int64_t(d.w)}, std::string(op) + "(" + M.name() + ")");
-  struct { uint32_t N, Cm, H, W; } push{d.n, d.c, d.h, d.w};
+  const PairSmoothnessPush push{d.n, d.c, d.h, d.w};
   const auto groups = loss_detail::run_grid(g, d.n, d.h, d.w, op);
   g.rec().dispatch(op, k, {{M, Access::Read}, {kappa, Access::Read}, {mask, Access::Read}, {out, Access::Write}},
                    push, groups,
@@ -45,15 +106,14 @@ Tensor pair_smoothness(Graph& g, const Tensor& M, const Tensor& kappa, const Ten
   if (g.needs_grad({M, kappa, mask})) {
     g.record_backward(op, {out}, [=](Graph& gg) {
       const Tensor gy = gg.grad(out);
-      struct { uint32_t N, Cm, H, W, accumulate; } bp{d.n, d.c, d.h, d.w, 0};
+      PairSmoothnessBwdPush bp{d.n, d.c, d.h, d.w, 0};
       for (uint32_t wrt = 0; wrt < 2; ++wrt) {  // the field, then the mask
         const Tensor& t = wrt == 0 ? M : mask;
         if (!t.requires_grad() || (wrt == 1 && !masked)) continue;
         GradTarget dt = gg.grad_target(t);
         bp.accumulate = dt.accumulate;
-        std::vector<uint32_t> s = spec;
-        s.push_back(wrt);
-        const Kernel& kb = gg.ctx().kernels().get("motion_smoothness_bwd_motion", 5, s);
+        const Kernel& kb =
+            gg.ctx().kernels().get("motion_smoothness_bwd_motion", 5, PairSmoothnessBwdSpec{.pair = spec, .wrt = wrt});
         gg.rec().dispatch(std::string(op) + (wrt == 0 ? "_bwd_field" : "_bwd_mask"), kb,
                           {{M, Access::Read}, {kappa, Access::Read}, {mask, Access::Read}, {gy, Access::Read},
                            {dt.grad, grad_access(dt)}},
@@ -92,19 +152,18 @@ Tensor smoothness(Graph& g, const Tensor& d, const Tensor& image, int order) {
   const uint32_t runs = loss_detail::runs_per_row(dd.w);
   const uint32_t parts = ops::detail::u32(int64_t(planes * dd.h * runs), op);
   const auto groups = loss_detail::run_grid(g, planes, dd.h, dd.w, op);
-  const Kernel& k = g.ctx().kernels().get("smoothness", 3, {uint32_t(order), uint32_t(vec)});
+  const SmoothnessSpec spec{.order = uint32_t(order), .vec = vec};
+  const Kernel& k = g.ctx().kernels().get("smoothness", 3, spec);
   Tensor part = g.alloc(Shape{int64_t(parts)}, "smoothness.partial");
-  struct { uint32_t N, K, C, H, W; float inv_nx, inv_ny; uint32_t runs; } push{dd.n, dd.c, di.c, dd.h, dd.w,
-                                                                                 inv_nx, inv_ny, runs};
+  const SmoothnessPush push{dd.n, dd.c, di.c, dd.h, dd.w, inv_nx, inv_ny, runs};
   g.rec().dispatch(op, k, {{d, Access::Read}, {image, Access::Read}, {part, Access::Write}}, push, groups,
                    {double(dd.numel()) * (8.0 + 6.0 * di.c), double(d.bytes() + image.bytes() * dd.c + part.bytes())});
   Tensor y = ops::sum(g, part);
   if (g.needs_grad({d})) {
     g.record_backward(op, {y}, [=](Graph& gg) {
       GradTarget dt = gg.grad_target(d);
-      const Kernel& kb = gg.ctx().kernels().get("smoothness_bwd", 4, {uint32_t(order), uint32_t(vec)});
-      struct { uint32_t N, K, C, H, W; float inv_nx, inv_ny; uint32_t accumulate; } bp{
-          dd.n, dd.c, di.c, dd.h, dd.w, inv_nx, inv_ny, dt.accumulate};
+      const Kernel& kb = gg.ctx().kernels().get("smoothness_bwd", 4, spec);
+      const SmoothnessBwdPush bp{dd.n, dd.c, di.c, dd.h, dd.w, inv_nx, inv_ny, dt.accumulate};
       gg.rec().dispatch(std::string(op) + "_bwd", kb,
                         {{d, Access::Read}, {image, Access::Read}, {gg.grad(y), Access::Read}, {dt.grad, grad_access(dt)}},
                         bp, groups,
@@ -123,18 +182,17 @@ Tensor edge_affinity(Graph& g, const Tensor& E, float alpha, Affinity form) {
   if (!std::isfinite(alpha) || (form == Affinity::Exp && alpha < 0.0f))
     fail(op, "alpha must be finite and >= 0, got " + std::to_string(alpha));
   if (form != Affinity::Exp && form != Affinity::OneMinus) fail(op, "unknown affinity form");
-  const bool vec = d.w % 4 == 0;
-  const Kernel& k = g.ctx().kernels().get("edge_affinity", 2, {uint32_t(form), uint32_t(vec)});
+  const Kernel& k = g.ctx().kernels().get("edge_affinity", 2, EdgeAffinitySpec{.form = form, .vec = d.w % 4 == 0});
   Tensor kappa = g.alloc(Shape{int64_t(d.n), 2, int64_t(d.h), int64_t(d.w)}, "edge_affinity(" + E.name() + ")");
-  struct { uint32_t N, H, W; float alpha; } push{d.n, d.h, d.w, alpha};
+  const EdgeAffinityPush push{d.n, d.h, d.w, alpha};
   const auto groups = loss_detail::run_grid(g, d.n, d.h, d.w, op);
   g.rec().dispatch(op, k, {{E, Access::Read}, {kappa, Access::Write}}, push, groups,
                    {6.0 * double(d.numel()), double(E.bytes() + kappa.bytes())});
   if (g.needs_grad({E})) {
     g.record_backward(op, {kappa}, [=](Graph& gg) {
       GradTarget dt = gg.grad_target(E);
-      const Kernel& kb = gg.ctx().kernels().get("edge_affinity_bwd", 4, {uint32_t(form)});
-      struct { uint32_t N, H, W; float alpha; uint32_t accumulate; } bp{d.n, d.h, d.w, alpha, dt.accumulate};
+      const Kernel& kb = gg.ctx().kernels().get("edge_affinity_bwd", 4, EdgeAffinityBwdSpec{.form = form});
+      const EdgeAffinityBwdPush bp{d.n, d.h, d.w, alpha, dt.accumulate};
       gg.rec().dispatch(std::string(op) + "_bwd", kb,
                         {{E, Access::Read}, {kappa, Access::Read}, {gg.grad(kappa), Access::Read},
                          {dt.grad, grad_access(dt)}},

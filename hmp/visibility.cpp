@@ -11,6 +11,19 @@
 #include "hmp/geometry.hpp"
 
 namespace epc::hmp {
+namespace {
+
+// visibility_splat.comp and visibility.comp.
+struct VisibilitySpec {
+  bool wrap = true;  // WRAP: the fixed-point sums may wrap (flags in the accumulator's plane 1)
+  std::vector<uint32_t> constants() const { return spec_words(detail::kGroups, wrap); }
+};
+struct SplatPush {  // Push of visibility_splat.comp
+  uint32_t n, w, h, hw, chunks;
+};
+static_assert(sizeof(SplatPush) == 20);
+
+}  // namespace
 
 Tensor visibility(Graph& g, const Tensor& flow) {
   const char* op = "visibility";
@@ -20,24 +33,20 @@ Tensor visibility(Graph& g, const Tensor& flow) {
   const int64_t n = s[0], h = s[2], w = s[3], hw = h * w;
   ops::detail::u32(n * 2 * hw, op);
   const uint32_t chunks = detail::chunks(hw);
-  const auto groups = ops::detail::grid(n * chunks, detail::kLocal);
+  const auto groups = ops::detail::grid(n * chunks);
   // A plane's fixed-point sum is at most H*W * 2^16: below 2^32 unless H*W >= 2^16 pixels.
   const bool wrap = hw >= 65536;
-  const Kernel& splat = g.ctx().kernels().get("visibility_splat", 2, {detail::kGroups, uint32_t(wrap)});
-  const Kernel& convert = g.ctx().kernels().get("visibility", 2, {detail::kGroups, uint32_t(wrap)});
+  const Kernel& splat = g.ctx().kernels().get("visibility_splat", 2, VisibilitySpec{.wrap = wrap});
+  const Kernel& convert = g.ctx().kernels().get("visibility", 2, VisibilitySpec{.wrap = wrap});
   // The accumulator holds uint bits: plane 0 the fixed-point sums, plane 1 (if wrap) the flags.
   Tensor acc = g.alloc(Shape{n, wrap ? 2 : 1, h, w}, "visibility.range(" + flow.name() + ")");
   Tensor v = g.alloc(Shape{n, 1, h, w}, "visibility(" + flow.name() + ")");
   ops::fill(g, acc, 0.0f);  // +0.0f is the all-zero bit pattern
-  struct {
-    uint32_t n, w, h, hw, chunks;
-  } sp{uint32_t(n), uint32_t(w), uint32_t(h), uint32_t(hw), chunks};
+  const SplatPush sp{uint32_t(n), uint32_t(w), uint32_t(h), uint32_t(hw), chunks};
   const double pixels = double(n) * double(hw);
   g.rec().dispatch("visibility_splat", splat, {{flow, Access::Read}, {acc, Access::ReadWrite}}, sp, groups,
                    {pixels * 30, pixels * (8.0 + 4 * 8.0)});
-  struct {
-    uint32_t n, w, hw, chunks;
-  } cp{uint32_t(n), uint32_t(w), uint32_t(hw), chunks};
+  const detail::PixelPush cp{uint32_t(n), uint32_t(w), uint32_t(hw), chunks};
   g.rec().dispatch("visibility_range", convert, {{acc, Access::Read}, {v, Access::Write}}, cp, groups,
                    {pixels * 3, pixels * 12.0});
   return v;

@@ -1,4 +1,5 @@
 // View synthesis (inverse warping), composed of reproject() and ops::grid_sample.
+#include "engine/ops/op_common.hpp"
 #include "engine/ops/warp.hpp"
 #include "hmp/geometry.hpp"
 
@@ -9,7 +10,7 @@ Tensor inverse_warp(Graph& g, const Tensor& image_s, const Tensor& depth_t, cons
   const char* op = "inverse_warp";
   Graph::OpScope scope(g, op);
   // Every check of both parts first, so that nothing is recorded for a rejected call.
-  detail::require_defined(op, "image_s", image_s);
+  ops::detail::require_defined(op, "image_s", image_s);
   if (image_s.shape().rank() != 4)
     throw Error(std::string(op) + ": image_s '" + image_s.name() + "' " + image_s.shape().str() +
                 " must be [N, C, H, W]");

@@ -12,13 +12,31 @@ namespace {
 using detail::div_up;
 using detail::u32;
 
-struct BnPush {  // shaders/common/batch_norm.glsl
+struct BnPush {  // BnPush of shaders/common/batch_norm.glsl
   uint32_t N, C, HW, Q, L;
   float momentum, eps;
   uint32_t flags;
 };
-constexpr uint32_t kLocal = 64;  // BN_LOCAL
+static_assert(sizeof(BnPush) == 32);
+// Bits of BnPush::flags: accumulate into dx, dgamma, dbeta.
 constexpr uint32_t kAccDx = 1, kAccGamma = 2, kAccBeta = 4;
+
+struct BnFinalizeSpec {  // shaders/batch_norm_finalize.comp
+  bool training = true;  // TRAINING: batch statistics (and the running update), else the running ones
+  std::vector<uint32_t> constants() const { return spec_words(training); }
+};
+struct BnApplySpec {  // shaders/batch_norm.comp
+  bool relu = false;  // RELU: y = relu(batch norm)
+  std::vector<uint32_t> constants() const { return spec_words(relu); }
+};
+struct BnBwdReduceSpec {  // shaders/batch_norm_bwd_reduce.comp
+  bool relu = false;
+  std::vector<uint32_t> constants() const { return spec_words(relu); }
+};
+struct BnBwdDataSpec {  // shaders/batch_norm_bwd_data.comp
+  bool training = true, relu = false;
+  std::vector<uint32_t> constants() const { return spec_words(training, relu); }
+};
 
 void check_vector(const Tensor& t, int64_t c, const char* what, const Tensor& x) {
   if (!t.defined()) throw Error(std::string("batch_norm2d: ") + what + " is undefined");
@@ -31,7 +49,7 @@ void check_vector(const Tensor& t, int64_t c, const char* what, const Tensor& x)
 
 Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool training, bool relu) {
   Graph::OpScope scope(g, "batch_norm2d");
-  detail::require_defined(x, "batch_norm2d", "input");
+  detail::require_defined("batch_norm2d", "input", x);
   if (x.shape().rank() != 4) throw Error("batch_norm2d: input must be [N,C,H,W], got " + x.shape().str());
   const int64_t C = x.shape()[1];
   check_vector(bn.gamma, C, "gamma", x);
@@ -53,15 +71,15 @@ Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool train
   push.momentum = bn.momentum;
   push.eps = bn.eps;
   const uint32_t chunks = push.C * push.N * push.Q;
-  const std::array<uint32_t, 3> plane_grid{div_up(div_up(push.HW, 16), kLocal), push.C, push.N};
+  const std::array<uint32_t, 3> plane_grid{div_up(div_up(push.HW, detail::kChunk), detail::kLocal), push.C, push.N};
 
   KernelCache& kc = g.ctx().kernels();
   const Kernel& k_stats = kc.get("batch_norm_stats", 2);
-  const Kernel& k_final = kc.get("batch_norm_finalize", 4, {uint32_t(training)});
-  const Kernel& k_apply = kc.get("batch_norm", 5, {uint32_t(relu)});
-  const Kernel& k_bwd_reduce = kc.get("batch_norm_bwd_reduce", 5, {uint32_t(relu)});
+  const Kernel& k_final = kc.get("batch_norm_finalize", 4, BnFinalizeSpec{.training = training});
+  const Kernel& k_apply = kc.get("batch_norm", 5, BnApplySpec{.relu = relu});
+  const Kernel& k_bwd_reduce = kc.get("batch_norm_bwd_reduce", 5, BnBwdReduceSpec{.relu = relu});
   const Kernel& k_bwd_params = kc.get("batch_norm_bwd_params", 4);
-  const Kernel& k_bwd_data = kc.get("batch_norm_bwd_data", 7, {uint32_t(training), uint32_t(relu)});
+  const Kernel& k_bwd_data = kc.get("batch_norm_bwd_data", 7, BnBwdDataSpec{.training = training, .relu = relu});
 
   Tensor stats = g.alloc(Shape{C, 2}, "batch_norm2d.stats");
   Tensor y = g.alloc(x.shape(), std::string(relu ? "relu(batch_norm2d(" : "batch_norm2d(") + x.name() + (relu ? "))" : ")"));

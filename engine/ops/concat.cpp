@@ -11,9 +11,10 @@ namespace {
 using detail::div_up;
 using detail::u32;
 
-struct CopyPush {
+struct CopyPush {  // P of shaders/channel_copy.comp
   uint32_t HW, src_C, src_c0, dst_C, dst_c0, accumulate;
 };
+static_assert(sizeof(CopyPush) == 24);
 
 // Copies `count` channels of src (from src_c0) into dst (at dst_c0).
 void copy_channels(Graph& g, const char* op, const Tensor& src, int64_t src_c0, const Tensor& dst, int64_t dst_c0,
@@ -24,7 +25,7 @@ void copy_channels(Graph& g, const char* op, const Tensor& src, int64_t src_c0, 
   const Kernel& k = g.ctx().kernels().get("channel_copy", 2);
   const double bytes = double(s[0] * count * s[2] * s[3]) * 4.0;
   g.rec().dispatch(op, k, {{src, Access::Read}, {dst, Access::ReadWrite}}, push,
-                   {div_up(div_up(push.HW, 16), 64), uint32_t(count), uint32_t(s[0])}, {0, (2.0 + accumulate) * bytes});
+                   {div_up(div_up(push.HW, detail::kChunk), detail::kLocal), uint32_t(count), uint32_t(s[0])}, {0, (2.0 + accumulate) * bytes});
 }
 
 // dst[n, dst_c0 + c] = src[n, src_c0 + c] for c < count as one buffer copy per image: a
@@ -46,7 +47,7 @@ Tensor concat_channels(Graph& g, const std::vector<Tensor>& inputs) {
   if (inputs.empty()) throw Error("concat_channels: no inputs");
   int64_t channels = 0;
   for (const Tensor& t : inputs) {
-    detail::require_defined(t, "concat_channels", "an input");
+    detail::require_defined("concat_channels", "an input", t);
     const auto& s = t.shape(), &s0 = inputs[0].shape();
     if (s.rank() != 4 || s[0] != s0[0] || s[2] != s0[2] || s[3] != s0[3])
       throw Error("concat_channels: inputs must be [N,C,H,W] with equal N, H, W; got " + s0.str() + " and " + s.str());
@@ -83,7 +84,7 @@ Tensor concat_channels(Graph& g, const std::vector<Tensor>& inputs) {
 
 Tensor slice_channels(Graph& g, const Tensor& x, int64_t first, int64_t count) {
   Graph::OpScope scope(g, "slice_channels");
-  detail::require_defined(x, "slice_channels", "input");
+  detail::require_defined("slice_channels", "input", x);
   const auto& s = x.shape();
   if (s.rank() != 4) throw Error("slice_channels: input must be [N,C,H,W], got " + s.str());
   if (first < 0 || count <= 0 || first + count > s[1])
@@ -105,7 +106,7 @@ Tensor slice_channels(Graph& g, const Tensor& x, int64_t first, int64_t count) {
 
 Tensor slice_batch(Graph& g, const Tensor& x, int64_t first, int64_t count) {
   Graph::OpScope scope(g, "slice_batch");
-  detail::require_defined(x, "slice_batch", "input");
+  detail::require_defined("slice_batch", "input", x);
   const Shape& s = x.shape();
   if (first < 0 || count <= 0 || first + count > s[0])
     throw Error("slice_batch: elements [" + std::to_string(first) + ", " + std::to_string(first + count) +
@@ -117,7 +118,7 @@ Tensor slice_batch(Graph& g, const Tensor& x, int64_t first, int64_t count) {
                 " does not start 16-byte aligned (" + std::to_string(per) + " floats per element)");
   dims[0] = count;
   const Shape out(dims);
-  g.ctx().kernels().get("unary_bwd", 4, {uint32_t(Unary::Affine)});
+  detail::unary_bwd_kernel(g.ctx(), Unary::Affine);  // copy_or_add's
   g.ctx().kernels().get("fill", 1);
   Tensor y = Tensor::view(x, first * per, out, "slice_batch(" + x.name() + ")");
   if (g.needs_grad({x})) {

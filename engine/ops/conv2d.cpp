@@ -33,17 +33,67 @@ namespace {
 using detail::Conv2dPass;
 using detail::Conv2dPassArgs;
 using detail::div_up;
+using detail::kLocal;
 using detail::u32;
 
-struct ConvPush {  // shaders/common/conv2d_push.glsl
+struct ConvPush {  // ConvPush of shaders/common/conv2d_push.glsl
   uint32_t N, C, H, W, OC, OH, OW, KH, KW, SH, SW;
   int32_t PH, PW;
   uint32_t DH, DW, flags;
   uint32_t split_rows, splits, n0, count;
   float slope;
 };
-static_assert(sizeof(ConvPush) <= kMaxPushConstantBytes);
+static_assert(sizeof(ConvPush) == 84);
+// Bits of ConvPush::flags: CONV_HAS_BIAS, CONV_ACCUMULATE, CONV_LEAKY_RELU, CONV_RELU.
 constexpr uint32_t kHasBias = 1, kAccumulate = 2, kLeakyRelu = 4, kRelu = 8;
+
+// ---- specialization constants of the kernels ----------------------------------------------
+
+// The kernel window, stride and dilation as the lanes8 kernels take them (KH_ .. DW_).
+struct Window {
+  uint32_t KH, KW, SH, SW, DH, DW;
+};
+Window window_of(const ConvPush& c) { return {c.KH, c.KW, c.SH, c.SW, c.DH, c.DW}; }
+
+struct DirectSpec {  // shaders/common/conv2d_direct.glsl (conv2d_direct.comp, conv2d_direct_texel.comp)
+  uint32_t local;        // local_size_x_id 0: 8 * SG
+  uint32_t Q, R, P;      // channel groups of 8, rows and pixels per invocation
+  Window window;
+  uint32_t SG;           // subgroups per workgroup
+  bool transposed;       // MODE 1: the backward-data form
+  uint32_t IR, IC;       // input tile rows and columns
+  uint32_t E0H, E0W;     // MODE 1 tap offsets
+  bool accumulate;       // ACCUMULATE
+  std::vector<uint32_t> constants() const {
+    return spec_words(local, Q, R, P, window.KH, window.KW, window.SH, window.SW, window.DH, window.DW, SG,
+                      transposed, IR, IC, E0H, E0W, accumulate);
+  }
+};
+struct PixelLanesSpec {  // shaders/conv2d_pixel_lanes.comp
+  uint32_t local;        // local_size_x_id 0: 8 * SG
+  uint32_t OCN, R, PJ;   // output channels (all), rows per invocation, columns per lane
+  Window window;
+  uint32_t SG, IR;       // subgroups per workgroup, input rows of the tile
+  bool accumulate;       // ACCUMULATE
+  std::vector<uint32_t> constants() const {
+    return spec_words(local, OCN, R, PJ, window.KH, window.KW, window.SH, window.SW, window.DH, window.DW, SG, IR,
+                      accumulate);
+  }
+};
+// shaders/common/conv2d_bwd_weight_direct.glsl (conv2d_bwd_weight_direct.comp, *_texel.comp)
+struct WeightDirectSpec {
+  uint32_t local;        // local_size_x_id 0: one subgroup of 8
+  uint32_t OCB, P;       // output channels per invocation, pixels per step
+  Window window;
+  uint32_t KYL, IC;      // kernel rows over lanes (0 / 1), x columns per step
+  std::vector<uint32_t> constants() const {
+    return spec_words(local, OCB, P, window.KH, window.KW, window.SH, window.SW, window.DH, window.DW, KYL, IC);
+  }
+};
+struct GenericSpec {  // shaders/conv2d.comp
+  uint32_t OCB;  // output channels per invocation
+  std::vector<uint32_t> constants() const { return spec_words(OCB); }
+};
 
 constexpr uint32_t kGenericOcBlock = 8;
 // Register budget of the direct kernels: unrolled FMAs per input channel and tile sizes.
@@ -224,12 +274,12 @@ bool use_texel(Context& ctx, const Tensor& a, const Tensor& b) {
 void record_direct(Graph& g, const DirectTile& t, const ConvPush& c, bool transposed, const Tensor& src,
                    const Tensor& w, const Tensor& bias, const Tensor& dst, uint32_t flags, const char* op,
                    OpCost cost) {
-  const std::vector<uint32_t> spec = {8 * t.SG, t.Q,  t.R,  t.P,   c.KH,  c.KW,  c.SH, c.SW, c.DH,
-                                      c.DW,     t.SG, uint32_t(transposed), t.IR, t.IC,  t.E0H, t.E0W,
-                                      uint32_t((flags & kAccumulate) != 0)};
+  const DirectSpec spec{.local = 8 * t.SG, .Q = t.Q, .R = t.R, .P = t.P, .window = window_of(c), .SG = t.SG,
+                        .transposed = transposed, .IR = t.IR, .IC = t.IC, .E0H = t.E0H, .E0W = t.E0W,
+                        .accumulate = (flags & kAccumulate) != 0};
   const bool texel = use_texel(g.ctx(), src, w);
   const TexelFormat f = texel ? TexelFormat::R32F : TexelFormat::None;
-  const Kernel& k = texel ? g.ctx().kernels().get("conv2d_direct_texel", 4, spec, 0b0011)
+  const Kernel& k = texel ? g.ctx().kernels().get("conv2d_direct_texel", 4, spec, binding_bits({0, 1}))
                           : g.ctx().kernels().get("conv2d_direct", 4, spec);
   const std::vector<Binding> bindings = {{src, Access::Read, f},
                                          {w, Access::Read, f},
@@ -265,9 +315,9 @@ void record_image_grid(Graph& g, const char* op, const Kernel& k, const std::vec
 // Forward through conv2d_pixel_lanes (input and weights as texel buffers).
 void record_pixel_lanes(Graph& g, const PixelTile& t, const ConvPush& c, const Tensor& x, const Tensor& w,
                         const Tensor& bias, const Tensor& y, uint32_t flags, const char* op, OpCost cost) {
-  const std::vector<uint32_t> spec = {8 * t.SG, c.OC, t.R,  t.PJ, c.KH, c.KW, c.SH,
-                                      c.SW,     c.DH, c.DW, t.SG, t.IR, uint32_t((flags & kAccumulate) != 0)};
-  const Kernel& k = g.ctx().kernels().get("conv2d_pixel_lanes", 4, spec, 0b0011);
+  const PixelLanesSpec spec{.local = 8 * t.SG, .OCN = c.OC, .R = t.R, .PJ = t.PJ, .window = window_of(c),
+                            .SG = t.SG, .IR = t.IR, .accumulate = (flags & kAccumulate) != 0};
+  const Kernel& k = g.ctx().kernels().get("conv2d_pixel_lanes", 4, spec, binding_bits({0, 1}));
   const std::vector<Binding> bindings = {{x, Access::Read, TexelFormat::R32F},
                                          {w, Access::Read, TexelFormat::R32F},
                                          {bias.defined() ? bias : w, Access::Read},
@@ -277,7 +327,7 @@ void record_pixel_lanes(Graph& g, const PixelTile& t, const ConvPush& c, const T
 
 // Generic kernels: grid x over pixels (capped: the kernels stride), y over channels, z images.
 uint32_t generic_groups_x(int64_t pixels) {
-  return uint32_t(std::clamp<int64_t>((pixels + 63) / 64, 1, 65535));
+  return uint32_t(std::clamp<int64_t>((pixels + kLocal - 1) / kLocal, 1, 65535));
 }
 
 void check_generic_grid(Context& ctx, uint32_t y, const char* op) {
@@ -333,6 +383,26 @@ std::pair<uint32_t, uint32_t> weight_splits(const ConvPush& c, uint32_t tiles, i
 struct TiledTile {
   bool ok = false;
   uint32_t T = 0, BM = 0, BN = 0, BK = kTiledBK, TM = 0, TN = 0;
+};
+
+// The phases of the tiled backward data (conv2d_tiled_bwd_data.comp): taps per phase, their
+// kernel-row / column steps and output-row / column steps.
+struct TiledPhases {
+  uint32_t NTY, NTX, TSY, TSX, OSY, OSX;
+};
+
+struct TiledSpec {  // shaders/common/conv2d_tiled.glsl and conv2d_tiled*.comp
+  TiledTile tile;     // T (constant 0, also the local size), BM, BN, BK, TM, TN
+  uint32_t KH = 0, KW = 0;
+  std::optional<TiledPhases> phases;  // conv2d_tiled_bwd_data only
+  std::vector<uint32_t> constants() const {
+    std::vector<uint32_t> w = spec_words(tile.T, tile.BM, tile.BN, tile.BK, tile.TM, tile.TN, KH, KW);
+    if (phases) {
+      const TiledPhases& p = *phases;
+      for (uint32_t v : {p.NTY, p.NTX, p.TSY, p.TSX, p.OSY, p.OSX}) w.push_back(v);
+    }
+    return w;
+  }
 };
 
 // Double-buffered A and B tiles, one vec4 of padding per k row (common/conv2d_tiled.glsl).
@@ -392,8 +462,7 @@ struct Plan {
   DirectTile direct;                // lanes8, forward and backward data
   PixelTile pixel;                  // lanes8, forward with few output channels (texel inputs)
   WeightTile weight;                // lanes8, backward weight
-  TiledTile tiled;                  // tiled
-  std::vector<uint32_t> spec;       // tiled: specialization constants
+  TiledSpec tiled;                  // tiled: tile and specialization constants
   uint32_t gx = 1, gy = 1, gz = 1;  // tiled: grid
   uint32_t split_rows = 0, splits = 0;  // backward weight
   std::string name;
@@ -411,7 +480,7 @@ bool plan_tiled(Context& ctx, Conv2dPass pass, const ConvPush& c, Plan& plan) {
   const uint32_t kk = c.KH * c.KW;
   TiledTile t;
   uint32_t gx = 1, gy = 1, gz = 1;
-  std::vector<uint32_t> extra = {c.KH, c.KW};
+  std::optional<TiledPhases> phases;
   // Pixel tiles along x, wrapping into z (the shaders index tile z * gridx + x).
   auto pixel_grid = [&](int64_t pixels) {
     if (pixels + t.BN >= (int64_t(1) << 32)) return false;  // 32-bit pixel indices in the shaders
@@ -435,7 +504,7 @@ bool plan_tiled(Context& ctx, Conv2dPass pass, const ConvPush& c, Plan& plan) {
       gy = c.SH * c.SW * div_up(c.C, t.BM);
       const uint32_t gy_ = gcd_u32(c.SH, c.DH), gx_ = gcd_u32(c.SW, c.DW);
       const uint32_t tsy = c.SH / gy_, tsx = c.SW / gx_;
-      extra.insert(extra.end(), {div_up(c.KH, tsy), div_up(c.KW, tsx), tsy, tsx, c.DH / gy_, c.DW / gx_});
+      phases = TiledPhases{div_up(c.KH, tsy), div_up(c.KW, tsx), tsy, tsx, c.DH / gy_, c.DW / gx_};
       break;
     }
     case Conv2dPass::BackwardWeight: {
@@ -454,9 +523,7 @@ bool plan_tiled(Context& ctx, Conv2dPass pass, const ConvPush& c, Plan& plan) {
   }
   if (gx > count[0] || gy > count[1] || gz > count[2]) return false;
   plan.impl = Impl::Tiled;
-  plan.tiled = t;
-  plan.spec = {t.T, t.BM, t.BN, t.BK, t.TM, t.TN};
-  plan.spec.insert(plan.spec.end(), extra.begin(), extra.end());
+  plan.tiled = TiledSpec{.tile = t, .KH = c.KH, .KW = c.KW, .phases = phases};
   plan.gx = gx;
   plan.gy = gy;
   plan.gz = gz;
@@ -516,7 +583,7 @@ Plan plan_pass(Context& ctx, Conv2dPass pass, const ConvPush& c) {
 
 void record_tiled(Graph& g, const Plan& plan, const char* shader, const char* op, const ConvPush& c, uint32_t flags,
                   const std::vector<Binding>& bindings, OpCost cost) {
-  const Kernel& k = g.ctx().kernels().get(shader, uint32_t(bindings.size()), plan.spec);
+  const Kernel& k = g.ctx().kernels().get(shader, uint32_t(bindings.size()), plan.tiled);
   ConvPush push = c;
   push.flags = flags;
   push.split_rows = plan.split_rows;
@@ -616,7 +683,7 @@ void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& 
   }
   const uint32_t gy = div_up(c.OC, kGenericOcBlock);
   check_generic_grid(g.ctx(), gy, "conv2d");
-  const Kernel& k = g.ctx().kernels().get("conv2d", 4, {kGenericOcBlock});
+  const Kernel& k = g.ctx().kernels().get("conv2d", 4, GenericSpec{.OCB = kGenericOcBlock});
   record_image_grid(g, "conv2d", k, bindings, c, flags, {generic_groups_x(int64_t(c.OH) * c.OW), gy}, cost);
 }
 
@@ -664,20 +731,20 @@ void record_backward_weight(Graph& g, const ConvPush& c, const Tensor& dy, const
   TexelFormat f = TexelFormat::None;
   if (plan.impl == Impl::Direct) {
     const WeightTile& t = plan.weight;
-    const std::vector<uint32_t> spec = {8, t.OCB, t.P, c.KH, c.KW, c.SH, c.SW, c.DH, c.DW, t.KYL, t.IC};
+    const WeightDirectSpec spec{.local = 8, .OCB = t.OCB, .P = t.P, .window = window_of(c), .KYL = t.KYL, .IC = t.IC};
     if (use_texel(g.ctx(), dy, x)) {
       f = TexelFormat::R32F;
-      k = &g.ctx().kernels().get("conv2d_bwd_weight_direct_texel", 3, spec, 0b011);
+      k = &g.ctx().kernels().get("conv2d_bwd_weight_direct_texel", 3, spec, binding_bits({0, 1}));
     } else {
       k = &g.ctx().kernels().get("conv2d_bwd_weight_direct", 3, spec);
     }
     groups = {t.groups_x, t.groups_y, plan.splits};
   } else if (plan.impl == Impl::Tiled) {
-    k = &g.ctx().kernels().get("conv2d_tiled_bwd_weight", 3, plan.spec);
+    k = &g.ctx().kernels().get("conv2d_tiled_bwd_weight", 3, plan.tiled);
     groups = {plan.gx, plan.gy, plan.gz};
   } else {
     k = &g.ctx().kernels().get("conv2d_bwd_weight", 3);
-    groups = {uint32_t(std::clamp<int64_t>((total + 63) / 64, 1, 65535)), 1, plan.splits};
+    groups = {uint32_t(std::clamp<int64_t>((total + kLocal - 1) / kLocal, 1, 65535)), 1, plan.splits};
   }
   const Kernel& reduce = g.ctx().kernels().get("conv2d_bwd_weight_reduce", 2);
   Tensor part = g.alloc(Shape{int64_t(plan.splits) * total}, dw.name() + ".partial");
@@ -691,7 +758,7 @@ void record_backward_weight(Graph& g, const ConvPush& c, const Tensor& dy, const
                    groups, {2 * conv_macs(c), double(dy.bytes() + x.bytes() + part.bytes())});
   g.rec().dispatch("conv2d_bwd_weight_reduce", reduce,
                    {{part, Access::Read}, {dw, accumulate ? Access::ReadWrite : Access::Write}}, push,
-                   {uint32_t(std::clamp<int64_t>((total + 63) / 64, 1, 4096)), 1, 1},
+                   {uint32_t(std::clamp<int64_t>((total + kLocal - 1) / kLocal, 1, 4096)), 1, 1},
                    {double(plan.splits) * double(total), double(part.bytes() + dw.bytes() * (accumulate ? 2 : 1))});
 }
 
@@ -713,12 +780,12 @@ void record_backward_bias(Graph& g, const ConvPush& c, const Tensor& dy, const T
   Tensor part = g.alloc(Shape{int64_t(push.splits) * c.OC}, db.name() + ".partial");
   const Kernel& k1 = g.ctx().kernels().get("conv2d_bwd_bias", 2);
   g.rec().dispatch("conv2d_bwd_bias", k1, {{dy, Access::Read}, {part, Access::Write}}, push,
-                   {uint32_t(std::clamp<int64_t>((int64_t(push.splits) * c.OC + 63) / 64, 1, 4096)), 1, 1},
+                   {uint32_t(std::clamp<int64_t>(div_up(int64_t(push.splits) * c.OC, kLocal), 1, 4096)), 1, 1},
                    {double(dy.numel()), double(dy.bytes() + part.bytes())});
   const Kernel& k2 = g.ctx().kernels().get("conv2d_bwd_weight_reduce", 2);
   g.rec().dispatch("conv2d_bwd_bias_reduce", k2,
                    {{part, Access::Read}, {db, accumulate ? Access::ReadWrite : Access::Write}}, push,
-                   {uint32_t(std::clamp<int64_t>((int64_t(c.OC) + 63) / 64, 1, 4096)), 1, 1},
+                   {uint32_t(std::clamp<int64_t>(div_up(c.OC, kLocal), 1, 4096)), 1, 1},
                    {double(part.numel()), double(part.bytes() + db.bytes() * (accumulate ? 2 : 1))});
 }
 
@@ -811,15 +878,15 @@ Tensor conv2d_impl(Graph& g, const Tensor& x, const Tensor& w, const Tensor& b, 
   const bool leaky = act && act->kind == Unary::LeakyRelu;
   const char* op = !act ? "conv2d" : leaky ? "conv2d_leaky_relu" : "conv2d_relu";
   Graph::OpScope scope(g, op);
-  detail::require_defined(x, op, "input");
-  detail::require_defined(w, op, "weight");
+  detail::require_defined(op, "input", x);
+  detail::require_defined(op, "weight", w);
   if (leaky && !(act->slope > 0.0f && act->slope <= 1.0f))
     throw Error(std::string(op) + ": the negative slope must be in (0, 1], got " + std::to_string(act->slope));
   const Shape out = conv2d_output_shape(x.shape(), w.shape(), p);
   check_bias(b, x.shape(), w.shape(), p);
   ConvPush c = make_push(x.shape(), w.shape(), out, p);
   c.slope = leaky ? act->slope : 0.0f;
-  if (act) g.ctx().kernels().get("unary_bwd", 4, {uint32_t(act->kind)});  // before recording
+  if (act) detail::unary_bwd_kernel(g.ctx(), act->kind);  // before recording
   Tensor y = g.alloc(out, std::string(op) + "(" + x.name() + ")");
   record_forward(g, c, x, w, b, y, false, !act ? 0 : leaky ? kLeakyRelu : kRelu);
   if (g.needs_grad({x, w, b})) {
@@ -827,11 +894,8 @@ Tensor conv2d_impl(Graph& g, const Tensor& x, const Tensor& w, const Tensor& b, 
       Tensor dy = gg.grad(y);
       if (act) {  // dy * f'(z), read off y (y > 0 exactly where z > 0): unary_bwd's bits
         Tensor dz = gg.alloc(out, std::string(op) + ".dz");
-        const uint32_t n = uint32_t(y.numel());
-        struct { uint32_t n; float a, b; uint32_t accumulate; } push{n, c.slope, 0.0f, 0};
-        gg.rec().dispatch(leaky ? "leaky_relu_bwd" : "relu_bwd", gg.ctx().kernels().get("unary_bwd", 4, {uint32_t(act->kind)}),
-                          {{y, Access::Read}, {y, Access::Read}, {dy, Access::Read}, {dz, Access::Write}}, push,
-                          detail::ew_grid(n), {double(n), 3.0 * double(y.bytes())});
+        detail::record_unary_bwd(gg, leaky ? "leaky_relu_bwd" : "relu_bwd", act->kind, c.slope, 0.0f, y, y, dy, dz, false,
+                                 {double(y.numel()), 3.0 * double(y.bytes())});
         dy = dz;
       }
       if (x.requires_grad()) {

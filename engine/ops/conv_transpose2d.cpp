@@ -42,8 +42,8 @@ Shape conv_transpose2d_output_shape(const Shape& x, const Shape& w, const ConvTr
 
 Tensor conv_transpose2d(Graph& g, const Tensor& x, const Tensor& w, const Tensor& b, const ConvTranspose2dParams& p) {
   Graph::OpScope scope(g, "conv_transpose2d");
-  detail::require_defined(x, "conv_transpose2d", "input");
-  detail::require_defined(w, "conv_transpose2d", "weight");
+  detail::require_defined("conv_transpose2d", "input", x);
+  detail::require_defined("conv_transpose2d", "weight", w);
   const Shape out = conv_transpose2d_output_shape(x.shape(), w.shape(), p);
   if (b.defined() && (b.shape().rank() != 1 || b.shape()[0] != out[1]))
     throw Error("conv_transpose2d: bias " + b.shape().str() + " does not match " + std::to_string(out[1]) +

@@ -15,7 +15,9 @@ namespace {
 using detail::div_up;
 using detail::u32;
 
-struct CorrPush {  // shaders/common/correlation.glsl (lanes8), common/correlation_gpu.glsl (tiled, generic)
+// CorrPush of shaders/common/correlation.glsl (lanes8) and common/correlation_gpu.glsl (tiled,
+// generic).
+struct CorrPush {
   uint32_t N, C, H, W;
   int32_t d;
   uint32_t K;
@@ -24,12 +26,23 @@ struct CorrPush {  // shaders/common/correlation.glsl (lanes8), common/correlati
   uint32_t xgroups, ygroups;  // tiles per row / column
   uint32_t subgroups;         // lanes8: subgroups; tiled: workgroups; generic: invocations
 };
+static_assert(sizeof(CorrPush) == 44);
 
 constexpr uint32_t kSG = 8;  // subgroups (of 8 lanes) per workgroup
 
 // Tile of one subgroup: TY x TX lane tiles of LR x LC pixels (see common/correlation.glsl).
 struct CorrTile {
   uint32_t LR = 2, LC = 4, TY = 2, TX = 2;
+};
+
+// shaders/common/correlation.glsl: correlation.comp, correlation_texel.comp, correlation_bwd_{a,b}.comp.
+struct CorrSpec {
+  uint32_t local;  // local_size_x_id 0: 8 * SG
+  int32_t d;       // DMAX
+  CorrTile tile;   // LR, LC, TY, TX
+  uint32_t SG;     // subgroups per workgroup
+  bool vec4;       // VEC4: W % 4 == 0
+  std::vector<uint32_t> constants() const { return spec_words(local, d, tile.LR, tile.LC, tile.TY, tile.TX, SG, vec4); }
 };
 
 CorrTile tile_for(int d) {
@@ -71,6 +84,22 @@ uint32_t register_rows(int d) {
 struct TiledGeometry {
   uint32_t TW = 32, TH = 8;
 };
+// shaders/common/correlation_tiled.glsl: correlation_tiled.comp, correlation_tiled_bwd_{a,b}.comp.
+struct CorrTiledSpec {
+  TiledGeometry tile;  // TW, TH (local_size_x_id 0: TW * TH)
+  int32_t d;           // DMAX
+  uint32_t CC, RB;     // channels per shared-memory chunk, register rows
+  std::vector<uint32_t> constants() const { return spec_words(tile.TW * tile.TH, d, tile.TW, tile.TH, CC, RB); }
+};
+
+// correlation_generic.comp and correlation_generic_{bwd_a,bwd_b}.comp: DMAX (constant_id 1 of
+// common/correlation_gpu.glsl). Their local size is EPC_LOCAL; word 0 is the one of the tiled
+// kernels, unused here.
+struct CorrGenericSpec {
+  int32_t d;  // DMAX
+  std::vector<uint32_t> constants() const { return spec_words(detail::kLocal, d); }
+};
+
 TiledGeometry tiled_geometry(const Context& ctx) {
   TiledGeometry t;
   if (const char* s = std::getenv("EPC_CORR_TILED_TUNE")) {
@@ -98,8 +127,8 @@ uint32_t chunk_channels(const Context& ctx, uint32_t floats_per_channel, const c
 Tensor correlation(Graph& g, const Tensor& a, const Tensor& b, int d) {
   const char* op = "correlation";
   Graph::OpScope scope(g, op);
-  detail::require_defined(a, op, "first input");
-  detail::require_defined(b, op, "second input");
+  detail::require_defined(op, "first input", a);
+  detail::require_defined(op, "second input", b);
   const Shape& sa = a.shape();
   const Shape& sb = b.shape();
   if (sa.rank() != 4 || sb.rank() != 4 || sa != sb)
@@ -133,7 +162,7 @@ Tensor correlation(Graph& g, const Tensor& a, const Tensor& b, int d) {
   const Kernel* fwd = nullptr;
   std::vector<Binding> fwd_io;
   std::array<uint32_t, 3> fwd_groups{}, bwd_groups{};
-  std::vector<uint32_t> bwd_spec;
+  std::vector<uint32_t> bwd_spec;  // the backward kernels' constants (of the spec structs above)
   const char* bwd_a = nullptr;
   const char* bwd_b = nullptr;
   CorrPush fwd_push = push, bwd_push = push;
@@ -143,12 +172,12 @@ Tensor correlation(Graph& g, const Tensor& a, const Tensor& b, int d) {
     push.ygroups = div_up(push.H, t.LR * t.TY);
     push.subgroups = u32(int64_t(push.xgroups) * push.ygroups * push.N, op);
     fwd_push = bwd_push = push;
-    bwd_spec = {kSG * 8, uint32_t(d), t.LR, t.LC, t.TY, t.TX, kSG, uint32_t(vec4)};
+    bwd_spec = CorrSpec{.local = kSG * 8, .d = d, .tile = t, .SG = kSG, .vec4 = vec4}.constants();
     fwd_groups = bwd_groups = detail::grid(push.subgroups, kSG);
     bwd_a = "correlation_bwd_a";
     bwd_b = "correlation_bwd_b";
     if (use_texel(g.ctx(), a, b, vec4)) {
-      fwd = &g.ctx().kernels().get("correlation_texel", 3, bwd_spec, 0b011);
+      fwd = &g.ctx().kernels().get("correlation_texel", 3, bwd_spec, binding_bits({0, 1}));
       fwd_io = {{a, Access::Read, TexelFormat::R32F}, {b, Access::Read, vec4 ? TexelFormat::RGBA32F : TexelFormat::R32F}};
     } else {
       fwd = &g.ctx().kernels().get("correlation", 3, bwd_spec);
@@ -170,19 +199,19 @@ Tensor correlation(Graph& g, const Tensor& a, const Tensor& b, int d) {
     bwd_push.subgroups = u32(tiles, op);
     fwd_groups = detail::grid(fwd_push.subgroups, 1);
     bwd_groups = detail::grid(bwd_push.subgroups, 1);
-    fwd = &g.ctx().kernels().get("correlation_tiled", 3, {t.TW * t.TH, uint32_t(d), t.TW, t.TH, ccf, RB});
+    fwd = &g.ctx().kernels().get("correlation_tiled", 3, CorrTiledSpec{.tile = t, .d = d, .CC = ccf, .RB = RB});
     fwd_io = {{a, Access::Read}, {b, Access::Read}};
-    bwd_spec = {t.TW * t.TH, uint32_t(d), t.TW, t.TH, ccb, RB};
+    bwd_spec = CorrTiledSpec{.tile = t, .d = d, .CC = ccb, .RB = RB}.constants();
     bwd_a = "correlation_tiled_bwd_a";
     bwd_b = "correlation_tiled_bwd_b";
   } else {
     fwd_push.subgroups = u32(out.numel(), op);  // the shaders' `groups`: invocations
     bwd_push.subgroups = u32(a.numel(), op);
-    fwd_groups = detail::grid(out.numel(), 64);
-    bwd_groups = detail::grid(a.numel(), 64);
-    fwd = &g.ctx().kernels().get("correlation_generic", 3, {64u, uint32_t(d)});
+    fwd_groups = detail::grid(out.numel());
+    bwd_groups = detail::grid(a.numel());
+    fwd = &g.ctx().kernels().get("correlation_generic", 3, CorrGenericSpec{.d = d});
     fwd_io = {{a, Access::Read}, {b, Access::Read}};
-    bwd_spec = {64u, uint32_t(d)};
+    bwd_spec = CorrGenericSpec{.d = d}.constants();
     bwd_a = "correlation_generic_bwd_a";
     bwd_b = "correlation_generic_bwd_b";
   }

@@ -1,5 +1,7 @@
 #include "engine/ops/elementwise.hpp"
 
+#include <cstddef>
+
 #include "engine/context.hpp"
 #include "engine/kernel.hpp"
 #include "engine/ops/op_common.hpp"
@@ -9,6 +11,57 @@ namespace {
 
 using detail::grid;
 using detail::u32;
+
+struct UnarySpec {  // shaders/unary.comp
+  Unary op = Unary::Relu;  // OP: codes of shaders/common/unary_ops.glsl
+  std::vector<uint32_t> constants() const { return spec_words(op); }
+};
+struct UnaryBwdSpec {  // shaders/unary_bwd.comp
+  Unary op = Unary::Relu;
+  std::vector<uint32_t> constants() const { return spec_words(op); }
+};
+struct BinarySpec {  // shaders/binary.comp
+  Binary op = Binary::Add;  // OP: codes of shaders/common/binary_ops.glsl
+  bool broadcast = false;   // BROADCAST: an input is broadcast (strides in the push constants)
+  bool row_chunks = false;  // ROW_CHUNKS: rows are whole chunks (a multiple of EW_CHUNK long)
+  std::vector<uint32_t> constants() const { return spec_words(op, broadcast, row_chunks); }
+};
+struct BinaryBwdSpec {  // shaders/binary_bwd.comp
+  Binary op = Binary::Add;
+  uint32_t wrt = 0;  // WRT: 0 the first input, 1 the second
+  bool broadcast = false;
+  bool wg_reduce = false;   // WG_REDUCE: one workgroup sums the terms of each target element
+  bool row_chunks = false;  // ROW_CHUNKS: the target has whole rows, summed by chunks of rows
+  std::vector<uint32_t> constants() const { return spec_words(op, wrt, broadcast, wg_reduce, row_chunks); }
+};
+
+struct FillPush {  // P of fill.comp
+  uint32_t n;
+  float value;
+};
+static_assert(sizeof(FillPush) == 8);
+struct UnaryPush {  // P of unary.comp
+  uint32_t n;
+  float a, b;
+};
+static_assert(sizeof(UnaryPush) == 12);
+struct UnaryBwdPush {  // P of unary_bwd.comp
+  uint32_t n;
+  float a, b;
+  uint32_t accumulate;
+};
+static_assert(sizeof(UnaryBwdPush) == 16);
+// P of binary.comp: std430 puts the uvec4s at 16-byte offsets, after the padding.
+struct BinaryPush {
+  uint32_t n, pad[3];
+  uint32_t dims[4], sa[4], sb[4];
+};
+static_assert(sizeof(BinaryPush) == 64 && offsetof(BinaryPush, dims) == 16 && offsetof(BinaryPush, sb) == 48);
+struct BinaryBwdPush {  // P of binary_bwd.comp
+  uint32_t n, accumulate, reduce_count, pad;
+  uint32_t dims[4], tdims[4], sa[4], sb[4];
+};
+static_assert(sizeof(BinaryBwdPush) == 80 && offsetof(BinaryBwdPush, dims) == 16 && offsetof(BinaryBwdPush, sb) == 64);
 
 const char* unary_name(Unary op) {
   static const char* names[] = {"relu", "leaky_relu", "sigmoid", "exp",   "log",  "abs",
@@ -53,8 +106,8 @@ Shape broadcast_shape(const Shape& a, const Shape& b, const char* op) {
 
 void fill(Graph& g, const Tensor& t, float value) {
   Graph::OpScope scope(g, "fill");
-  detail::require_defined(t, "fill", "tensor");
-  struct { uint32_t n; float value; } push{u32(t.numel(), "fill"), value};
+  detail::require_defined("fill", "tensor", t);
+  const FillPush push{u32(t.numel(), "fill"), value};
   const Kernel& k = g.ctx().kernels().get("fill", 1);
   g.rec().dispatch("fill", k, {{t, Access::Write}}, push, detail::ew_grid(t.numel()), {0, double(t.bytes())});
 }
@@ -62,24 +115,20 @@ void fill(Graph& g, const Tensor& t, float value) {
 Tensor unary(Graph& g, Unary op, const Tensor& x, float a, float b) {
   const char* name = unary_name(op);
   Graph::OpScope scope(g, name);
-  detail::require_defined(x, name, "input");
+  detail::require_defined(name, "input", x);
   if (op == Unary::Clamp && !(a <= b))
     throw Error(std::string("clamp: lower bound ") + std::to_string(a) + " above upper bound " + std::to_string(b));
   const uint32_t n = u32(x.numel(), name);
-  const Kernel& fwd = g.ctx().kernels().get("unary", 2, {uint32_t(op)});
+  const Kernel& fwd = g.ctx().kernels().get("unary", 2, UnarySpec{.op = op});
   Tensor y = g.alloc(x.shape(), std::string(name) + "(" + x.name() + ")");
-  struct { uint32_t n; float a, b; } push{n, a, b};
+  const UnaryPush push{n, a, b};
   g.rec().dispatch(name, fwd, {{x, Access::Read}, {y, Access::Write}}, push, detail::ew_grid(n),
                    {double(n), 2.0 * double(x.bytes())});
   if (g.needs_grad({x})) {
     g.record_backward(name, {y}, [=](Graph& gg) {
       GradTarget dx = gg.grad_target(x);
-      struct { uint32_t n; float a, b; uint32_t accumulate; } bp{n, a, b, dx.accumulate};
-      const Kernel& bwd = gg.ctx().kernels().get("unary_bwd", 4, {uint32_t(op)});
-      gg.rec().dispatch(std::string(name) + "_bwd", bwd,
-                        {{x, Access::Read}, {y, Access::Read}, {gg.grad(y), Access::Read},
-                         {dx.grad, dx.accumulate ? Access::ReadWrite : Access::Write}},
-                        bp, detail::ew_grid(n), {2.0 * n, (4.0 + dx.accumulate) * double(x.bytes())});
+      detail::record_unary_bwd(gg, std::string(name) + "_bwd", op, a, b, x, y, gg.grad(y), dx.grad, dx.accumulate,
+                               {2.0 * n, (4.0 + dx.accumulate) * double(x.bytes())});
     });
   }
   return y;
@@ -88,21 +137,19 @@ Tensor unary(Graph& g, Unary op, const Tensor& x, float a, float b) {
 Tensor binary(Graph& g, Binary op, const Tensor& a, const Tensor& b) {
   const char* name = binary_name(op);
   Graph::OpScope scope(g, name);
-  detail::require_defined(a, name, "first input");
-  detail::require_defined(b, name, "second input");
+  detail::require_defined(name, "first input", a);
+  detail::require_defined(name, "second input", b);
   const Shape out = broadcast_shape(a.shape(), b.shape(), name);
   const bool broadcast = a.shape() != out || b.shape() != out;
   const uint32_t n = u32(out.numel(), name);
-  struct Push {
-    uint32_t n, pad[3];
-    uint32_t dims[4], sa[4], sb[4];
-  } push{n, {}, {}, {}, {}};
+  BinaryPush push{n, {}, {}, {}, {}};
   dims4(out, push.dims);
   broadcast_strides(a.shape(), out, push.sa);
   broadcast_strides(b.shape(), out, push.sb);
   // Rows a multiple of the chunk long: each chunk lies in one row of a and of b.
   const bool row_chunks = broadcast && push.dims[3] % detail::kChunk == 0;
-  const Kernel& fwd = g.ctx().kernels().get("binary", 3, {uint32_t(op), uint32_t(broadcast), uint32_t(row_chunks)});
+  const Kernel& fwd =
+      g.ctx().kernels().get("binary", 3, BinarySpec{.op = op, .broadcast = broadcast, .row_chunks = row_chunks});
   Tensor y = g.alloc(out, std::string(name) + "(" + a.name() + ", " + b.name() + ")");
   g.rec().dispatch(name, fwd, {{a, Access::Read}, {b, Access::Read}, {y, Access::Write}}, push, detail::ew_grid(n),
                    {double(n), double(a.bytes() + b.bytes() + y.bytes())});
@@ -112,10 +159,7 @@ Tensor binary(Graph& g, Binary op, const Tensor& a, const Tensor& b) {
         const Tensor& target = wrt == 0 ? a : b;
         if (!target.requires_grad()) continue;
         GradTarget dx = gg.grad_target(target);
-        struct BwdPush {
-          uint32_t n, accumulate, reduce_count, pad;
-          uint32_t dims[4], tdims[4], sa[4], sb[4];
-        } bp{};
+        BinaryBwdPush bp{};
         bp.n = uint32_t(target.numel());
         bp.accumulate = dx.accumulate;
         bp.reduce_count = uint32_t(out.numel() / target.numel());
@@ -128,7 +172,9 @@ Tensor binary(Graph& g, Binary op, const Tensor& a, const Tensor& b) {
         const bool target_rows = row_chunks && bp.tdims[3] == bp.dims[3];
         const bool wg_reduce = broadcast && !target_rows && bp.reduce_count >= 4 * detail::kLocal && bp.n <= 1024;
         const Kernel& bwd = gg.ctx().kernels().get(
-            "binary_bwd", 4, {uint32_t(op), wrt, uint32_t(broadcast), uint32_t(wg_reduce), uint32_t(target_rows)});
+            "binary_bwd", 4,
+            BinaryBwdSpec{
+                .op = op, .wrt = wrt, .broadcast = broadcast, .wg_reduce = wg_reduce, .row_chunks = target_rows});
         gg.rec().dispatch(std::string(name) + "_bwd", bwd,
                           {{a, Access::Read}, {b, Access::Read}, {gg.grad(y), Access::Read},
                            {dx.grad, dx.accumulate ? Access::ReadWrite : Access::Write}},
@@ -150,21 +196,32 @@ void copy_or_add(Graph& g, const char* op, const Tensor& src, const Tensor& dst,
     throw Error(std::string(op) + ": cannot copy " + src.shape().str() + " into " + dst.shape().str());
   // unary_bwd with the identity's derivative: dst (=, +=) src * 1.
   const uint32_t n = u32(src.numel(), op);
-  struct { uint32_t n; float a, b; uint32_t accumulate; } push{n, 1.0f, 0.0f, accumulate};
-  const Kernel& k = g.ctx().kernels().get("unary_bwd", 4, {uint32_t(Unary::Affine)});
-  g.rec().dispatch(op, k, {{src, Access::Read}, {src, Access::Read}, {src, Access::Read},
-                           {dst, accumulate ? Access::ReadWrite : Access::Write}},
-                   push, ew_grid(n), {accumulate ? double(n) : 0.0, (2.0 + accumulate) * double(src.bytes())});
+  record_unary_bwd(g, op, Unary::Affine, 1.0f, 0.0f, src, src, src, dst, accumulate,
+                   {accumulate ? double(n) : 0.0, (2.0 + accumulate) * double(src.bytes())});
+}
+
+const Kernel& unary_bwd_kernel(Context& ctx, Unary op) {
+  return ctx.kernels().get("unary_bwd", 4, UnaryBwdSpec{.op = op});
+}
+
+void record_unary_bwd(Graph& g, const std::string& name, Unary op, float a, float b, const Tensor& x, const Tensor& y,
+                      const Tensor& dy, const Tensor& dx, bool accumulate, OpCost cost) {
+  const uint32_t n = u32(dx.numel(), name.c_str());
+  const UnaryBwdPush push{n, a, b, accumulate};
+  g.rec().dispatch(name, unary_bwd_kernel(g.ctx(), op),
+                   {{x, Access::Read}, {y, Access::Read}, {dy, Access::Read},
+                    {dx, accumulate ? Access::ReadWrite : Access::Write}},
+                   push, ew_grid(n), cost);
 }
 
 }  // namespace detail
 
 Tensor reshape(Graph& g, const Tensor& x, const Shape& shape) {
   Graph::OpScope scope(g, "reshape");
-  detail::require_defined(x, "reshape", "input");
+  detail::require_defined("reshape", "input", x);
   if (shape.numel() != x.numel())
     throw Error("reshape: cannot view '" + x.name() + "' " + x.shape().str() + " as " + shape.str());
-  g.ctx().kernels().get("unary_bwd", 4, {uint32_t(Unary::Affine)});
+  detail::unary_bwd_kernel(g.ctx(), Unary::Affine);  // fetched before anything is recorded
   Tensor y = Tensor::view(x, 0, shape, "reshape(" + x.name() + ")");
   if (g.needs_grad({x})) {
     g.record_backward("reshape", {y}, [=](Graph& gg) {
@@ -177,7 +234,7 @@ Tensor reshape(Graph& g, const Tensor& x, const Shape& shape) {
 
 Tensor stop_gradient(Graph& g, const Tensor& x) {
   Graph::OpScope scope(g, "stop_gradient");
-  detail::require_defined(x, "stop_gradient", "input");
+  detail::require_defined("stop_gradient", "input", x);
   return Tensor::view(x, 0, x.shape(), "stop_gradient(" + x.name() + ")");  // a view never requires grad
 }
 

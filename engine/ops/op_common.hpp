@@ -9,11 +9,12 @@
 
 #include "engine/error.hpp"
 #include "engine/tensor.hpp"
+#include "shaders/common/workgroup.h"
 
 namespace epc::ops::detail {
 
-constexpr uint32_t kLocal = 64;    // EW_LOCAL of shaders/common/epc.glsl
-constexpr uint32_t kChunk = 16;    // EW_CHUNK: floats per invocation of element-wise shaders
+constexpr uint32_t kLocal = EPC_LOCAL;  // local size of the shaders' 1-D workgroups
+constexpr uint32_t kChunk = EW_CHUNK;   // floats per invocation of element-wise shaders
 
 inline uint32_t u32(int64_t v, const char* op) {
   if (v < 0 || v > int64_t(std::numeric_limits<uint32_t>::max()))
@@ -40,14 +41,18 @@ inline std::array<uint32_t, 3> grid(int64_t invocations, uint32_t local = kLocal
 // Workgroups of an element-wise shader over n floats (kChunk per invocation).
 inline std::array<uint32_t, 3> ew_grid(int64_t n) { return grid((n + kChunk - 1) / kChunk); }
 
-inline void require_defined(const Tensor& t, const char* op, const char* what) {
-  if (!t.defined()) throw Error(std::string(op) + ": " + what + " is undefined");
+// Argument checks of the ops here and in hmp/: an Error names the op, then the argument by
+// its role ("input", "mask") or name and shape.
+
+// "'name' [2, 3, 4, 5]"
+inline std::string describe(const Tensor& t) { return "'" + t.name() + "' " + t.shape().str(); }
+
+inline void require_defined(const char* op, const char* role, const Tensor& t) {
+  if (!t.defined()) throw Error(std::string(op) + ": " + role + " is undefined");
 }
 
-inline void require_same_shape(const Tensor& a, const Tensor& b, const char* op) {
-  if (a.shape() != b.shape())
-    throw Error(std::string(op) + ": shapes differ: '" + a.name() + "' " + a.shape().str() + " vs '" + b.name() +
-                "' " + b.shape().str());
+inline void require_same_shape(const char* op, const Tensor& a, const Tensor& b) {
+  if (a.shape() != b.shape()) throw Error(std::string(op) + ": shapes differ: " + describe(a) + " vs " + describe(b));
 }
 
 }  // namespace epc::ops::detail

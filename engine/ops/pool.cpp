@@ -10,10 +10,16 @@ namespace {
 using detail::div_up;
 using detail::u32;
 
-struct PoolPush {  // shaders/common/pool.glsl
+struct PoolPush {  // PoolPush of shaders/common/pool.glsl
   uint32_t planes, H, W, OH, OW;
   int32_t k, s, p;
   uint32_t accumulate, runs;
+};
+static_assert(sizeof(PoolPush) == 40);
+
+struct AvgPoolSpec {  // shaders/avg_pool.comp
+  bool vec4 = false;  // VEC4: OW % 4 == 0
+  std::vector<uint32_t> constants() const { return spec_words(vec4); }
 };
 
 }  // namespace
@@ -21,7 +27,7 @@ struct PoolPush {  // shaders/common/pool.glsl
 Tensor avg_pool2d(Graph& g, const Tensor& x, int kernel, int stride, int padding) {
   const char* op = "avg_pool2d";
   Graph::OpScope scope(g, op);
-  detail::require_defined(x, op, "input");
+  detail::require_defined(op, "input", x);
   const Shape& s = x.shape();
   const std::string desc = "input " + s.str() + ", kernel " + std::to_string(kernel) + ", stride " +
                            std::to_string(stride) + ", padding " + std::to_string(padding);
@@ -45,7 +51,7 @@ Tensor avg_pool2d(Graph& g, const Tensor& x, int kernel, int stride, int padding
   push.s = stride;
   push.p = padding;
   push.runs = div_up(OW, 4);
-  const Kernel& fwd = g.ctx().kernels().get("avg_pool", 2, {uint32_t(OW % 4 == 0)});
+  const Kernel& fwd = g.ctx().kernels().get("avg_pool", 2, AvgPoolSpec{.vec4 = OW % 4 == 0});
   Tensor y = g.alloc(out, std::string(op) + "(" + x.name() + ")");
   const double window = double(kernel) * double(kernel);
   g.rec().dispatch(op, fwd, {{x, Access::Read}, {y, Access::Write}}, push,

@@ -15,9 +15,33 @@ using detail::u32;
 // Enough partials to keep every core busy; each reads with unit stride across lanes.
 constexpr int64_t kParts = 2048;
 
+struct SumPartialPush {  // P of shaders/sum_partial.comp
+  uint32_t n, parts, chunk;
+};
+static_assert(sizeof(SumPartialPush) == 12);
+struct SumFinalPush {  // P of shaders/sum_final.comp
+  uint32_t parts;
+  float scale;
+};
+static_assert(sizeof(SumFinalPush) == 8);
+struct SumBwdPush {  // P of shaders/sum_bwd.comp
+  uint32_t n;
+  float scale;
+  uint32_t accumulate;
+};
+static_assert(sizeof(SumBwdPush) == 12);
+struct MeanSpatialPush {  // P of shaders/mean_spatial.comp
+  uint32_t planes, hw;
+};
+static_assert(sizeof(MeanSpatialPush) == 8);
+struct MeanSpatialBwdPush {  // P of shaders/mean_spatial_bwd.comp
+  uint32_t n, hw, accumulate;
+};
+static_assert(sizeof(MeanSpatialBwdPush) == 12);
+
 Tensor scaled_sum(Graph& g, const Tensor& x, bool average, const char* name) {
   Graph::OpScope scope(g, name);
-  detail::require_defined(x, name, "input");
+  detail::require_defined(name, "input", x);
   const uint32_t n = u32(x.numel(), name);
   // Contiguous chunks (multiples of 16 floats, for aligned vec4 loads), one per partial.
   const int64_t chunk = (int64_t(detail::div_up(n, std::min<int64_t>(kParts, n))) + 15) / 16 * 16;
@@ -27,16 +51,16 @@ Tensor scaled_sum(Graph& g, const Tensor& x, bool average, const char* name) {
   const Kernel& k2 = g.ctx().kernels().get("sum_final", 2);
   Tensor partial = g.alloc(Shape{parts}, std::string(name) + ".partial");
   Tensor y = g.alloc(Shape{1}, std::string(name) + "(" + x.name() + ")");
-  struct { uint32_t n, parts, chunk; } p1{n, parts, uint32_t(chunk)};
+  const SumPartialPush p1{n, parts, uint32_t(chunk)};
   g.rec().dispatch(name, k1, {{x, Access::Read}, {partial, Access::Write}}, p1, grid(parts),
                    {double(n), double(x.bytes())});
-  struct { uint32_t parts; float scale; } p2{parts, scale};
+  const SumFinalPush p2{parts, scale};
   g.rec().dispatch(name, k2, {{partial, Access::Read}, {y, Access::Write}}, p2, {1, 1, 1},
                    {double(parts), 4.0 * parts});
   if (g.needs_grad({x})) {
     g.record_backward(name, {y}, [=](Graph& gg) {
       GradTarget dx = gg.grad_target(x);
-      struct { uint32_t n; float scale; uint32_t accumulate; } bp{n, scale, dx.accumulate};
+      const SumBwdPush bp{n, scale, dx.accumulate};
       const Kernel& bwd = gg.ctx().kernels().get("sum_bwd", 2);
       gg.rec().dispatch(std::string(name) + "_bwd", bwd,
                         {{gg.grad(y), Access::Read}, {dx.grad, dx.accumulate ? Access::ReadWrite : Access::Write}},
@@ -52,7 +76,7 @@ Tensor sum(Graph& g, const Tensor& x) { return scaled_sum(g, x, false, "sum"); }
 
 Tensor mean_spatial(Graph& g, const Tensor& x) {
   Graph::OpScope scope(g, "mean_spatial");
-  detail::require_defined(x, "mean_spatial", "input");
+  detail::require_defined("mean_spatial", "input", x);
   const Shape& s = x.shape();
   if (s.rank() != 4) throw Error("mean_spatial: input must be [N,C,H,W], got " + s.str());
   const uint32_t n = u32(x.numel(), "mean_spatial");
@@ -60,16 +84,16 @@ Tensor mean_spatial(Graph& g, const Tensor& x) {
   const Kernel& fwd = g.ctx().kernels().get("mean_spatial", 2);
   const Kernel& bwd = g.ctx().kernels().get("mean_spatial_bwd", 2);
   Tensor y = g.alloc(Shape{s[0], s[1], 1, 1}, "mean_spatial(" + x.name() + ")");
-  struct { uint32_t planes, hw; } push{planes, hw};
-  g.rec().dispatch("mean_spatial", fwd, {{x, Access::Read}, {y, Access::Write}}, push, grid(planes, 64),
+  const MeanSpatialPush push{planes, hw};
+  g.rec().dispatch("mean_spatial", fwd, {{x, Access::Read}, {y, Access::Write}}, push, grid(planes),
                    {double(n), double(x.bytes())});
   if (g.needs_grad({x})) {
     g.record_backward("mean_spatial", {y}, [=](Graph& gg) {
       GradTarget dx = gg.grad_target(x);
-      struct { uint32_t n, hw, accumulate; } bp{n, hw, dx.accumulate};
+      const MeanSpatialBwdPush bp{n, hw, dx.accumulate};
       gg.rec().dispatch("mean_spatial_bwd", bwd,
                         {{gg.grad(y), Access::Read}, {dx.grad, dx.accumulate ? Access::ReadWrite : Access::Write}}, bp,
-                        grid(n, 64), {double(n), double(x.bytes())});
+                        grid(n), {double(n), double(x.bytes())});
     });
   }
   return y;

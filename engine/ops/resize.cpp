@@ -10,18 +10,29 @@ namespace {
 using detail::div_up;
 using detail::u32;
 
-struct ResizePush {  // shaders/common/resize.glsl
+struct ResizePush {  // ResizePush of shaders/common/resize.glsl
   uint32_t planes, H, W, H2, W2;
   float sh, sw;
   uint32_t accumulate, runs;
 };
+static_assert(sizeof(ResizePush) == 36);
 
 enum Mode : uint32_t { kBilinear = 0, kNearest = 1 };
+
+struct ResizeSpec {  // shaders/resize.comp
+  Mode mode = kBilinear;
+  bool vec4 = false;  // W2 % 4 == 0: vec4 stores
+  std::vector<uint32_t> constants() const { return spec_words(mode, vec4); }
+};
+struct ResizeBwdSpec {  // shaders/resize_bwd.comp
+  Mode mode = kBilinear;
+  std::vector<uint32_t> constants() const { return spec_words(mode); }
+};
 
 Tensor resize(Graph& g, const Tensor& x, int64_t H2, int64_t W2, Mode mode) {
   const char* op = mode == kBilinear ? "resize_bilinear" : "resize_nearest";
   Graph::OpScope scope(g, op);
-  detail::require_defined(x, op, "input");
+  detail::require_defined(op, "input", x);
   const Shape& s = x.shape();
   if (s.rank() != 4)
     throw Error(std::string(op) + ": input must be [N,C,H,W]; got " + s.str() + " (to " + std::to_string(H2) + "x" +
@@ -42,8 +53,7 @@ Tensor resize(Graph& g, const Tensor& x, int64_t H2, int64_t W2, Mode mode) {
   push.sh = float(s[2]) / float(H2);
   push.sw = float(s[3]) / float(W2);
   push.runs = div_up(W2, 4);
-  const bool vec4 = W2 % 4 == 0;
-  const Kernel& fwd = g.ctx().kernels().get("resize", 2, {uint32_t(mode), uint32_t(vec4)});
+  const Kernel& fwd = g.ctx().kernels().get("resize", 2, ResizeSpec{.mode = mode, .vec4 = W2 % 4 == 0});
   Tensor y = g.alloc(out, std::string(op) + "(" + x.name() + ")");
   const double taps = mode == kBilinear ? 4.0 : 1.0;
   g.rec().dispatch(op, fwd, {{x, Access::Read}, {y, Access::Write}}, push,
@@ -55,7 +65,7 @@ Tensor resize(Graph& g, const Tensor& x, int64_t H2, int64_t W2, Mode mode) {
       ResizePush bp = push;
       bp.accumulate = dx.accumulate;
       bp.runs = div_up(push.W, 4);
-      const Kernel& k = gg.ctx().kernels().get("resize_bwd", 2, {uint32_t(mode)});
+      const Kernel& k = gg.ctx().kernels().get("resize_bwd", 2, ResizeBwdSpec{.mode = mode});
       gg.rec().dispatch(std::string(op) + "_bwd", k,
                         {{gg.grad(y), Access::Read}, {dx.grad, dx.accumulate ? Access::ReadWrite : Access::Write}}, bp,
                         detail::grid(int64_t(bp.runs) * bp.planes * bp.H),

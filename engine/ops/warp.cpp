@@ -14,9 +14,10 @@ namespace {
 using detail::div_up;
 using detail::u32;
 
-struct SamplePush {  // shaders/common/sample.glsl
+struct SamplePush {  // SamplePush of shaders/common/sample.glsl
   uint32_t N, C, H, W, Ho, Wo, runs, accumulate, hdr, count, bx, by;
 };
+static_assert(sizeof(SamplePush) == 48);
 
 // Block of the tiled forward (grid_sample_tile.comp): L columns x RB rows of output pixels.
 struct SampleTile {
@@ -27,6 +28,57 @@ SampleTile sample_tile() {
   if (const char* s = std::getenv("EPC_WARP_TUNE")) std::sscanf(s, "%u,%u", &t.L, &t.RB);
   return t;
 }
+
+// ---- specialization constants of the kernels ----------------------------------------------
+
+struct SampleSpec {  // shaders/common/grid_sample.glsl: grid_sample.comp, grid_sample_texel.comp
+  bool flow = false;   // FLOW: coordinates are p + flow
+  bool valid = false;  // VALID: binding 3 receives the validity mask
+  bool vec4 = false;   // VEC4: Ho * Wo % 4 == 0 (LIST: Wo % 4 == 0)
+  bool list = false;   // LIST: the blocks the tiled kernel left, listed in binding 4
+  SampleTile block;    // L, RB: LIST's blocks
+  bool pix1 = false;   // PIX1: one pixel per invocation
+  std::vector<uint32_t> constants() const { return spec_words(flow, valid, vec4, list, block.L, block.RB, pix1); }
+};
+struct TileSpec {  // shaders/common/grid_sample_tile.glsl: grid_sample_tile.comp, grid_sample_tile_texel.comp
+  bool flow = false, valid = false;
+  SampleTile block;  // L, RB
+  bool bwd = false;  // BWD: the coordinate gradient
+  std::vector<uint32_t> constants() const { return spec_words(flow, valid, block.L, block.RB, bwd); }
+};
+struct CoordsBwdSpec {  // shaders/grid_sample_bwd_coords.comp
+  bool flow = false, vec4 = false, list = false;
+  SampleTile block;  // L, RB: LIST's blocks
+  bool pix1 = false;
+  std::vector<uint32_t> constants() const { return spec_words(flow, vec4, list, block.L, block.RB, pix1); }
+};
+struct PrepSpec {  // shaders/grid_sample_bwd_prep.comp
+  bool coalesced = false;  // COALESCED: a workgroup's invocations read consecutive vec4s
+  std::vector<uint32_t> constants() const { return spec_words(coalesced); }
+};
+constexpr uint32_t kPrepFloats = 64;  // PREP_FLOATS: floats per invocation of grid_sample_bwd_prep.comp
+struct ImageBwdSpec {  // shaders/grid_sample_bwd_image.comp
+  bool flow = false, pix1 = false;
+  std::vector<uint32_t> constants() const { return spec_words(flow, pix1); }
+};
+struct CountSpec {  // shaders/grid_sample_bwd_count.comp
+  bool flow = false;
+  bool fill = false;  // FILL: fill the lists (pass 3) instead of counting
+  std::vector<uint32_t> constants() const { return spec_words(flow, fill); }
+};
+struct ScanSpec {  // shaders/grid_sample_bwd_scan.comp
+  uint32_t phase = 0;  // PHASE: 0 chunk sums, 1 their scan, 2 the chunks' rescans
+  std::vector<uint32_t> constants() const { return spec_words(phase); }
+};
+constexpr uint32_t kScanChunk = 64;  // SCAN_CHUNK: counts per chunk of grid_sample_bwd_scan.comp
+struct TransposeSpec {  // shaders/grid_sample_bwd_transpose.comp
+  bool vec4 = false;  // VEC4: P % 4 == 0
+  std::vector<uint32_t> constants() const { return spec_words(vec4); }
+};
+struct GatherSpec {  // shaders/grid_sample_bwd_gather.comp
+  uint32_t CB = 8;  // CB: channels per pass over a list (multiple of 4)
+  std::vector<uint32_t> constants() const { return spec_words(CB); }
+};
 
 // Image gradient under lanes8: the gather over inverse tap lists (grid_sample_bwd_gather.comp),
 // or the fixed-point atomic scatter (grid_sample_bwd_image.comp) where the lists' 32-bit
@@ -58,21 +110,20 @@ struct SampleKernel {
   Binding image, coords;
 };
 // The tiled kernel: grid_sample_tile_texel.comp (both RGBA32F) or grid_sample_tile.comp.
-SampleKernel tile_kernel(Graph& g, const Tensor& image, const Tensor& coords, const std::vector<uint32_t>& spec) {
+SampleKernel tile_kernel(Graph& g, const Tensor& image, const Tensor& coords, const TileSpec& spec) {
   const TexelFormat f = TexelFormat::RGBA32F;
   if (use_texel(g.ctx(), image, f, coords, f))
-    return {&g.ctx().kernels().get("grid_sample_tile_texel", 5, spec, 0b00011), {image, Access::Read, f},
+    return {&g.ctx().kernels().get("grid_sample_tile_texel", 5, spec, binding_bits({0, 1})), {image, Access::Read, f},
             {coords, Access::Read, f}};
   return {&g.ctx().kernels().get("grid_sample_tile", 5, spec), {image, Access::Read}, {coords, Access::Read}};
 }
 
 // The general kernel: grid_sample_texel.comp (image R32F, coordinates RGBA32F when vec4, else
 // R32F) or grid_sample.comp.
-SampleKernel general_kernel(Graph& g, const Tensor& image, const Tensor& coords, bool vec4,
-                            const std::vector<uint32_t>& spec) {
-  const TexelFormat fi = TexelFormat::R32F, fc = vec4 ? TexelFormat::RGBA32F : TexelFormat::R32F;
+SampleKernel general_kernel(Graph& g, const Tensor& image, const Tensor& coords, const SampleSpec& spec) {
+  const TexelFormat fi = TexelFormat::R32F, fc = spec.vec4 ? TexelFormat::RGBA32F : TexelFormat::R32F;
   if (use_texel(g.ctx(), image, fi, coords, fc))
-    return {&g.ctx().kernels().get("grid_sample_texel", 5, spec, 0b00011), {image, Access::Read, fi},
+    return {&g.ctx().kernels().get("grid_sample_texel", 5, spec, binding_bits({0, 1})), {image, Access::Read, fi},
             {coords, Access::Read, fc}};
   return {&g.ctx().kernels().get("grid_sample", 5, spec), {image, Access::Read}, {coords, Access::Read}};
 }
@@ -81,8 +132,8 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
   const char* op = flow ? "flow_warp" : "grid_sample";
   const char* what = flow ? "flow" : "coords";
   Graph::OpScope scope(g, op);
-  detail::require_defined(image, op, "image");
-  detail::require_defined(coords, op, what);
+  detail::require_defined(op, "image", image);
+  detail::require_defined(op, what, coords);
   const Shape& si = image.shape();
   const Shape& sc = coords.shape();
   const std::string shapes = "image " + si.str() + ", " + what + " " + sc.str();
@@ -124,7 +175,7 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
   if (valid) v = g.alloc(Shape{si[0], 1, sc[2], sc[3]}, std::string(op) + ".valid(" + coords.name() + ")");
   const OpCost cost{8.0 * double(out.numel()),
                     double(image.bytes() + coords.bytes() + y.bytes()) + (valid ? double(v.bytes()) : 0.0)};
-  const uint32_t fl = uint32_t(flow), va = uint32_t(valid != nullptr);
+  const bool va = valid != nullptr;
   const bool tiled = !per_pixel && si[3] % 4 == 0 && sc[3] % 4 == 0;
   if (tiled) {
     // Tiled path; blocks it cannot take go to a list for the general kernel.
@@ -135,17 +186,18 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
     u32(blocks + 1, op);
     Tensor list = g.alloc(Shape{blocks + 1}, std::string(op) + ".fallback_blocks");
     fill(g, list, 0.0f);  // the counter list[0] (and the slots) to 0
-    const SampleKernel tk = tile_kernel(g, image, coords, {fl, va, t.L, t.RB, 0u});
+    const SampleKernel tk = tile_kernel(g, image, coords, TileSpec{.flow = flow, .valid = va, .block = t});
     g.rec().dispatch(op, *tk.kernel,
                      {tk.image, tk.coords, {y, Access::Write}, {valid ? v : y, Access::Write}, {list, Access::ReadWrite}},
                      push, detail::grid(blocks), cost);
-    const SampleKernel rest = general_kernel(g, image, coords, true, {fl, 0, 1, 1, t.L, t.RB, 0});
+    const SampleKernel rest =
+        general_kernel(g, image, coords, SampleSpec{.flow = flow, .vec4 = true, .list = true, .block = t});
     g.rec().dispatch(std::string(op) + "_fallback", *rest.kernel,
                      {rest.image, rest.coords, {y, Access::ReadWrite}, {valid ? v : y, Access::Read}, {list, Access::Read}},
                      push, detail::grid(blocks), {0, 0});
   } else {
     const SampleKernel fwd =
-        general_kernel(g, image, coords, vec4, {fl, va, uint32_t(vec4), 0, 16, 2, uint32_t(per_pixel)});
+        general_kernel(g, image, coords, SampleSpec{.flow = flow, .valid = va, .vec4 = vec4, .pix1 = per_pixel});
     g.rec().dispatch(op, *fwd.kernel,
                      {fwd.image, fwd.coords, {y, Access::Write}, {valid ? v : y, Access::Write}, {coords, Access::Read}},
                      push, groups, cost);
@@ -169,18 +221,19 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
           const int64_t blocks = int64_t(push.bx) * push.by * push.N;
           Tensor list = gg.alloc(Shape{blocks + 1}, name + ".fallback_blocks");
           fill(gg, list, 0.0f);
-          const SampleKernel kt = tile_kernel(gg, image, coords, {fl, 0u, t.L, t.RB, 1u});
+          const SampleKernel kt = tile_kernel(gg, image, coords, TileSpec{.flow = flow, .block = t, .bwd = true});
           gg.rec().dispatch(name, *kt.kernel,
                             {kt.image, kt.coords, {dy, Access::Read}, {dc.grad, dc_access}, {list, Access::ReadWrite}},
                             bp, detail::grid(blocks), ccost);
-          const Kernel& kr = gg.ctx().kernels().get("grid_sample_bwd_coords", 5, {fl, 1u, 1u, t.L, t.RB, 0u});
+          const Kernel& kr = gg.ctx().kernels().get(
+              "grid_sample_bwd_coords", 5, CoordsBwdSpec{.flow = flow, .vec4 = true, .list = true, .block = t});
           gg.rec().dispatch(name + "_fallback", kr,
                             {{image, Access::Read}, {coords, Access::Read}, {dy, Access::Read},
                              {dc.grad, Access::ReadWrite}, {list, Access::Read}},
                             bp, detail::grid(blocks), {0, 0});
         } else {
-          const Kernel& k =
-              gg.ctx().kernels().get("grid_sample_bwd_coords", 5, {fl, uint32_t(vec4), 0u, 16u, 2u, uint32_t(per_pixel)});
+          const Kernel& k = gg.ctx().kernels().get("grid_sample_bwd_coords", 5,
+                                                   CoordsBwdSpec{.flow = flow, .vec4 = vec4, .pix1 = per_pixel});
           gg.rec().dispatch(name, k,
                             {{image, Access::Read}, {coords, Access::Read}, {dy, Access::Read}, {dc.grad, dc_access},
                              {coords, Access::Read}},
@@ -199,10 +252,11 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
         bp.count = uint32_t(dy.numel());
         const Access dx_access = di.accumulate ? Access::ReadWrite : Access::Write;
         if (scatter) {
-          const Kernel& k1 = gg.ctx().kernels().get("grid_sample_bwd_prep", 2, {uint32_t(per_pixel)});
+          const Kernel& k1 = gg.ctx().kernels().get("grid_sample_bwd_prep", 2, PrepSpec{.coalesced = per_pixel});
           gg.rec().dispatch(std::string(op) + "_bwd_image_max", k1, {{dy, Access::Read}, {acc, Access::ReadWrite}}, bp,
-                            detail::grid(div_up(dy.numel(), 64)), {double(dy.numel()), double(dy.bytes())});
-          const Kernel& k2 = gg.ctx().kernels().get("grid_sample_bwd_image", 3, {uint32_t(flow), uint32_t(per_pixel)});
+                            detail::grid(div_up(dy.numel(), kPrepFloats)), {double(dy.numel()), double(dy.bytes())});
+          const Kernel& k2 =
+              gg.ctx().kernels().get("grid_sample_bwd_image", 3, ImageBwdSpec{.flow = flow, .pix1 = per_pixel});
           gg.rec().dispatch(std::string(op) + "_bwd_image", k2,
                             {{coords, Access::Read}, {dy, Access::Read}, {acc, Access::ReadWrite}}, bp, groups,
                             {8.0 * double(out.numel()), double(coords.bytes() + dy.bytes()) + 8.0 * 4.0 * double(out.numel())});
@@ -215,25 +269,25 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
           // then every image pixel sums its list's contributions for all channels.
           const int64_t NHW = si[0] * si[2] * si[3], taps = 4 * int64_t(push.N) * P;
           Tensor starts = gg.alloc(Shape{NHW + 1}, std::string(op) + ".grad_list_starts");
-          Tensor sums = gg.alloc(Shape{int64_t(div_up(NHW + 1, 64))}, std::string(op) + ".grad_list_chunks");
+          Tensor sums = gg.alloc(Shape{int64_t(div_up(NHW + 1, kScanChunk))}, std::string(op) + ".grad_list_chunks");
           Tensor rank = gg.alloc(Shape{taps}, std::string(op) + ".grad_tap_rank");
           Tensor ent = gg.alloc(Shape{2 * taps}, std::string(op) + ".grad_lists");
           fill(gg, starts, 0.0f);
           const auto tap_groups = detail::grid(int64_t(push.N) * P);
-          const Kernel& kc = gg.ctx().kernels().get("grid_sample_bwd_count", 4, {uint32_t(flow), 0u});
+          const Kernel& kc = gg.ctx().kernels().get("grid_sample_bwd_count", 4, CountSpec{.flow = flow, .fill = false});
           gg.rec().dispatch(std::string(op) + "_bwd_image_count", kc,
                             {{coords, Access::Read}, {starts, Access::ReadWrite}, {rank, Access::Write}, {ent, Access::Write}},
                             bp, tap_groups, {0, double(coords.bytes() + rank.bytes())});
           SamplePush sp = bp;
           sp.count = u32(NHW + 1, op);
-          sp.bx = div_up(NHW + 1, 64);
+          sp.bx = div_up(NHW + 1, kScanChunk);
           for (uint32_t phase = 0; phase < 3; ++phase) {
-            const Kernel& ks = gg.ctx().kernels().get("grid_sample_bwd_scan", 2, {phase});
+            const Kernel& ks = gg.ctx().kernels().get("grid_sample_bwd_scan", 2, ScanSpec{.phase = phase});
             gg.rec().dispatch(std::string(op) + "_bwd_image_scan", ks,
                               {{starts, Access::ReadWrite}, {sums, Access::ReadWrite}}, sp,
                               phase == 1 ? detail::grid(1) : detail::grid(sp.bx), {0, double(starts.bytes())});
           }
-          const Kernel& kf = gg.ctx().kernels().get("grid_sample_bwd_count", 4, {uint32_t(flow), 1u});
+          const Kernel& kf = gg.ctx().kernels().get("grid_sample_bwd_count", 4, CountSpec{.flow = flow, .fill = true});
           gg.rec().dispatch(std::string(op) + "_bwd_image_lists", kf,
                             {{coords, Access::Read}, {starts, Access::ReadWrite}, {rank, Access::ReadWrite}, {ent, Access::Write}},
                             bp, tap_groups, {0, double(coords.bytes() + rank.bytes() + ent.bytes())});
@@ -241,11 +295,11 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
           const int64_t CQ = (si[1] + 3) / 4;
           Tensor dyt = gg.alloc(Shape{int64_t(push.N) * P * CQ * 4}, std::string(op) + ".grad_dy_pixel_major");
           u32(dyt.numel(), op);
-          const Kernel& kt = gg.ctx().kernels().get("grid_sample_bwd_transpose", 3, {uint32_t(vec4)});
+          const Kernel& kt = gg.ctx().kernels().get("grid_sample_bwd_transpose", 3, TransposeSpec{.vec4 = vec4});
           gg.rec().dispatch(std::string(op) + "_bwd_image_transpose", kt,
                             {{dy, Access::Read}, {dyt, Access::Write}, {acc, Access::ReadWrite}}, bp,
                             detail::grid(int64_t(push.N) * push.runs * CQ), {double(dy.numel()), double(dy.bytes() + dyt.bytes())});
-          const Kernel& kg = gg.ctx().kernels().get("grid_sample_bwd_gather", 5, {gather_channels()});
+          const Kernel& kg = gg.ctx().kernels().get("grid_sample_bwd_gather", 5, GatherSpec{.CB = gather_channels()});
           gg.rec().dispatch(std::string(op) + "_bwd_image", kg,
                             {{starts, Access::Read}, {ent, Access::Read}, {dyt, Access::Read}, {acc, Access::Read},
                              {di.grad, dx_access}},
