@@ -1,5 +1,6 @@
 #include "engine/kernel.hpp"
 
+#include <algorithm>
 #include <cstdlib>
 #include <unistd.h>
 #include <cstring>
@@ -28,6 +29,20 @@ std::string hex_uuid(const uint8_t* u) {
   std::string s;
   for (uint32_t i = 0; i < VK_UUID_SIZE; ++i) { s += d[u[i] >> 4]; s += d[u[i] & 15]; }
   return s;
+}
+
+// 1 + the highest SpecId decoration of a SPIR-V module (0 without specialization constants).
+uint32_t spec_constant_count(std::span<const uint32_t> words) {
+  constexpr uint32_t kOpDecorate = 71, kDecorationSpecId = 1;
+  uint32_t count = 0;
+  for (size_t i = 5; i < words.size();) {  // 5 header words, then instructions
+    const uint32_t length = words[i] >> 16, opcode = words[i] & 0xffffu;
+    if (length == 0) break;
+    if (opcode == kOpDecorate && length >= 4 && i + 3 < words.size() && words[i + 2] == kDecorationSpecId)
+      count = std::max(count, words[i + 3] + 1);
+    i += length;
+  }
+  return count;
 }
 
 }  // namespace
@@ -105,7 +120,7 @@ KernelCache::~KernelCache() {
   save_cache();
   VkDevice d = ctx_.device();
   for (auto& [key, k] : kernels_) vkDestroyPipeline(d, k->pipeline, nullptr);
-  for (auto& [name, m] : modules_) vkDestroyShaderModule(d, m, nullptr);
+  for (auto& [name, m] : modules_) vkDestroyShaderModule(d, m.module, nullptr);
   for (auto& [n, l] : layouts_) vkDestroyPipelineLayout(d, l, nullptr);
   for (auto& [n, l] : set_layouts_) vkDestroyDescriptorSetLayout(d, l, nullptr);
   vkDestroyPipelineCache(d, cache_, nullptr);
@@ -162,7 +177,7 @@ const Kernel& KernelCache::get(const std::string& shader, uint32_t bindings, con
   }
   VkShaderModule module;
   if (auto m = modules_.find(shader); m != modules_.end()) {
-    module = m->second;
+    module = m->second.module;
   } else {
     const EmbeddedShader* found = nullptr;
     for (const auto& s : embedded_shaders())
@@ -173,8 +188,13 @@ const Kernel& KernelCache::get(const std::string& shader, uint32_t bindings, con
     ci.pCode = found->words.data();
     VkResult r = vkCreateShaderModule(ctx_.device(), &ci, nullptr, &module);
     if (r != VK_SUCCESS) throw Error("shader '" + shader + "': vkCreateShaderModule failed: " + vk_result_name(r));
-    modules_[shader] = module;
+    modules_[shader] = {module, spec_constant_count(found->words)};
   }
+  // A spec struct (docs/kernels.md) lists every constant of its shader: a list of another
+  // length belongs to another shader, or misses a constant_id.
+  if (const uint32_t want = modules_[shader].spec_constants; !spec.empty() && spec.size() != want)
+    throw Error("kernel '" + shader + "' given " + std::to_string(spec.size()) + " specialization constants, its shader " +
+                (want ? "has constant_ids 0.." + std::to_string(want - 1) : std::string("has none")));
   std::vector<VkSpecializationMapEntry> entries(spec.size());
   for (uint32_t i = 0; i < spec.size(); ++i) entries[i] = {i, i * 4u, 4};
   VkSpecializationInfo si{uint32_t(entries.size()), entries.data(), spec.size() * 4, spec.data()};

@@ -125,7 +125,11 @@ class KernelCache {
   std::map<std::pair<uint32_t, uint64_t>, VkDescriptorSetLayout> set_layouts_;  // (bindings, types)
   std::map<std::pair<uint32_t, uint64_t>, VkPipelineLayout> layouts_;
   std::map<std::tuple<std::string, std::vector<uint32_t>, uint64_t>, std::unique_ptr<Kernel>> kernels_;
-  std::map<std::string, VkShaderModule> modules_;
+  struct Module {
+    VkShaderModule module = VK_NULL_HANDLE;
+    uint32_t spec_constants = 0;  // 1 + the highest constant_id
+  };
+  std::map<std::string, Module> modules_;
   std::map<std::string, size_t> requests_;
 };
 

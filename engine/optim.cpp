@@ -14,10 +14,7 @@ struct AdamSpec {  // shaders/adam.comp
   bool decoupled = false;  // MODE 1: decoupled weight decay (AdamW), 0: L2 added to the gradient
   std::vector<uint32_t> constants() const { return spec_words(decoupled); }
 };
-struct AdamPush {  // P of shaders/adam.comp
-  uint32_t n;
-  float beta1, beta2, eps, weight_decay;
-};
+struct AdamPush { uint32_t n; float beta1, beta2, eps, weight_decay; };  // P of shaders/adam.comp
 static_assert(sizeof(AdamPush) == 20);
 
 }  // namespace

@@ -37,17 +37,11 @@ struct SceneFlowBwdSpec {  // scene_flow_bwd.comp
 // Bits of scene_flow_bwd.comp's accumulate: add into d depth_t, d flow, d depth_s_warped.
 constexpr uint32_t kAccDepthT = 1, kAccFlow = 2, kAccDepthS = 4;
 
-struct ReducePush {  // Push of project_bwd_reduce.comp
-  uint32_t n, parts, outs, seg, final_level, accumulate;
-};
+struct ReducePush { uint32_t n, parts, outs, seg, final_level, accumulate; };  // Push of project_bwd_reduce.comp
 static_assert(sizeof(ReducePush) == 24);
-struct PosePush {  // Push of pose_vec2mat.comp
-  uint32_t n;
-};
+struct PosePush { uint32_t n; };  // Push of pose_vec2mat.comp
 static_assert(sizeof(PosePush) == 4);
-struct PoseBwdPush {  // Push of pose_vec2mat_bwd_pose.comp
-  uint32_t n, accumulate;
-};
+struct PoseBwdPush { uint32_t n, accumulate; };  // Push of pose_vec2mat_bwd_pose.comp
 static_assert(sizeof(PoseBwdPush) == 8);
 
 PixelPush pixel_push(const Shape& image, const char* op) {
@@ -306,8 +300,8 @@ Tensor scene_flow_3d(Graph& g, const Tensor& depth_t, const Tensor& flow, const 
       if (want_dt) gdt = gg.grad_target(depth_t);
       if (want_f) gf = gg.grad_target(flow);
       if (want_ds) gds = gg.grad_target(depth_s_warped);
-      const uint32_t accumulate = (want_dt && gdt.accumulate ? kAccDepthT : 0) | (want_f && gf.accumulate ? kAccFlow : 0) |
-                                  (want_ds && gds.accumulate ? kAccDepthS : 0);
+      const uint32_t accumulate = (want_dt && gdt.accumulate ? kAccDepthT : 0) |
+                                  (want_f && gf.accumulate ? kAccFlow : 0) | (want_ds && gds.accumulate ? kAccDepthS : 0);
       const PixelBwdPush push{pp.n, pp.w, pp.hw, pp.chunks, accumulate};
       const Kernel& bk = gg.ctx().kernels().get(
           "scene_flow_bwd", 7, SceneFlowBwdSpec{.want_dt = want_dt, .want_f = want_f, .want_ds = want_ds});

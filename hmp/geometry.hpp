@@ -85,15 +85,11 @@ inline uint32_t chunks(int64_t hw) { return uint32_t((hw + kPixelsPerInvocation 
 
 // The push constants of the per-pixel kernels: `Push` of backproject.comp, scene_flow.comp,
 // visibility.comp and common/geometry_project.glsl (forward), chunks(hw) invocations per plane.
-struct PixelPush {
-  uint32_t n, w, hw, chunks;
-};
+struct PixelPush { uint32_t n, w, hw, chunks; };
 static_assert(sizeof(PixelPush) == 16);
 // `Push` of backproject_bwd_depth.comp, scene_flow_bwd.comp, common/geometry_project.glsl
 // (backward).
-struct PixelBwdPush {
-  uint32_t n, w, hw, chunks, accumulate;
-};
+struct PixelBwdPush { uint32_t n, w, hw, chunks, accumulate; };
 static_assert(sizeof(PixelBwdPush) == 20);
 
 // The backward pass of rigid_flow / reproject alone (for benchmarks): writes d_depth and / or

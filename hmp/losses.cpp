@@ -67,31 +67,15 @@ struct MaskedMeanBwdSpec {  // shaders/masked_mean_bwd.comp
   bool bcast = false;
   std::vector<uint32_t> constants() const { return spec_words(wrt, bcast); }
 };
-struct MaskedMeanPush {  // P of masked_mean.comp
-  uint32_t n, parts, chunk, chw, hw, reps;
-};
+struct MaskedMeanPush { uint32_t n, parts, chunk, chw, hw, reps; };  // P of masked_mean.comp
 static_assert(sizeof(MaskedMeanPush) == 24);
-struct MaskedMeanFinalPush {  // P of masked_mean_final.comp
-  uint32_t parts;
-  float eps;
-};
+struct MaskedMeanFinalPush { uint32_t parts; float eps; };  // P of masked_mean_final.comp
 static_assert(sizeof(MaskedMeanFinalPush) == 8);
-struct MaskedMeanBwdPush {  // P of masked_mean_bwd.comp
-  uint32_t n, chw, hw, reps;
-  float eps;
-  uint32_t accumulate;
-};
+struct MaskedMeanBwdPush { uint32_t n, chw, hw, reps; float eps; uint32_t accumulate; };  // P of masked_mean_bwd.comp
 static_assert(sizeof(MaskedMeanBwdPush) == 24);
-struct NegLogPush {  // P of neg_log.comp
-  uint32_t n;
-  float hi;
-};
+struct NegLogPush { uint32_t n; float hi; };  // P of neg_log.comp
 static_assert(sizeof(NegLogPush) == 8);
-struct NegLogBwdPush {  // P of neg_log_bwd.comp
-  uint32_t n;
-  float hi;
-  uint32_t accumulate;
-};
+struct NegLogBwdPush { uint32_t n; float hi; uint32_t accumulate; };  // P of neg_log_bwd.comp
 static_assert(sizeof(NegLogBwdPush) == 12);
 
 }  // namespace
@@ -118,7 +102,8 @@ Tensor masked_mean(Graph& g, const Tensor& x, const Tensor& mask, float eps) {
   const uint32_t n = ops::detail::u32(x.numel(), op);
   const int64_t chunk = (int64_t(ops::detail::div_up(n, std::min<int64_t>(2048, n))) + 15) / 16 * 16;
   const uint32_t parts = ops::detail::div_up(n, chunk);
-  const Kernel& k1 = g.ctx().kernels().get("masked_mean", 3, MaskedMeanSpec{.bcast = bcast, .vec = !bcast || hw % 4 == 0});
+  const Kernel& k1 =
+      g.ctx().kernels().get("masked_mean", 3, MaskedMeanSpec{.bcast = bcast, .vec = !bcast || hw % 4 == 0});
   const Kernel& k2 = g.ctx().kernels().get("masked_mean_final", 3);
   Tensor part = g.alloc(Shape{int64_t(parts), 2}, "masked_mean.partial");
   Tensor aux = g.alloc(Shape{2}, "masked_mean.sums");

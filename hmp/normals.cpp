@@ -25,13 +25,9 @@ struct DepthNormalBwdSpec {  // shaders/depth_normal_bwd.comp
   uint32_t wrt = 0;  // WRT: 0 depth, 1 normals, 2 kappa
   std::vector<uint32_t> constants() const { return spec_words(wrt); }
 };
-struct PlanesPush {  // P of normals.comp and depth_normal.comp
-  uint32_t N, H, W;
-};
+struct PlanesPush { uint32_t N, H, W; };  // P of normals.comp and depth_normal.comp
 static_assert(sizeof(PlanesPush) == 12);
-struct PlanesBwdPush {  // P of normals_bwd.comp and depth_normal_bwd.comp
-  uint32_t N, H, W, accumulate;
-};
+struct PlanesBwdPush { uint32_t N, H, W, accumulate; };  // P of normals_bwd.comp and depth_normal_bwd.comp
 static_assert(sizeof(PlanesBwdPush) == 16);
 
 }  // namespace

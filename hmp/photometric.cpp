@@ -30,16 +30,9 @@ struct SsimBwdSpec {  // shaders/ssim_bwd.comp
   bool vec = false;
   std::vector<uint32_t> constants() const { return spec_words(wrt, mode, vec); }
 };
-struct SsimPush {  // P of ssim.comp
-  uint32_t N, C, H, W;
-  float beta;
-};
+struct SsimPush { uint32_t N, C, H, W; float beta; };  // P of ssim.comp
 static_assert(sizeof(SsimPush) == 20);
-struct SsimBwdPush {  // P of ssim_bwd.comp
-  uint32_t N, C, H, W;
-  float scale, l1;
-  uint32_t accumulate;
-};
+struct SsimBwdPush { uint32_t N, C, H, W; float scale, l1; uint32_t accumulate; };  // P of ssim_bwd.comp
 static_assert(sizeof(SsimBwdPush) == 28);
 
 Tensor ssim_op(Graph& g, const Tensor& x, const Tensor& y, bool photometric, float beta, const char* op) {

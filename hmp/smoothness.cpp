@@ -31,14 +31,10 @@ struct PairSmoothnessBwdSpec {  // motion_smoothness_bwd_motion.comp
   uint32_t wrt = 0;  // WRT: 0 the field, 1 the mask
   std::vector<uint32_t> constants() const { return spec_words(pair.masked, pair.magnitude, pair.vec, wrt); }
 };
-struct PairSmoothnessPush {  // P of motion_smoothness.comp
-  uint32_t N, Cm, H, W;
-};
+struct PairSmoothnessPush { uint32_t N, Cm, H, W; };  // P of motion_smoothness.comp
 static_assert(sizeof(PairSmoothnessPush) == 16);
 // P of motion_smoothness_bwd_motion.comp and motion_smoothness_bwd_kappa.comp.
-struct PairSmoothnessBwdPush {
-  uint32_t N, Cm, H, W, accumulate;
-};
+struct PairSmoothnessBwdPush { uint32_t N, Cm, H, W, accumulate; };
 static_assert(sizeof(PairSmoothnessBwdPush) == 20);
 
 struct SmoothnessSpec {  // smoothness.comp and smoothness_bwd.comp
@@ -46,11 +42,7 @@ struct SmoothnessSpec {  // smoothness.comp and smoothness_bwd.comp
   bool vec = false;    // VEC: W % 4 == 0
   std::vector<uint32_t> constants() const { return spec_words(order, vec); }
 };
-struct SmoothnessPush {  // P of smoothness.comp
-  uint32_t N, K, C, H, W;
-  float inv_nx, inv_ny;
-  uint32_t runs;
-};
+struct SmoothnessPush { uint32_t N, K, C, H, W; float inv_nx, inv_ny; uint32_t runs; };  // P of smoothness.comp
 static_assert(sizeof(SmoothnessPush) == 32);
 struct SmoothnessBwdPush {  // P of smoothness_bwd.comp
   uint32_t N, K, C, H, W;
@@ -68,16 +60,9 @@ struct EdgeAffinityBwdSpec {  // edge_affinity_bwd.comp
   Affinity form = Affinity::Exp;  // MODE
   std::vector<uint32_t> constants() const { return spec_words(form); }
 };
-struct EdgeAffinityPush {  // P of edge_affinity.comp
-  uint32_t N, H, W;
-  float alpha;
-};
+struct EdgeAffinityPush { uint32_t N, H, W; float alpha; };  // P of edge_affinity.comp
 static_assert(sizeof(EdgeAffinityPush) == 16);
-struct EdgeAffinityBwdPush {  // P of edge_affinity_bwd.comp
-  uint32_t N, H, W;
-  float alpha;
-  uint32_t accumulate;
-};
+struct EdgeAffinityBwdPush { uint32_t N, H, W; float alpha; uint32_t accumulate; };  // P of edge_affinity_bwd.comp
 static_assert(sizeof(EdgeAffinityBwdPush) == 20);
 
 // motion_smoothness (masked, with the magnitude term) and normal_smoothness (neither).

@@ -18,9 +18,7 @@ struct VisibilitySpec {
   bool wrap = true;  // WRAP: the fixed-point sums may wrap (flags in the accumulator's plane 1)
   std::vector<uint32_t> constants() const { return spec_words(detail::kGroups, wrap); }
 };
-struct SplatPush {  // Push of visibility_splat.comp
-  uint32_t n, w, h, hw, chunks;
-};
+struct SplatPush { uint32_t n, w, h, hw, chunks; };  // Push of visibility_splat.comp
 static_assert(sizeof(SplatPush) == 20);
 
 }  // namespace

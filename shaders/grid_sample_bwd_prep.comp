@@ -25,7 +25,8 @@ layout(std430, binding = 1) buffer Acc { uint acc[]; };
 void main() {
   uint m = 0u;
   if (COALESCED) {
-    const uint l = gl_LocalInvocationID.x, b = (flat_invocation(EPC_LOCAL) - l) * PREP_FLOATS;  // the workgroup's floats
+    const uint l = gl_LocalInvocationID.x;
+    const uint b = (flat_invocation(EPC_LOCAL) - l) * PREP_FLOATS;  // the workgroup's WG_FLOATS floats
     if (b + WG_FLOATS <= pc.count) {
       [[unroll]] for (uint k = 0u; k < PREP_FLOATS / 4u; ++k) {
         const uvec4 u = floatBitsToUint(abs(dy4[b / 4u + k * EPC_LOCAL + l]));

@@ -11,9 +11,7 @@ namespace {
 using detail::div_up;
 using detail::u32;
 
-struct CopyPush {  // P of shaders/channel_copy.comp
-  uint32_t HW, src_C, src_c0, dst_C, dst_c0, accumulate;
-};
+struct CopyPush { uint32_t HW, src_C, src_c0, dst_C, dst_c0, accumulate; };  // P of shaders/channel_copy.comp
 static_assert(sizeof(CopyPush) == 24);
 
 // Copies `count` channels of src (from src_c0) into dst (at dst_c0).
@@ -25,7 +23,8 @@ void copy_channels(Graph& g, const char* op, const Tensor& src, int64_t src_c0, 
   const Kernel& k = g.ctx().kernels().get("channel_copy", 2);
   const double bytes = double(s[0] * count * s[2] * s[3]) * 4.0;
   g.rec().dispatch(op, k, {{src, Access::Read}, {dst, Access::ReadWrite}}, push,
-                   {div_up(div_up(push.HW, detail::kChunk), detail::kLocal), uint32_t(count), uint32_t(s[0])}, {0, (2.0 + accumulate) * bytes});
+                   {div_up(div_up(push.HW, detail::kChunk), detail::kLocal), uint32_t(count), uint32_t(s[0])},
+                   {0, (2.0 + accumulate) * bytes});
 }
 
 // dst[n, dst_c0 + c] = src[n, src_c0 + c] for c < count as one buffer copy per image: a

@@ -894,8 +894,8 @@ Tensor conv2d_impl(Graph& g, const Tensor& x, const Tensor& w, const Tensor& b, 
       Tensor dy = gg.grad(y);
       if (act) {  // dy * f'(z), read off y (y > 0 exactly where z > 0): unary_bwd's bits
         Tensor dz = gg.alloc(out, std::string(op) + ".dz");
-        detail::record_unary_bwd(gg, leaky ? "leaky_relu_bwd" : "relu_bwd", act->kind, c.slope, 0.0f, y, y, dy, dz, false,
-                                 {double(y.numel()), 3.0 * double(y.bytes())});
+        detail::record_unary_bwd(gg, leaky ? "leaky_relu_bwd" : "relu_bwd", act->kind, c.slope, 0.0f, y, y, dy, dz,
+                                 false, {double(y.numel()), 3.0 * double(y.bytes())});
         dy = dz;
       }
       if (x.requires_grad()) {

@@ -35,27 +35,14 @@ struct BinaryBwdSpec {  // shaders/binary_bwd.comp
   std::vector<uint32_t> constants() const { return spec_words(op, wrt, broadcast, wg_reduce, row_chunks); }
 };
 
-struct FillPush {  // P of fill.comp
-  uint32_t n;
-  float value;
-};
+struct FillPush { uint32_t n; float value; };  // P of fill.comp
 static_assert(sizeof(FillPush) == 8);
-struct UnaryPush {  // P of unary.comp
-  uint32_t n;
-  float a, b;
-};
+struct UnaryPush { uint32_t n; float a, b; };  // P of unary.comp
 static_assert(sizeof(UnaryPush) == 12);
-struct UnaryBwdPush {  // P of unary_bwd.comp
-  uint32_t n;
-  float a, b;
-  uint32_t accumulate;
-};
+struct UnaryBwdPush { uint32_t n; float a, b; uint32_t accumulate; };  // P of unary_bwd.comp
 static_assert(sizeof(UnaryBwdPush) == 16);
 // P of binary.comp: std430 puts the uvec4s at 16-byte offsets, after the padding.
-struct BinaryPush {
-  uint32_t n, pad[3];
-  uint32_t dims[4], sa[4], sb[4];
-};
+struct BinaryPush { uint32_t n, pad[3]; uint32_t dims[4], sa[4], sb[4]; };
 static_assert(sizeof(BinaryPush) == 64 && offsetof(BinaryPush, dims) == 16 && offsetof(BinaryPush, sb) == 48);
 struct BinaryBwdPush {  // P of binary_bwd.comp
   uint32_t n, accumulate, reduce_count, pad;

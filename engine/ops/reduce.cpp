@@ -15,28 +15,15 @@ using detail::u32;
 // Enough partials to keep every core busy; each reads with unit stride across lanes.
 constexpr int64_t kParts = 2048;
 
-struct SumPartialPush {  // P of shaders/sum_partial.comp
-  uint32_t n, parts, chunk;
-};
+struct SumPartialPush { uint32_t n, parts, chunk; };  // P of shaders/sum_partial.comp
 static_assert(sizeof(SumPartialPush) == 12);
-struct SumFinalPush {  // P of shaders/sum_final.comp
-  uint32_t parts;
-  float scale;
-};
+struct SumFinalPush { uint32_t parts; float scale; };  // P of shaders/sum_final.comp
 static_assert(sizeof(SumFinalPush) == 8);
-struct SumBwdPush {  // P of shaders/sum_bwd.comp
-  uint32_t n;
-  float scale;
-  uint32_t accumulate;
-};
+struct SumBwdPush { uint32_t n; float scale; uint32_t accumulate; };  // P of shaders/sum_bwd.comp
 static_assert(sizeof(SumBwdPush) == 12);
-struct MeanSpatialPush {  // P of shaders/mean_spatial.comp
-  uint32_t planes, hw;
-};
+struct MeanSpatialPush { uint32_t planes, hw; };  // P of shaders/mean_spatial.comp
 static_assert(sizeof(MeanSpatialPush) == 8);
-struct MeanSpatialBwdPush {  // P of shaders/mean_spatial_bwd.comp
-  uint32_t n, hw, accumulate;
-};
+struct MeanSpatialBwdPush { uint32_t n, hw, accumulate; };  // P of shaders/mean_spatial_bwd.comp
 static_assert(sizeof(MeanSpatialBwdPush) == 12);
 
 Tensor scaled_sum(Graph& g, const Tensor& x, bool average, const char* name) {

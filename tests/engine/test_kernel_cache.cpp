@@ -26,6 +26,28 @@ TEST(KernelCache, OnePipelinePerShaderAndConstants) {
   EXPECT_EQ(a.layout, c.layout);  // layouts are shared by binding count
 }
 
+// Spec structs (docs/kernels.md, "The C++ side") give the words of the shader's constant_ids.
+TEST(KernelCache, SpecStructsGiveTheConstantWords) {
+  enum class Code : uint32_t { Seven = 7 };
+  EXPECT_EQ(spec_words(true, false, 5u, -1, Code::Seven, 1.0f),
+            (std::vector<uint32_t>{1, 0, 5, 0xffffffffu, 7, 0x3f800000u}));
+  EXPECT_EQ(binding_bits({0, 1, 4}), 0b10011u);
+  struct UnarySpec {
+    uint32_t op = 0;
+    std::vector<uint32_t> constants() const { return spec_words(op); }
+  };
+  KernelCache& k = test::ctx().kernels();
+  EXPECT_EQ(&k.get("unary", 2, UnarySpec{.op = 2}), &k.get("unary", 2, {2}));
+}
+
+// A constant list of another length than the shader's constant_ids is a mistake.
+TEST(KernelCache, ConstantsOfAnotherCountAreErrors) {
+  KernelCache& k = test::ctx().kernels();
+  EXPECT_THROW(k.get("unary", 2, {0, 1}), Error);   // unary.comp: OP only
+  EXPECT_THROW(k.get("binary", 3, {1, 0}), Error);  // binary.comp: OP, BROADCAST, ROW_CHUNKS
+  EXPECT_THROW(k.get("fill", 1, {0}), Error);       // fill.comp: none
+}
+
 TEST(KernelCache, UnknownShaderAndWrongBindingsAreErrors) {
   KernelCache& k = test::ctx().kernels();
   try {
@@ -54,7 +76,7 @@ class CacheDir : public ::testing::Test {
   // A context with validation on whose messages this test checks itself.
   static void build_some(Context& c) {
     c.kernels().get("unary", 2, {3});
-    c.kernels().get("binary", 3, {1, 0});
+    c.kernels().get("binary", 3, {1, 0, 0});
   }
   static void expect_clean(Context& c) {
     auto msgs = c.take_validation_messages();
