@@ -12,6 +12,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 find_package(Vulkan REQUIRED)
 find_package(Threads REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(yaml-cpp REQUIRED)  # Debian 12: the target is yaml-cpp
 find_package(CLI11 CONFIG QUIET)
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 

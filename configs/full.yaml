@@ -2,4 +2,3 @@
 base: tiny.yaml
 name: tiny_full
 stereo: true
-hmp: true

@@ -4,7 +4,6 @@
 name: kitti
 seed: 1
 stereo: true
-hmp: true
 model:
   height: 256
   width: 832

@@ -2,7 +2,8 @@
 base: tiny.yaml
 name: tiny_mono
 stereo: false
-hmp: false
 stages:
   flow:
+    steps: 0
+  hmp:
     steps: 0

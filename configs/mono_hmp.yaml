@@ -2,4 +2,3 @@
 base: tiny.yaml
 name: tiny_mono_hmp
 stereo: false
-hmp: true

@@ -2,7 +2,8 @@
 base: tiny.yaml
 name: tiny_stereo
 stereo: true
-hmp: false
 stages:
   flow:
+    steps: 0
+  hmp:
     steps: 0

@@ -3,7 +3,6 @@
 name: tiny
 seed: 1
 stereo: true
-hmp: true
 model:
   height: 128
   width: 256

@@ -14,8 +14,9 @@ add_library(epc_engine STATIC
   parameters.cpp
   optim.cpp
   checkpoint.cpp
+  settings.cpp
   ${EPC_OP_SOURCES}
 )
 target_include_directories(epc_engine PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(epc_engine PUBLIC Vulkan::Vulkan Threads::Threads PRIVATE epc_shaders nlohmann_json::nlohmann_json)
+target_link_libraries(epc_engine PUBLIC Vulkan::Vulkan Threads::Threads nlohmann_json::nlohmann_json PRIVATE epc_shaders)
 target_compile_options(epc_engine PRIVATE ${EPC_WARNINGS})

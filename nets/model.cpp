@@ -1,7 +1,6 @@
 #include "nets/model.hpp"
 
 #include <cmath>
-#include <set>
 
 #include "engine/checkpoint.hpp"
 #include "engine/error.hpp"
@@ -41,63 +40,37 @@ FlowNetConfig ModelConfig::flow() const {
   return c;
 }
 
+settings::Fields fields(ModelConfig& c) {
+  using settings::Range;
+  return {{"height", &c.height, Range::positive_multiple_of(64), "network input height (PWC-Net's six stride-2 levels)"},
+          {"width", &c.width, Range::positive_multiple_of(64), "network input width"},
+          {"depth_width", &c.depth_width, Range::left_open(0, 4), "DepthNet's channel multiplier"},
+          {"motion_width", &c.motion_width, Range::left_open(0, 4), "MotionNet's channel multiplier"},
+          {"flow_width", &c.flow_width, Range::left_open(0, 4), "FlowNet's channel multiplier"},
+          {"min_depth", &c.min_depth, Range::above(0), "nearest depth DepthNet outputs (metres; its sigmoid's range)"},
+          {"max_depth", &c.max_depth, Range::above(0), "farthest depth DepthNet outputs (metres), finite, above min_depth"},
+          {"sources", &c.sources, Range::closed(1, 4), "MotionNet's sources (t-1, t+1)"},
+          {"edges", &c.edges, Range::any(), "DepthNet's edge decoder"},
+          {"mask", &c.mask, Range::any(), "MotionNet's mask decoder"},
+          {"max_displacement", &c.max_displacement, Range::closed(1, 8), "PWC-Net's cost volume reach (pixels)"}};
+}
+
 void ModelConfig::validate() const {
-  auto fail = [](const std::string& what) { throw Error("model config: " + what); };
-  if (height < 64 || width < 64 || height % 64 != 0 || width % 64 != 0)
-    fail("input size " + std::to_string(width) + "x" + std::to_string(height) +
-         " must be positive multiples of 64 (PWC-Net's six stride-2 levels)");
-  for (const auto& [name, w] : {std::pair{"depth_width", depth_width}, std::pair{"motion_width", motion_width},
-                                std::pair{"flow_width", flow_width}})
-    if (!(w > 0.0 && w <= 4.0)) fail(std::string(name) + " " + std::to_string(w) + " must be in (0, 4]");
-  if (!(min_depth > 0.0f && max_depth > min_depth && std::isfinite(max_depth)))
-    fail("depth range [" + std::to_string(min_depth) + ", " + std::to_string(max_depth) +
-         "] must have 0 < min_depth < max_depth < inf");
-  if (sources < 1 || sources > 4) fail("sources " + std::to_string(sources) + " must be 1..4");
-  if (max_displacement < 1 || max_displacement > 8)
-    fail("max_displacement " + std::to_string(max_displacement) + " must be 1..8");
+  ModelConfig c = *this;  // the field list binds mutable members
+  if (const std::string p = settings::out_of_range(fields(c)); !p.empty()) throw Error("model config: " + p);
+  if (!(max_depth > min_depth && std::isfinite(max_depth)))
+    throw Error("model config: depth range [" + std::to_string(min_depth) + ", " + std::to_string(max_depth) +
+                "] must have 0 < min_depth < max_depth < inf");
 }
 
 json to_json(const ModelConfig& c) {
-  return {{"height", c.height},           {"width", c.width},         {"depth_width", c.depth_width},
-          {"motion_width", c.motion_width}, {"flow_width", c.flow_width}, {"min_depth", c.min_depth},
-          {"max_depth", c.max_depth},     {"sources", c.sources},     {"edges", c.edges},
-          {"mask", c.mask},               {"max_displacement", c.max_displacement}};
+  ModelConfig copy = c;
+  return settings::write(fields(copy));
 }
 
 ModelConfig model_config_from_json(const json& j) {
-  if (!j.is_object()) throw Error("model config: expected a JSON object, got " + std::string(j.type_name()));
   ModelConfig c;
-  const std::set<std::string> known{"height", "width",   "depth_width", "motion_width", "flow_width",      "min_depth",
-                                    "max_depth", "sources", "edges",     "mask",         "max_displacement"};
-  for (const auto& [key, value] : j.items())
-    if (!known.count(key)) throw Error("model config: unknown key '" + key + "'");
-  auto number = [&](const char* key, auto& out) {
-    if (!j.contains(key)) return;
-    const json& v = j.at(key);
-    using T = std::decay_t<decltype(out)>;
-    if constexpr (std::is_integral_v<T>) {
-      if (!v.is_number_integer()) throw Error(std::string("model config: '") + key + "' must be an integer");
-    } else if (!v.is_number()) {
-      throw Error(std::string("model config: '") + key + "' must be a number");
-    }
-    out = v.get<T>();
-  };
-  auto flag = [&](const char* key, bool& out) {
-    if (!j.contains(key)) return;
-    if (!j.at(key).is_boolean()) throw Error(std::string("model config: '") + key + "' must be true or false");
-    out = j.at(key).get<bool>();
-  };
-  number("height", c.height);
-  number("width", c.width);
-  number("depth_width", c.depth_width);
-  number("motion_width", c.motion_width);
-  number("flow_width", c.flow_width);
-  number("min_depth", c.min_depth);
-  number("max_depth", c.max_depth);
-  number("sources", c.sources);
-  number("max_displacement", c.max_displacement);
-  flag("edges", c.edges);
-  flag("mask", c.mask);
+  settings::read(j, fields(c), {"model config"});
   c.validate();
   return c;
 }

@@ -18,6 +18,7 @@
 
 #include "engine/optim.hpp"
 #include "engine/parameters.hpp"
+#include "engine/settings.hpp"
 #include "nets/depth_net.hpp"
 #include "nets/flow_net.hpp"
 #include "nets/motion_net.hpp"
@@ -41,8 +42,11 @@ struct ModelConfig {
   bool operator==(const ModelConfig&) const = default;
 };
 
+// Every field of c, with its range and meaning: the one list behind the JSON below and the
+// training config's `model` section (train/config.hpp).
+settings::Fields fields(ModelConfig& c);
 nlohmann::json to_json(const ModelConfig& c);
-// Strict: every key must be known and of the right type (an Error names the key).
+// Strict: every key must be known, of the right type and in range (an Error names the key).
 ModelConfig model_config_from_json(const nlohmann::json& j);
 
 constexpr const char* kModelMetadataKey = "epc.model";

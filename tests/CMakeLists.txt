@@ -47,7 +47,7 @@ endfunction()
 epc_test(test_engine LABELS "engine;fast" DISCRETE "*" SOURCES
   engine/test_context.cpp engine/test_memory.cpp engine/test_memory_policy.cpp engine/test_kernel_cache.cpp
   engine/test_recorder.cpp engine/test_graph.cpp engine/test_profiler.cpp engine/test_checkpoint.cpp
-  engine/test_memory_plan.cpp engine/test_memory_reuse.cpp)
+  engine/test_memory_plan.cpp engine/test_memory_reuse.cpp engine/test_settings.cpp)
 target_link_libraries(test_engine PRIVATE nlohmann_json::nlohmann_json)
 file(GLOB EPC_OP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ops/test_*.cpp)
 epc_test(test_ops LABELS "ops" DISCRETE "*" SOURCES ${EPC_OP_TESTS})
@@ -107,7 +107,8 @@ if(EPC_TRAIN_TESTS AND TARGET epc_train)
     DISCRETE "*")
   target_link_libraries(test_train PRIVATE epc_train)
   target_compile_definitions(test_train PRIVATE EPC_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
-                                                EPC_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs")
+                                                EPC_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs"
+                                                EPC_DOCS_DIR="${PROJECT_SOURCE_DIR}/docs")
   foreach(app train synth)
     if(TARGET epc-${app})
       add_dependencies(test_train epc-${app})

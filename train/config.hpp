@@ -1,7 +1,8 @@
 #pragma once
 // Training configuration: every setting of epc-train with its default, read strictly from a
-// YAML file (train/yaml_subset.hpp): an unknown key or a value of the wrong type is an Error
-// naming the key. The meaning of every field: docs/training.md.
+// YAML file (train/yaml_config.hpp): an unknown key, a value of the wrong type or out of range
+// is an Error naming the file, the line and the key. One field list (config.cpp) gives the
+// reader, the JSON and the reference table of docs/training.md (epc-train --config-reference).
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -9,12 +10,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include "engine/settings.hpp"
 #include "nets/model.hpp"
 
 namespace epc::train {
 
 struct StageConfig {
-  int64_t steps = 0;      // 0 = the stage is skipped
+  int64_t steps = 0;      // 0 = the stage is skipped (the one way to switch a stage off)
   float lr = 2e-3f;       // Adam learning rate
   int batch = 4;
   float lr_decay = 1.0f;  // the learning rate at the stage's last step, as a fraction (linear decay)
@@ -59,16 +61,23 @@ struct TrainConfig {
   uint64_t seed = 1;
   nets::ModelConfig model;
   bool stereo = true;  // the right image as an extra source with the known pose (eq. 6)
-  bool hmp = true;     // the third stage (HMP fine-tuning)
   DataConfig data;
   StageConfig depth_motion{300, 2e-3f, 4, 1.0f}, flow{300, 1e-4f, 4, 1.0f}, hmp_stage{200, 2e-4f, 4, 1.0f};
   LossConfig loss;
   ScheduleConfig schedule;
 };
 
+// Every setting of c with its range and meaning (the keys of the config file, dotted).
+settings::Fields fields(TrainConfig& c);
 nlohmann::json to_json(const TrainConfig& c);
-// Strict: unknown keys and wrong types are Errors naming the key (and `source`).
-TrainConfig config_from_json(const nlohmann::json& j, const std::string& source = "config");
+// Strict: unknown keys, wrong types and values out of range are Errors naming the key, and
+// where `origin` knows it, the file and line.
+TrainConfig config_from_json(const nlohmann::json& j, const settings::Origin& origin = {"config"});
 TrainConfig read_config(const std::filesystem::path& yaml_file);
+// The reference table of docs/training.md: every key, its default, range and meaning (Markdown).
+std::string config_reference();
+// Whether `stored` (to_json(...).dump() of a checkpoint's run) is c. Also reads the configs
+// stored before the top-level `hmp` switch went: `hmp: false` was `stages.hmp.steps: 0`.
+bool same_config(const std::string& stored, const TrainConfig& c);
 
 }  // namespace epc::train

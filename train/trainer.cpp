@@ -31,7 +31,6 @@ using Clock = std::chrono::steady_clock;
 constexpr Stage kStages[] = {Stage::DepthMotion, Stage::Flow, Stage::Hmp};
 
 int64_t stage_steps(const TrainConfig& c, Stage s) {
-  if (s == Stage::Hmp && !c.hmp) return 0;
   return stage_config(c, s).steps;
 }
 
@@ -328,7 +327,7 @@ TrainResult train(Context& ctx, const TrainConfig& config, const TrainOptions& o
       if (it == meta.end()) throw Error("checkpoint " + at.file.string() + ": no '" + key + "' to resume from");
       return it->second;
     };
-    if (get("epc.train.config") != config_text)
+    if (!same_config(get("epc.train.config"), config))
       throw Error("--resume: the configuration differs from the one " + at.file.string() +
                   " was trained with; an exact resume needs the same configuration");
     at.stage = std::stoi(get("epc.train.stage"));

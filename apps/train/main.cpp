@@ -1,5 +1,6 @@
 // epc-train: the EPC training procedure (docs/training.md).
 //   epc-train --config configs/tiny.yaml --data DIR --out RUN_DIR [--resume] [--init FILE] [--device N] [--steps N]
+//   epc-train --config-reference      every config key, its default, range and meaning (Markdown)
 #include <cstdio>
 #include <string>
 
@@ -14,9 +15,9 @@ int main(int argc, char** argv) {
   CLI::App app{"epc-train: unsupervised depth, motion and flow training (Every Pixel Counts)"};
   std::string config_file, data_dir, out_dir, init;
   int device = -1;
-  bool resume = false, quiet = false, print_config = false, profile = false;
+  bool resume = false, quiet = false, print_config = false, reference = false, profile = false;
   int64_t steps = -1;
-  app.add_option("--config", config_file, "YAML config (configs/*.yaml)")->required()->check(CLI::ExistingFile);
+  app.add_option("--config", config_file, "YAML config (configs/*.yaml)")->check(CLI::ExistingFile);
   app.add_option("--data", data_dir, "training data: a KITTI raw root (epc-synth writes one)");
   app.add_option("--out", out_dir, "run folder: checkpoints, metrics.jsonl, summaries");
   app.add_flag("--resume", resume, "continue from the run folder's last checkpoint (bitwise exact)");
@@ -27,8 +28,14 @@ int main(int argc, char** argv) {
   app.add_flag("--quiet", quiet, "no progress output");
   app.add_flag("--profile", profile, "time every dispatch; write RUN_DIR/profile_<stage>.txt per stage");
   app.add_flag("--print-config", print_config, "print the full configuration with defaults and exit");
+  app.add_flag("--config-reference", reference, "print every config key with its default, range and meaning (Markdown) and exit");
   CLI11_PARSE(app, argc, argv);
   try {
+    if (reference) {
+      std::printf("%s", epc::train::config_reference().c_str());
+      return 0;
+    }
+    if (config_file.empty()) throw epc::Error("--config is required");
     const epc::train::TrainConfig config = epc::train::read_config(config_file);
     if (print_config) {
       std::printf("%s\n", epc::train::to_json(config).dump(2).c_str());

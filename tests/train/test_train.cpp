@@ -1,5 +1,5 @@
-// epc-train: configs (YAML subset, strict keys), short runs of every stage lower their loss,
-// resume is bitwise exact across a stage boundary, bad input gives clear errors.
+// epc-train: short runs of every stage lower their loss, resume is bitwise exact across a stage
+// boundary, bad input gives clear errors (the configs: test_config.cpp).
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -23,7 +23,6 @@
 #include "train/config.hpp"
 #include "train/stage_graph.hpp"
 #include "train/trainer.hpp"
-#include "train/yaml_subset.hpp"
 
 namespace epc::train {
 namespace {
@@ -74,53 +73,6 @@ TrainConfig micro_config() {
   c.schedule.checkpoint_every = 1000;
   c.schedule.summary_png = false;
   return c;
-}
-
-TEST(TrainConfig, YamlSubsetReadsNestedMappingsListsAndScalars) {
-  const json j = parse_yaml_subset(
-      "# comment\nname: tiny   # trailing comment\nmodel:\n  height: 64\n  width_f: 0.25\n  flag: true\n"
-      "list: [a, 'b c', 3]\nblock:\n  - x\n  - 2\nquoted: \"a # not a comment\"\nempty:\n",
-      "t.yaml");
-  EXPECT_EQ(j["name"], "tiny");
-  EXPECT_EQ(j["model"]["height"], 64);
-  EXPECT_DOUBLE_EQ(j["model"]["width_f"].get<double>(), 0.25);
-  EXPECT_EQ(j["model"]["flag"], true);
-  EXPECT_EQ(j["list"], json::array({"a", "b c", 3}));
-  EXPECT_EQ(j["block"], json::array({"x", 2}));
-  EXPECT_EQ(j["quoted"], "a # not a comment");
-  EXPECT_TRUE(j["empty"].is_null());
-}
-
-TEST(TrainConfig, YamlSubsetRejectsWhatItDoesNotUnderstand) {
-  expect_error([] { parse_yaml_subset("a: 1\na: 2\n", "t.yaml"); }, "t.yaml:2: duplicate key 'a'");
-  expect_error([] { parse_yaml_subset("a:\n\tb: 1\n", "t.yaml"); }, "t.yaml:2: tabs");
-  expect_error([] { parse_yaml_subset("a: {b: 1}\n", "t.yaml"); }, "not supported");
-  expect_error([] { parse_yaml_subset("a: 1\n   b: 2\n", "t.yaml"); }, "unexpected indentation");
-  expect_error([] { parse_yaml_subset("just text\n", "t.yaml"); }, "expected 'key: value'");
-}
-
-TEST(TrainConfig, EveryShippedConfigParses) {
-  size_t n = 0;
-  for (const auto& e : fs::directory_iterator(EPC_CONFIG_DIR))
-    if (e.path().extension() == ".yaml") {
-      SCOPED_TRACE(e.path().string());
-      const TrainConfig c = read_config(e.path());
-      // The printed defaults read back to the same configuration.
-      EXPECT_EQ(to_json(config_from_json(to_json(c))), to_json(c));
-      ++n;
-    }
-  EXPECT_GE(n, 6u);  // tiny, kitti and the four ablations
-}
-
-TEST(TrainConfig, UnknownKeysAndWrongTypesAreErrorsNamingTheKey) {
-  expect_error([] { config_from_json(json{{"stages", {{"flow", {{"stepz", 3}}}}}}, "c.yaml"); },
-               "c.yaml: 'stages.flow.stepz' is not a known setting");
-  expect_error([] { config_from_json(json{{"lossy", 1}}); }, "'lossy' is not a known setting");
-  expect_error([] { config_from_json(json{{"model", {{"height", "tall"}}}}); }, "'model.height' must be an integer");
-  expect_error([] { config_from_json(json{{"stereo", 1}}); }, "'stereo' must be true or false");
-  expect_error([] { config_from_json(json{{"model", {{"width", 100}}}}); }, "multiples of 64");
-  expect_error([] { config_from_json(json{{"stages", {{"hmp", {{"lr", -1}}}}}}); }, "'stages.hmp.lr' must be in (0, 1)");
-  expect_error([] { config_from_json(json{{"data", {{"val_drives", "x"}}}}); }, "must be a list of strings");
 }
 
 TEST(Train, MissingDataFolderIsAClearError) {
@@ -301,6 +253,14 @@ TEST(Train, ResumeIsBitwiseExactAcrossAStageBoundary) {
   EXPECT_FALSE(first.finished);
   EXPECT_EQ(first.steps_done, 9);
   expect_error([&] { train(test::ctx(), c, split); }, "pass --resume");
+  {  // the checkpoint as written before the top-level `hmp` switch went: it resumes all the same
+    const fs::path last = list_checkpoints(split.out_dir).back();
+    SafeTensors st = read_safetensors(last);
+    json stored = json::parse(st.metadata.at("epc.train.config"));
+    stored["hmp"] = true;
+    st.metadata["epc.train.config"] = stored.dump();
+    write_safetensors(last, st);
+  }
   split.max_steps.reset();
   split.resume = true;
   const TrainResult second = train(test::ctx(), c, split);
