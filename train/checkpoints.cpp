@@ -21,8 +21,11 @@ std::vector<fs::path> list_checkpoints(const fs::path& out_dir) {
   return out;
 }
 
-Checkpoints::Checkpoints(const fs::path& out_dir, std::string config_text, int keep)
-    : dir_(out_dir / "checkpoints"), config_text_(std::move(config_text)), keep_(keep) {
+Checkpoints::Checkpoints(const fs::path& out_dir, const TrainConfig& config)
+    : dir_(out_dir / "checkpoints"),
+      config_(config),
+      config_text_(to_json(config).dump()),
+      keep_(config.schedule.keep_checkpoints) {
   fs::create_directories(dir_);
   for (const auto& f : list_checkpoints(out_dir)) kept_.push_back(f);
 }
@@ -60,7 +63,7 @@ RunPosition Checkpoints::resume(nets::Model& model, Adam& geometry, Adam& flow) 
     if (it == meta.end()) throw Error("checkpoint " + file.string() + ": no '" + key + "' to resume from");
     return it->second;
   };
-  if (get("epc.train.config") != config_text_)
+  if (!same_config(get("epc.train.config"), config_))
     throw Error("--resume: the configuration differs from the one " + file.string() +
                 " was trained with; an exact resume needs the same configuration");
   RunPosition at;

@@ -12,6 +12,7 @@
 #include "data/loader.hpp"
 #include "engine/optim.hpp"
 #include "nets/model.hpp"
+#include "train/config.hpp"
 #include "train/stage_spec.hpp"
 
 namespace epc::train {
@@ -28,9 +29,8 @@ struct RunPosition {
 
 class Checkpoints {
  public:
-  // config_text: the configuration the run trains with, stored in every checkpoint and
-  // compared on resume.
-  Checkpoints(const std::filesystem::path& out_dir, std::string config_text, int keep);
+  // The configuration the run trains with: stored in every checkpoint, compared on resume.
+  Checkpoints(const std::filesystem::path& out_dir, const TrainConfig& config);
   // Writes the checkpoint of `at` and removes the oldest beyond `keep`; returns its file.
   std::filesystem::path save(nets::Model& model, Adam& geometry, Adam& flow, const RunPosition& at);
   // Loads the newest checkpoint into the model and optimizers and returns its position; an
@@ -42,6 +42,7 @@ class Checkpoints {
 
  private:
   std::filesystem::path dir_;
+  const TrainConfig& config_;
   std::string config_text_;
   int keep_;
   std::deque<std::filesystem::path> kept_;

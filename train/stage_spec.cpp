@@ -4,11 +4,6 @@ namespace epc::train {
 
 const StageSpec& stage_spec(Stage s) { return kStageSpecs[size_t(s)]; }
 
-int64_t stage_steps(const TrainConfig& c, const StageSpec& s) {
-  if (s.stage == Stage::Hmp && !c.hmp) return 0;
-  return (c.*s.schedule).steps;
-}
-
 data::LoaderOptions loader_options(const TrainConfig& c, const StageSpec& s) {
   data::LoaderOptions o;
   o.batch_size = (c.*s.schedule).batch;

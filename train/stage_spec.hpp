@@ -40,7 +40,7 @@ inline const StageConfig& stage_config(const TrainConfig& c, Stage s) { return c
 // Whether the stage reads the stereo image: the spec allows it and the config asks for it.
 inline bool uses_stereo(const TrainConfig& c, const StageSpec& s) { return c.stereo && s.stereo; }
 // The stage's steps; 0 switches it off.
-int64_t stage_steps(const TrainConfig& c, const StageSpec& s);
+inline int64_t stage_steps(const TrainConfig& c, const StageSpec& s) { return (c.*s.schedule).steps; }
 
 // What the loader must provide for a stage.
 data::LoaderOptions loader_options(const TrainConfig& c, const StageSpec& s);

@@ -63,7 +63,7 @@ Trainer::Trainer(Context& ctx, const TrainConfig& config, const TrainOptions& op
       model_(ctx, config.model),
       geometry_adam_(model_.geometry_params(), {config.depth_motion.lr}),
       flow_adam_(model_.flow_params(), {config.flow.lr}),
-      checkpoints_(options.out_dir, config_text_, config.schedule.keep_checkpoints),
+      checkpoints_(options.out_dir, config),
       progress_(options.quiet) {
   model_.init(config.seed);
   if (options.resume) {
