@@ -118,7 +118,7 @@ HmpLoss hmp_loss(Graph& g, const Tensor& depth_t, const Tensor& edges_t, const h
   const Tensor unit = reshape(g, reciprocal(g, mean(g, depth_t)), Shape{1, 1, 1, 1});
   const Tensor background = mul(g, p.background, unit), scene = mul(g, p.scene_flow, unit);
   // L_st: V (1 - S) |M_b - M^_b|, M^_b = V (1 - S) M (eq. 3), the mean over x, y, z and pixels
-  // (x3, the per-pixel L1 norm, was measured worse on moving objects: docs/training.md).
+  // (x3, the per-pixel L1 norm, was measured worse on moving objects: docs/experiments.md).
   // Only where the flows agree (forward-backward consistent, docs/training.md): a weak flow's
   // wrong correspondences would pull the depths instead.
   const Tensor reliable = mul(g, p.visibility, hmp::flow_consistency(g, flow_ts, flow_st));
