@@ -4,18 +4,15 @@
 // Gradient of y = a (op) b for one input (WRT 0: a, 1: b). Without broadcasting it is
 // element-wise; with it, each element of that input sums dy over the broadcast dims in a fixed
 // order (no atomics, so the result is the same run to run): one invocation per element, or,
-// with WG_REDUCE for long sums over few elements, one workgroup per element whose lanes take
-// every EPC_LOCAL-th term and meet in a fixed tree; with ROW_CHUNKS (rows a multiple of
-// EW_CHUNK long and not broadcast in the target) one invocation per EW_CHUNK elements of a row,
-// with vec4 loads, in the same order of terms.
+// with ROW_CHUNKS (rows a multiple of EW_CHUNK long and not broadcast in the target), one
+// invocation per EW_CHUNK elements of a row with vec4 loads, in the same order of terms.
 #include "epc.glsl"
 #include "binary_ops.glsl"
 layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint OP = 0;
 layout(constant_id = 1) const uint WRT = 0;
 layout(constant_id = 2) const bool BROADCAST = false;
-layout(constant_id = 3) const bool WG_REDUCE = false;
-layout(constant_id = 4) const bool ROW_CHUNKS = false;
+layout(constant_id = 3) const bool ROW_CHUNKS = false;
 layout(std430, binding = 0) readonly buffer A { float a[]; };
 layout(std430, binding = 0) readonly buffer A4 { vec4 a4[]; };
 layout(std430, binding = 1) readonly buffer B { float b[]; };
@@ -31,7 +28,6 @@ layout(push_constant) uniform P {
   uvec4 sa; uvec4 sb;
 } p;
 float part(float u, float v) { return binary_partial(OP, WRT, u, v); }
-shared float partial_sum[EPC_LOCAL];
 
 // Four consecutive row elements of an operand from its first index (splat where it is broadcast
 // along the row).
@@ -84,20 +80,6 @@ void main() {
       uint q = first / 4u + k;
       dx4[q] = p.accumulate != 0u ? dx4[q] + g[k] : g[k];
     }
-    return;
-  }
-  if (WG_REDUCE) {
-    uint i = gl_WorkGroupID.x, lane = gl_LocalInvocationID.x;
-    uvec4 t = unflatten(i, p.tdims);
-    float g = 0.0;
-    for (uint r = lane; r < p.reduce_count; r += EPC_LOCAL) g += term(t, rdims, r);
-    partial_sum[lane] = g;
-    barrier();
-    [[unroll]] for (uint s = EPC_LOCAL / 2u; s > 0u; s >>= 1u) {
-      if (lane < s) partial_sum[lane] += partial_sum[lane + s];
-      barrier();
-    }
-    if (lane == 0u) dx[i] = p.accumulate != 0u ? dx[i] + partial_sum[0] : partial_sum[0];
     return;
   }
   uint i = flat_invocation(EPC_LOCAL);

@@ -30,9 +30,8 @@ struct BinaryBwdSpec {  // shaders/binary_bwd.comp
   Binary op = Binary::Add;
   uint32_t wrt = 0;  // WRT: 0 the first input, 1 the second
   bool broadcast = false;
-  bool wg_reduce = false;   // WG_REDUCE: one workgroup sums the terms of each target element
   bool row_chunks = false;  // ROW_CHUNKS: the target has whole rows, summed by chunks of rows
-  std::vector<uint32_t> constants() const { return spec_words(op, wrt, broadcast, wg_reduce, row_chunks); }
+  std::vector<uint32_t> constants() const { return spec_words(op, wrt, broadcast, row_chunks); }
 };
 
 struct FillPush { uint32_t n; float value; };  // P of fill.comp
@@ -154,21 +153,17 @@ Tensor binary(Graph& g, Binary op, const Tensor& a, const Tensor& b) {
         dims4(target.shape(), bp.tdims);
         std::copy(push.sa, push.sa + 4, bp.sa);
         std::copy(push.sb, push.sb + 4, bp.sb);
-        // Targets with whole rows sum chunks of rows; long sums into few elements (a per-image
-        // scale: one invocation would add 10^5 terms alone) take a workgroup each.
+        // Targets with whole rows sum chunks of rows (the same terms in the same order).
         const bool target_rows = row_chunks && bp.tdims[3] == bp.dims[3];
-        const bool wg_reduce = broadcast && !target_rows && bp.reduce_count >= 4 * detail::kLocal && bp.n <= 1024;
         const Kernel& bwd = gg.ctx().kernels().get(
             "binary_bwd", 4,
             BinaryBwdSpec{
-                .op = op, .wrt = wrt, .broadcast = broadcast, .wg_reduce = wg_reduce, .row_chunks = target_rows});
+                .op = op, .wrt = wrt, .broadcast = broadcast, .row_chunks = target_rows});
         gg.rec().dispatch(std::string(name) + "_bwd", bwd,
                           {{a, Access::Read}, {b, Access::Read}, {gg.grad(y), Access::Read},
                            {dx.grad, dx.accumulate ? Access::ReadWrite : Access::Write}},
                           bp,
-                          wg_reduce                     ? std::array<uint32_t, 3>{bp.n, 1, 1}
-                          : broadcast && !target_rows ? grid(bp.n)
-                                                       : detail::ew_grid(bp.n),
+                          broadcast && !target_rows ? grid(bp.n) : detail::ew_grid(bp.n),
                           {2.0 * n, 4.0 * double(y.bytes())});
       }
     });

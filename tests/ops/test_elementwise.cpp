@@ -93,8 +93,8 @@ const BinaryCase kBinary[] = {{ops::Binary::Add, "add"}, {ops::Binary::Sub, "sub
                               {ops::Binary::Div, "div"}, {ops::Binary::Max, "maximum"}, {ops::Binary::Min, "minimum"}};
 
 // (a shape, b shape): equal, channel mask, per-channel bias, scalar, both sides broadcast, and
-// per-image scales and per-channel biases with sums long enough for a workgroup per element;
-// rows of 16 and 32 (whole chunks per row: vec4 loads, splat where broadcast along the row).
+// per-image scales and per-channel biases with long sums; rows of 16 and 32 (whole chunks per
+// row: vec4 loads, splat where broadcast along the row).
 const std::pair<Shape, Shape> kBroadcast[] = {
     {Shape{2, 3, 7, 5}, Shape{2, 3, 7, 5}},   {Shape{2, 3, 7, 5}, Shape{2, 1, 7, 5}},
     {Shape{1, 3, 1, 1}, Shape{2, 3, 7, 5}},   {Shape{3, 9}, Shape{1, 1}},
