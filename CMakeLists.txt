@@ -12,6 +12,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 find_package(Vulkan REQUIRED)
 find_package(Threads REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)  # host linear algebra (Debian: libeigen3-dev)
 find_package(CLI11 CONFIG QUIET)
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 

@@ -5,12 +5,13 @@ find_package(PNG REQUIRED)
 find_package(JPEG REQUIRED)
 find_package(Threads REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 file(GLOB EPC_DATA_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(epc_data STATIC ${EPC_DATA_SOURCES})
 target_include_directories(epc_data PUBLIC ${PROJECT_SOURCE_DIR})
-# epc_engine for epc::Error (engine/error.hpp).
-target_link_libraries(epc_data PUBLIC epc_engine Threads::Threads
+# epc_engine for epc::Error (engine/error.hpp); Eigen for the geometry in the headers.
+target_link_libraries(epc_data PUBLIC epc_engine Eigen3::Eigen Threads::Threads
                       PRIVATE PNG::PNG JPEG::JPEG nlohmann_json::nlohmann_json)
 target_compile_options(epc_data PRIVATE ${EPC_WARNINGS})
 

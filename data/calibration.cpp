@@ -38,74 +38,30 @@ const std::string* first_present(const CalibFile& c, std::initializer_list<const
   return nullptr;
 }
 
-double baseline_from(const Mat34& p2, const Mat34& p3, const std::filesystem::path& file) {
-  if (p2[0] == 0.0 || p3[0] == 0.0) throw Error(file.string() + ": zero focal length in P2/P3");
-  const double b2 = p2[3] / -p2[0];
-  const double b3 = p3[3] / -p3[0];
+double baseline_from(const Matrix34d& p2, const Matrix34d& p3, const std::filesystem::path& file) {
+  if (p2(0, 0) == 0.0 || p3(0, 0) == 0.0) throw Error(file.string() + ": zero focal length in P2/P3");
+  const double b2 = p2(0, 3) / -p2(0, 0);
+  const double b3 = p3(0, 3) / -p3(0, 0);
   return b3 - b2;
 }
 
-Intrinsics intrinsics_from(const Mat34& p, const std::filesystem::path& file, const std::string& key) {
-  Intrinsics k{p[0], p[5], p[2], p[6]};
+Intrinsics intrinsics_from(const Matrix34d& p, const std::filesystem::path& file, const std::string& key) {
+  Intrinsics k{p(0, 0), p(1, 1), p(0, 2), p(1, 2)};
   if (!(k.fx > 0) || !(k.fy > 0)) throw Error(file.string() + ": " + key + " has a non-positive focal length");
   return k;
 }
 
+// a * [b; 0 0 0 1] for 3x4 a and b, accumulated over k in order from a's translation column:
+// the sums the ground-truth maps were always made with. (Eigen's own product sums the third
+// row of a 3-row result in another order, which can move a depth by one ulp.)
+Matrix34d compose(const Matrix34d& a, const Matrix34d& b) {
+  Matrix34d c = Matrix34d::Zero();
+  c.col(3) = a.col(3);
+  for (int k = 0; k < 3; ++k) c += a.col(k) * b.row(k);
+  return c;
+}
+
 }  // namespace
-
-Mat3 mat3_identity() { return {1, 0, 0, 0, 1, 0, 0, 0, 1}; }
-
-Mat3 mul(const Mat3& a, const Mat3& b) {
-  Mat3 c{};
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) {
-      double s = 0;
-      for (int k = 0; k < 3; ++k) s += a[size_t(3 * i + k)] * b[size_t(3 * k + j)];
-      c[size_t(3 * i + j)] = s;
-    }
-  return c;
-}
-
-Mat34 mul(const Mat34& a, const Mat34& b) {
-  Mat34 c{};
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 4; ++j) {
-      double s = j == 3 ? a[size_t(4 * i + 3)] : 0.0;  // b's implicit last row (0 0 0 1)
-      for (int k = 0; k < 3; ++k) s += a[size_t(4 * i + k)] * b[size_t(4 * k + j)];
-      c[size_t(4 * i + j)] = s;
-    }
-  return c;
-}
-
-Mat34 mul(const Mat3& a, const Mat34& b) {
-  Mat34 c{};
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 4; ++j) {
-      double s = 0;
-      for (int k = 0; k < 3; ++k) s += a[size_t(3 * i + k)] * b[size_t(4 * k + j)];
-      c[size_t(4 * i + j)] = s;
-    }
-  return c;
-}
-
-Mat34 mul(const Mat34& a, const Mat3& b) {
-  Mat34 c{};
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j) {
-      double s = 0;
-      for (int k = 0; k < 3; ++k) s += a[size_t(4 * i + k)] * b[size_t(3 * k + j)];
-      c[size_t(4 * i + j)] = s;
-    }
-    c[size_t(4 * i + 3)] = a[size_t(4 * i + 3)];
-  }
-  return c;
-}
-
-Mat34 make_rt(const Mat3& r, const Vec3& t) {
-  return {r[0], r[1], r[2], t[0], r[3], r[4], r[5], t[1], r[6], r[7], r[8], t[2]};
-}
-
-Mat3 left3x3(const Mat34& p) { return {p[0], p[1], p[2], p[4], p[5], p[6], p[8], p[9], p[10]}; }
 
 const std::vector<double>& CalibFile::get(const std::string& key, size_t count) const {
   const auto it = numbers.find(key);
@@ -121,23 +77,16 @@ const std::vector<double>& CalibFile::get(const std::string& key, size_t count) 
   return it->second;
 }
 
-Mat3 CalibFile::mat3(const std::string& key) const {
-  const auto& v = get(key, 9);
-  Mat3 m{};
-  for (size_t i = 0; i < 9; ++i) m[i] = v[i];
-  return m;
+Eigen::Matrix3d CalibFile::mat3(const std::string& key) const {
+  return Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(get(key, 9).data());
 }
 
-Mat34 CalibFile::mat34(const std::string& key) const {
-  const auto& v = get(key, 12);
-  Mat34 m{};
-  for (size_t i = 0; i < 12; ++i) m[i] = v[i];
-  return m;
+Matrix34d CalibFile::mat34(const std::string& key) const {
+  return Eigen::Map<const Eigen::Matrix<double, 3, 4, Eigen::RowMajor>>(get(key, 12).data());
 }
 
-Vec3 CalibFile::vec3(const std::string& key) const {
-  const auto& v = get(key, 3);
-  return {v[0], v[1], v[2]};
+Eigen::Vector3d CalibFile::vec3(const std::string& key) const {
+  return Eigen::Map<const Eigen::Vector3d>(get(key, 3).data());
 }
 
 CalibFile read_calib_file(const std::filesystem::path& file) {
@@ -177,8 +126,8 @@ CalibFile read_calib_file(const std::filesystem::path& file) {
 
 // ---- calib_cam_to_cam.txt ----
 
-Mat34 CamToCamCalib::P_rect(int cam) const { return raw.mat34(cam_key("P_rect_", cam)); }
-Mat3 CamToCamCalib::R_rect(int cam) const { return raw.mat3(cam_key("R_rect_", cam)); }
+Matrix34d CamToCamCalib::P_rect(int cam) const { return raw.mat34(cam_key("P_rect_", cam)); }
+Eigen::Matrix3d CamToCamCalib::R_rect(int cam) const { return raw.mat3(cam_key("R_rect_", cam)); }
 
 std::array<int, 2> CamToCamCalib::S_rect(int cam) const {
   const std::string key = cam_key("S_rect_", cam);
@@ -189,16 +138,16 @@ std::array<int, 2> CamToCamCalib::S_rect(int cam) const {
   return {int(w), int(h)};
 }
 
-Mat3 CamToCamCalib::K(int cam) const { return left3x3(P_rect(cam)); }
+Eigen::Matrix3d CamToCamCalib::K(int cam) const { return P_rect(cam).leftCols<3>(); }
 
 Intrinsics CamToCamCalib::intrinsics(int cam) const {
   return intrinsics_from(P_rect(cam), raw.file, cam_key("P_rect_", cam));
 }
 
 double CamToCamCalib::camera_centre_x(int cam) const {
-  const Mat34 p = P_rect(cam);
-  if (p[0] == 0.0) throw Error(raw.file.string() + ": zero focal length in " + cam_key("P_rect_", cam));
-  return p[3] / -p[0];
+  const Matrix34d p = P_rect(cam);
+  if (p(0, 0) == 0.0) throw Error(raw.file.string() + ": zero focal length in " + cam_key("P_rect_", cam));
+  return p(0, 3) / -p(0, 0);
 }
 
 double CamToCamCalib::stereo_baseline() const { return baseline_from(P_rect(2), P_rect(3), raw.file); }
@@ -248,13 +197,15 @@ ObjectCalib read_object_calib(const std::filesystem::path& file) {
   return c;
 }
 
-Mat34 velo_to_image(const CamToCamCalib& cam_to_cam, const RigidCalib& velo_to_cam, int cam) {
-  return mul(mul(cam_to_cam.P_rect(cam), cam_to_cam.R_rect(0)), velo_to_cam.matrix());
+Matrix34d velo_to_image(const CamToCamCalib& cam_to_cam, const RigidCalib& velo_to_cam, int cam) {
+  const Matrix34d r_rect = (Matrix34d() << cam_to_cam.R_rect(0), Eigen::Vector3d::Zero()).finished();
+  return compose(compose(cam_to_cam.P_rect(cam), r_rect), velo_to_cam.matrix());
 }
 
-Mat34 velo_to_image(const ObjectCalib& calib, int cam) {
+Matrix34d velo_to_image(const ObjectCalib& calib, int cam) {
   if (cam < 0 || cam > 3) throw Error("KITTI camera index " + std::to_string(cam) + " not in 0..3");
-  return mul(mul(calib.P[size_t(cam)], calib.R0_rect), calib.Tr_velo_to_cam);
+  const Matrix34d r_rect = (Matrix34d() << calib.R0_rect, Eigen::Vector3d::Zero()).finished();
+  return compose(compose(calib.P[size_t(cam)], r_rect), calib.Tr_velo_to_cam);
 }
 
 }  // namespace epc::data

@@ -187,11 +187,11 @@ void write_obj_map_png(const std::filesystem::path& file, const LabelMap& map) {
   }
 }
 
-std::vector<Pose34> read_kitti_poses(const std::filesystem::path& file) {
+std::vector<Eigen::Isometry3d> read_kitti_poses(const std::filesystem::path& file) {
   const std::vector<std::string> lines = text::read_lines(file);
   size_t last = lines.size();
   while (last > 0 && text::trim(lines[last - 1]).empty()) --last;  // trailing blank lines are fine
-  std::vector<Pose34> poses;
+  std::vector<Eigen::Isometry3d> poses;
   poses.reserve(last);
   for (size_t i = 0; i < last; ++i) {
     const auto toks = text::split_ws(lines[i]);
@@ -199,24 +199,24 @@ std::vector<Pose34> read_kitti_poses(const std::filesystem::path& file) {
     if (toks.size() != 12)
       throw Error(text::where(file, i) + ": " + std::to_string(toks.size()) +
                   " numbers, a KITTI pose line has 12 (3x4 row-major)");
-    Pose34 p{};
+    Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
     for (size_t k = 0; k < 12; ++k)
-      if (!text::parse_double(toks[k], p[k]))
+      if (!text::parse_double(toks[k], p.matrix()(k / 4, k % 4)))
         throw Error(text::where(file, i) + ": '" + std::string(toks[k]) + "' is not a number");
     poses.push_back(p);
   }
   return poses;
 }
 
-void write_kitti_poses(const std::filesystem::path& file, const std::vector<Pose34>& poses) {
+void write_kitti_poses(const std::filesystem::path& file, const std::vector<Eigen::Isometry3d>& poses) {
   std::string out;
   out.reserve(poses.size() * 12 * 24);
   for (size_t i = 0; i < poses.size(); ++i) {
     for (size_t k = 0; k < 12; ++k) {
-      if (!std::isfinite(poses[i][k]))
-        throw Error(file.string() + ": pose " + std::to_string(i) + " has a non-finite entry");
+      const double v = poses[i].matrix()(k / 4, k % 4);
+      if (!std::isfinite(v)) throw Error(file.string() + ": pose " + std::to_string(i) + " has a non-finite entry");
       if (k) out += ' ';
-      out += text::format_double(poses[i][k]);  // shortest exact text: reads back bit for bit
+      out += text::format_double(v);  // shortest exact text: reads back bit for bit
     }
     out += '\n';
   }

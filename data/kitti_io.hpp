@@ -1,6 +1,7 @@
 #pragma once
 // KITTI file formats, exactly as the KITTI devkits define them. Every reader throws
 // epc::Error naming the file (and the line, for text formats) on anything malformed.
+#include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
 #include <filesystem>
@@ -43,10 +44,9 @@ LabelMap read_obj_map_png(const std::filesystem::path& file);
 void write_obj_map_png(const std::filesystem::path& file, const LabelMap& map);
 
 // Camera poses in KITTI odometry format: one line per frame, the first 3 rows of the 4x4
-// camera-to-world matrix, row-major (12 numbers).
-using Pose34 = std::array<double, 12>;
-std::vector<Pose34> read_kitti_poses(const std::filesystem::path& file);
-void write_kitti_poses(const std::filesystem::path& file, const std::vector<Pose34>& poses);
+// camera-to-world matrix, row-major (12 numbers). Read as they are (not re-orthonormalised).
+std::vector<Eigen::Isometry3d> read_kitti_poses(const std::filesystem::path& file);
+void write_kitti_poses(const std::filesystem::path& file, const std::vector<Eigen::Isometry3d>& poses);
 
 // Additions to the interface above.
 

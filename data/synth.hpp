@@ -14,13 +14,13 @@
 //  - sky is at infinity: depth +inf in memory, 0 (= invalid) in depth and disparity files; its
 //    optical flow is exact (the sky colour is a function of the world direction only) and valid
 //    (GeneratorOptions::sky_flow = false marks it invalid in the flow files, as in real KITTI).
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <filesystem>
 #include <limits>
 #include <string>
 #include <vector>
 
-#include "data/synth_math.hpp"
 
 namespace epc::data::synth {
 
@@ -30,6 +30,10 @@ constexpr double kKittiWidth = 1242.0, kKittiHeight = 375.0;
 constexpr double kBaseline = 0.54;       // metres, camera 2 -> camera 3 along +x
 constexpr double kCameraHeight = 1.65;   // metres above the ground
 constexpr double kMaxDepthPng = 65535.0 / 256.0;  // largest depth a KITTI depth PNG holds
+
+// Rotation about the y axis (pointing down) by `yaw` radians: a positive yaw turns the forward
+// axis z towards +x (to the right).
+Eigen::Matrix3d rot_y(double yaw);
 
 struct Intrinsics {
   int width = 0, height = 0;
@@ -68,7 +72,7 @@ enum class Material : uint8_t {
 
 // Axis-aligned box in its owner's frame (world for static geometry, object frame for a car).
 struct Box {
-  Vec3 lo, hi;
+  Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();
   Material material = Material::Ground;
   uint32_t seed = 0;  // appearance (shared by the parts of one car or building)
 };
@@ -85,19 +89,19 @@ struct Object {
   std::vector<Box> parts;
   Motion motion = Motion::Static;
   uint16_t label = 0;      // obj_map id: > 0 exactly for moving objects
-  Rigid pose;              // Static: object-to-world
-  Rigid relative;          // EgoLocked: object-to-camera-2
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();      // Static: object-to-world
+  Eigen::Isometry3d relative = Eigen::Isometry3d::Identity();  // EgoLocked: object-to-camera-2
   double x0 = 0, z0 = 0, speed = 0, heading = 0;  // Lane (heading 0 = along +z, pi = oncoming)
   double weave_amp = 0, weave_omega = 0, weave_phase = 0;
   bool moving() const { return motion != Motion::Static; }
 };
 
 struct Appearance {
-  Vec3 sun{0.3, -0.8, 0.5};     // unit vector towards the sun (world; y down, so y < 0)
-  Vec3 sky_zenith{0.30, 0.50, 0.85}, sky_horizon{0.82, 0.86, 0.92};
+  Eigen::Vector3d sun{0.3, -0.8, 0.5};  // unit vector towards the sun (world; y down, so y < 0)
+  Eigen::Vector3d sky_zenith{0.30, 0.50, 0.85}, sky_horizon{0.82, 0.86, 0.92};
   double cloud_cover = 0.4;
   double asphalt = 0.38;        // road grey level
-  Vec3 verge{0.35, 0.45, 0.20}; // grass / dirt colour
+  Eigen::Vector3d verge{0.35, 0.45, 0.20};  // grass / dirt colour
   uint32_t seed = 0;
 };
 
@@ -122,11 +126,11 @@ struct Scene {
   std::vector<Object> objects;
 
   // Camera-to-street (world) pose of camera 2 or 3 at a (possibly fractional) frame.
-  Rigid camera_to_world(double frame, int camera = 2) const;
+  Eigen::Isometry3d camera_to_world(double frame, int camera = 2) const;
   // Object-to-world pose at a frame.
-  Rigid object_to_world(int object, double frame) const;
+  Eigen::Isometry3d object_to_world(int object, double frame) const;
   // Camera-to-world in the file convention: the world is the same camera at frame 0.
-  Rigid camera_pose_file(int frame, int camera = 2) const;
+  Eigen::Isometry3d camera_pose_file(int frame, int camera = 2) const;
   int moving_count() const;
   // Index of the Fig.-4 (EgoLocked) object, -1 if there is none.
   int ego_locked_object() const;
@@ -150,7 +154,7 @@ struct RenderOptions {
 struct SurfacePoint {
   static constexpr int32_t kSky = -2, kStatic = -1;
   int32_t owner = kSky;  // kSky, kStatic (world geometry) or the object index
-  Vec3 p;                // point in the owner's frame; for the sky: the world direction
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();  // in the owner's frame; for the sky: the world direction
 };
 
 struct View {

@@ -18,20 +18,19 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 struct Ray {
-  Vec3 o, d, inv, oi;  // oi = o * inv (per component), for the node tests
+  Eigen::Vector3d o, d, inv, oi;  // oi = o * inv (per component), for the node tests
 };
-Ray make_ray(Vec3 o, Vec3 d) {
-  auto fix = [](double v) { return std::abs(v) < 1e-12 ? (v < 0 ? -1e-12 : 1e-12) : v; };
-  d = {fix(d.x), fix(d.y), fix(d.z)};
-  const Vec3 inv{1.0 / d.x, 1.0 / d.y, 1.0 / d.z};
-  return {o, d, inv, {o.x * inv.x, o.y * inv.y, o.z * inv.z}};
+Ray make_ray(const Eigen::Vector3d& o, Eigen::Vector3d d) {
+  d = d.unaryExpr([](double v) { return std::abs(v) < 1e-12 ? (v < 0 ? -1e-12 : 1e-12) : v; });
+  const Eigen::Vector3d inv = d.cwiseInverse();
+  return {o, d, inv, o.cwiseProduct(inv)};
 }
 
 struct AABB {
-  Vec3 lo{kInf, kInf, kInf}, hi{-kInf, -kInf, -kInf};
-  void grow(Vec3 p) {
-    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
-    hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(kInf), hi = Eigen::Vector3d::Constant(-kInf);
+  void grow(const Eigen::Vector3d& p) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
   }
   void grow(const AABB& b) {
     grow(b.lo);
@@ -41,18 +40,18 @@ struct AABB {
 
 // Slab test. Returns the entry distance (and the entry axis) of a ray that starts outside.
 template <bool Inclusive>
-inline bool slab(const Vec3& lo, const Vec3& hi, const Ray& r, double tmax, double& tnear, int& axis) {
-  double t0 = (lo.x - r.o.x) * r.inv.x, t1 = (hi.x - r.o.x) * r.inv.x;
+inline bool slab(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, const Ray& r, double tmax, double& tnear, int& axis) {
+  double t0 = (lo.x() - r.o.x()) * r.inv.x(), t1 = (hi.x() - r.o.x()) * r.inv.x();
   if (t0 > t1) std::swap(t0, t1);
   double tn = t0, tf = t1;
   int ax = 0;
-  t0 = (lo.y - r.o.y) * r.inv.y;
-  t1 = (hi.y - r.o.y) * r.inv.y;
+  t0 = (lo.y() - r.o.y()) * r.inv.y();
+  t1 = (hi.y() - r.o.y()) * r.inv.y();
   if (t0 > t1) std::swap(t0, t1);
   if (t0 > tn) { tn = t0; ax = 1; }
   tf = std::min(tf, t1);
-  t0 = (lo.z - r.o.z) * r.inv.z;
-  t1 = (hi.z - r.o.z) * r.inv.z;
+  t0 = (lo.z() - r.o.z()) * r.inv.z();
+  t1 = (hi.z() - r.o.z()) * r.inv.z();
   if (t0 > t1) std::swap(t0, t1);
   if (t0 > tn) { tn = t0; ax = 2; }
   tf = std::min(tf, t1);
@@ -63,14 +62,14 @@ inline bool slab(const Vec3& lo, const Vec3& hi, const Ray& r, double tmax, doub
 }
 // Node test: may start inside; inclusive of tmax (ties are resolved by before()).
 inline bool overlaps(const AABB& b, const Ray& r, double tmax, double& tnear) {
-  double t0 = b.lo.x * r.inv.x - r.oi.x, t1 = b.hi.x * r.inv.x - r.oi.x;
+  double t0 = b.lo.x() * r.inv.x() - r.oi.x(), t1 = b.hi.x() * r.inv.x() - r.oi.x();
   double tn = std::min(t0, t1), tf = std::max(t0, t1);
-  t0 = b.lo.y * r.inv.y - r.oi.y;
-  t1 = b.hi.y * r.inv.y - r.oi.y;
+  t0 = b.lo.y() * r.inv.y() - r.oi.y();
+  t1 = b.hi.y() * r.inv.y() - r.oi.y();
   tn = std::max(tn, std::min(t0, t1));
   tf = std::min(tf, std::max(t0, t1));
-  t0 = b.lo.z * r.inv.z - r.oi.z;
-  t1 = b.hi.z * r.inv.z - r.oi.z;
+  t0 = b.lo.z() * r.inv.z() - r.oi.z();
+  t1 = b.hi.z() * r.inv.z() - r.oi.z();
   tn = std::max(tn, std::min(t0, t1));
   tf = std::min(tf, std::max(t0, t1));
   tnear = tn;
@@ -83,7 +82,7 @@ struct Hit {
   int32_t owner = SurfacePoint::kSky;  // kGround, kStatic (box index in scene.boxes) or object index
   int32_t box = -1;                    // static box index, or part index of the object
   int axis = 1, sign = -1;             // face, in the owner's frame
-  Vec3 p;                              // hit point in the owner's frame
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();  // hit point in the owner's frame
 };
 
 // Ordering of coincident hits, so that the nearest hit never depends on the traversal order.
@@ -105,12 +104,15 @@ class Geometry {
     for (int k = 0; k < n_obj; ++k) {
       const Object& o = s.objects[k];
       to_world_[k] = s.object_to_world(k, frame);
-      shade_rot_[k] = o.motion == Motion::Static ? o.pose.R : o.motion == Motion::Lane ? rot_y(o.heading) : o.relative.R;
+      shade_rot_[k] = o.motion == Motion::Static ? o.pose.linear()
+                      : o.motion == Motion::Lane ? rot_y(o.heading)
+                                                 : o.relative.linear();
       AABB local;
       for (const Box& b : o.parts) local.grow(AABB{b.lo, b.hi});
       AABB world;
       for (int c = 0; c < 8; ++c)
-        world.grow(to_world_[k].apply({c & 1 ? local.hi.x : local.lo.x, c & 2 ? local.hi.y : local.lo.y, c & 4 ? local.hi.z : local.lo.z}));
+        world.grow(to_world_[k] * Eigen::Vector3d{c & 1 ? local.hi.x() : local.lo.x(), c & 2 ? local.hi.y() : local.lo.y(),
+                                                  c & 4 ? local.hi.z() : local.lo.z()});
       entries.push_back({world, int32_t(k), -1});
       obj_box_[k] = world;
     }
@@ -128,11 +130,11 @@ class Geometry {
     hit = Hit{};
     hit.t = tmax;
     // Ground plane y = H over its finite extent.
-    if (r.d.y > 0) {
-      const double t = (kCameraHeight - r.o.y) * r.inv.y;
+    if (r.d.y() > 0) {
+      const double t = (kCameraHeight - r.o.y()) * r.inv.y();
       if (t > 1e-9 && t < hit.t) {
-        const Vec3 p = r.o + t * r.d;
-        if (std::abs(p.x) <= s_.ground_half_width && p.z >= s_.z_min && p.z <= s_.z_max) {
+        const Eigen::Vector3d p = r.o + t * r.d;
+        if (std::abs(p.x()) <= s_.ground_half_width && p.z() >= s_.z_min && p.z() <= s_.z_max) {
           hit.t = t;
           hit.owner = Hit::kGround;
           hit.box = -1;
@@ -153,11 +155,11 @@ class Geometry {
 
   // Is anything hit in (0, tmax)? `last`: in: an occluder to try first; out: the occluder found.
   bool any(const Ray& r, double tmax, Hit* last = nullptr) const {
-    if (r.d.y > 0) {
-      const double t = (kCameraHeight - r.o.y) * r.inv.y;
+    if (r.d.y() > 0) {
+      const double t = (kCameraHeight - r.o.y()) * r.inv.y();
       if (t > 1e-9 && t < tmax) {
-        const Vec3 p = r.o + t * r.d;
-        if (std::abs(p.x) <= s_.ground_half_width && p.z >= s_.z_min && p.z <= s_.z_max) return true;
+        const Eigen::Vector3d p = r.o + t * r.d;
+        if (std::abs(p.x()) <= s_.ground_half_width && p.z() >= s_.z_min && p.z() <= s_.z_max) return true;
       }
     }
     Hit hit;
@@ -169,8 +171,8 @@ class Geometry {
     return found;
   }
 
-  const Rigid& to_world(int k) const { return to_world_[k]; }
-  const Mat3& shade_rotation(int k) const { return shade_rot_[k]; }
+  const Eigen::Isometry3d& to_world(int k) const { return to_world_[k]; }
+  const Eigen::Matrix3d& shade_rotation(int k) const { return shade_rot_[k]; }
 
  private:
   struct Entry {
@@ -200,17 +202,17 @@ class Geometry {
       return id;
     }
     // Binned SAH over all three axes.
-    const Vec3 ext = cb.hi - cb.lo;
+    const Eigen::Vector3d ext = cb.hi - cb.lo;
     constexpr int kBins = 16;
     double best = std::numeric_limits<double>::infinity();
     int best_axis = -1, best_split = -1;
     for (int axis = 0; axis < 3; ++axis) {
-      const double lo = comp(cb.lo, axis), width = comp(ext, axis);
+      const double lo = cb.lo[axis], width = ext[axis];
       if (!(width > 0)) continue;
       AABB bin_box[kBins];
       int bin_n[kBins] = {};
       for (int i = first; i < first + count; ++i) {
-        const int k = std::min(kBins - 1, int((comp(centre(entries_[i].box), axis) - lo) / width * kBins));
+        const int k = std::min(kBins - 1, int((centre(entries_[i].box)[axis] - lo) / width * kBins));
         bin_box[k].grow(entries_[i].box);
         ++bin_n[k];
       }
@@ -228,9 +230,9 @@ class Geometry {
     }
     int mid = first + count / 2;
     if (best_axis >= 0) {
-      const double lo = comp(cb.lo, best_axis), width = comp(ext, best_axis);
+      const double lo = cb.lo[best_axis], width = ext[best_axis];
       Entry* m = std::stable_partition(entries_.data() + first, entries_.data() + first + count, [&](const Entry& e) {
-        return std::min(kBins - 1, int((comp(centre(e.box), best_axis) - lo) / width * kBins)) < best_split;
+        return std::min(kBins - 1, int((centre(e.box)[best_axis] - lo) / width * kBins)) < best_split;
       });
       mid = int(m - entries_.data());
     }
@@ -242,10 +244,10 @@ class Geometry {
     nodes_[id].right = right;
     return id;
   }
-  static Vec3 centre(const AABB& b) { return 0.5 * (b.lo + b.hi); }
+  static Eigen::Vector3d centre(const AABB& b) { return 0.5 * (b.lo + b.hi); }
   static double area(const AABB& b) {
-    const Vec3 e = b.hi - b.lo;
-    return e.x * e.y + e.y * e.z + e.z * e.x;
+    const Eigen::Vector3d e = b.hi - b.lo;
+    return e.x() * e.y() + e.y() * e.z() + e.z() * e.x();
   }
 
   // Tests one static box / one object (all its parts): true if it is hit before hit.t (then
@@ -262,16 +264,16 @@ class Geometry {
     if (shadow) return true;
     hit.t = t;
     hit.axis = ax;
-    hit.sign = comp(r.d, ax) > 0 ? -1 : 1;
+    hit.sign = r.d[ax] > 0 ? -1 : 1;
     return true;
   }
   template <bool shadow>
   bool test_object(int32_t k, const Ray& r, Hit& hit) const {
     double te;
     if (!overlaps(obj_box_[k], r, hit.t, te)) return false;
-    const Rigid& T = to_world_[k];
-    const Mat3 rt = transpose(T.R);
-    const Ray lr = make_ray(rt * (r.o - T.t), rt * r.d);
+    const Eigen::Isometry3d& T = to_world_[k];
+    const auto rt = T.linear().transpose();
+    const Ray lr = make_ray(rt * (r.o - T.translation()), rt * r.d);
     const Object& o = s_.objects[k];
     bool found = false;
     for (size_t i = 0; i < o.parts.size(); ++i) {
@@ -284,7 +286,7 @@ class Geometry {
       if (shadow) return true;
       hit.t = t;
       hit.axis = ax;
-      hit.sign = comp(lr.d, ax) > 0 ? -1 : 1;
+      hit.sign = lr.d[ax] > 0 ? -1 : 1;
       hit.p = lr.o + t * lr.d;
       found = true;
     }
@@ -337,12 +339,12 @@ class Geometry {
     q.n = int(kids.size());
     for (int k = 0; k < 4; ++k) {
       const AABB& bb = nodes_[kids[std::min(k, q.n - 1)]].box;
-      q.bmin[0][k] = pad_down(bb.lo.x);
-      q.bmin[1][k] = pad_down(bb.lo.y);
-      q.bmin[2][k] = pad_down(bb.lo.z);
-      q.bmax[0][k] = pad_up(bb.hi.x);
-      q.bmax[1][k] = pad_up(bb.hi.y);
-      q.bmax[2][k] = pad_up(bb.hi.z);
+      q.bmin[0][k] = pad_down(bb.lo.x());
+      q.bmin[1][k] = pad_down(bb.lo.y());
+      q.bmin[2][k] = pad_down(bb.lo.z());
+      q.bmax[0][k] = pad_up(bb.hi.x());
+      q.bmax[1][k] = pad_up(bb.hi.y());
+      q.bmax[2][k] = pad_up(bb.hi.z());
       q.ref[k] = 0;
       q.cnt[k] = 0;
     }
@@ -370,8 +372,8 @@ class Geometry {
     Item stack[256];
     int sp = 0;
     stack[sp++] = {0, 0, 0.0f};
-    const float ox = float(r.o.x), oy = float(r.o.y), oz = float(r.o.z);
-    const float ix = float(r.inv.x), iy = float(r.inv.y), iz = float(r.inv.z);
+    const float ox = float(r.o.x()), oy = float(r.o.y()), oz = float(r.o.z());
+    const float ix = float(r.inv.x()), iy = float(r.inv.y()), iz = float(r.inv.z());
     const float oix = ox * ix, oiy = oy * iy, oiz = oz * iz;
     auto tmax_f = [&] { return float(hit.t) * (1.0f + 1e-6f) + 1e-6f; };  // rounded outwards
     bool found = false;
@@ -449,8 +451,8 @@ class Geometry {
   std::vector<Entry> entries_;
   std::vector<Node> nodes_;
   std::vector<Node4> nodes4_;
-  std::vector<Rigid> to_world_;
-  std::vector<Mat3> shade_rot_;
+  std::vector<Eigen::Isometry3d> to_world_;
+  std::vector<Eigen::Matrix3d> shade_rot_;
   std::vector<AABB> obj_box_;
 };
 
@@ -469,21 +471,20 @@ void parallel_rows(int height, int threads, F&& f) {
   for (auto& t : pool) t.join();
 }
 
-Vec3 axis_normal(int axis, int sign) {
-  Vec3 n;
-  if (axis == 0) n.x = sign;
-  else if (axis == 1) n.y = sign;
-  else n.z = sign;
+Eigen::Vector3d axis_normal(int axis, int sign) {
+  Eigen::Vector3d n = Eigen::Vector3d::Zero();
+  n[axis] = sign;
   return n;
 }
 
 // Colour of a ray (camera-space direction d_cam with z = 1, world direction d).
 // Colour of a traced ray; inv_f: angular size of the texture filter (radians; one pixel).
-Vec3 hit_colour(const Scene& s, const Geometry& g, const Ray& r, double inv_f, const Hit& hit) {
-  const double len = norm(r.d);
+Eigen::Vector3d hit_colour(const Scene& s, const Geometry& g, const Ray& r, double inv_f, const Hit& hit) {
+  const double len = r.d.norm();
   if (hit.owner == SurfacePoint::kSky) return sky_colour(s, (1.0 / len) * r.d, inv_f);
   SurfaceSample ss;
-  Vec3 n_local = axis_normal(hit.axis, hit.sign), n_world;
+  const Eigen::Vector3d n_local = axis_normal(hit.axis, hit.sign);
+  Eigen::Vector3d n_world;
   ss.axis = hit.axis;
   ss.sign = hit.sign;
   ss.p = hit.p;
@@ -507,8 +508,8 @@ Vec3 hit_colour(const Scene& s, const Geometry& g, const Ray& r, double inv_f, c
   }
   // Footprint of the sample on the surface: distance x angular size, stretched by the incidence.
   const double dist = hit.t * len;
-  const Vec3 nw_true = hit.owner >= 0 ? g.to_world(hit.owner).R * n_local : n_local;
-  const double cosi = std::max(std::abs(dot(nw_true, r.d)) / len, 0.25);
+  const Eigen::Vector3d nw_true = hit.owner >= 0 ? Eigen::Vector3d(g.to_world(hit.owner).linear() * n_local) : n_local;
+  const double cosi = std::max(std::abs(nw_true.dot(r.d)) / len, 0.25);
   const double fp = dist * inv_f / cosi;
   return shade(s, surface_albedo(s, ss, fp), n_world);
 }
@@ -522,7 +523,7 @@ inline uint64_t surface_key(const Hit& h) {
 
 View render_view(const Scene& scene, const Intrinsics& K, int frame, int camera, const RenderOptions& opt) {
   const Geometry g(scene, double(frame));
-  const Rigid cw = scene.camera_to_world(double(frame), camera);
+  const Eigen::Isometry3d cw = scene.camera_to_world(double(frame), camera);
   const int W = K.width, H = K.height, ss = std::max(1, opt.supersample);
   View v;
   v.width = W;
@@ -532,7 +533,7 @@ View render_view(const Scene& scene, const Intrinsics& K, int frame, int camera,
   v.label.assign(size_t(W) * H, 0);
   v.points.assign(size_t(W) * H, SurfacePoint{});
   auto ray_at = [&](double u, double w) {
-    return make_ray(cw.t, cw.R * Vec3{(u - K.cx) / K.fx, (w - K.cy) / K.fy, 1.0});
+    return make_ray(cw.translation(), cw.linear() * Eigen::Vector3d{(u - K.cx) / K.fx, (w - K.cy) / K.fy, 1.0});
   };
   // Adaptive mode: the surface hit at every pixel corner; a pixel whose corners and centre all
   // hit one face is shaded once with a pixel-sized footprint (the textures are band-limited),
@@ -564,7 +565,7 @@ View render_view(const Scene& scene, const Intrinsics& K, int frame, int camera,
         const size_t c0 = size_t(y) * (W + 1) + x;
         uniform = corner[c0] == k && corner[c0 + 1] == k && corner[c0 + W + 1] == k && corner[c0 + W + 2] == k;
       }
-      Vec3 acc;
+      Eigen::Vector3d acc = Eigen::Vector3d::Zero();
       if (uniform) {
         acc = hit_colour(scene, g, rc, 1.0 / K.fx, centre);
       } else {
@@ -584,13 +585,13 @@ View render_view(const Scene& scene, const Intrinsics& K, int frame, int camera,
           }
         acc = (1.0 / (ss * ss)) * acc;
       }
-      v.rgb[idx * 3 + 0] = uint8_t(std::lround(std::clamp(acc.x, 0.0, 1.0) * 255.0));
-      v.rgb[idx * 3 + 1] = uint8_t(std::lround(std::clamp(acc.y, 0.0, 1.0) * 255.0));
-      v.rgb[idx * 3 + 2] = uint8_t(std::lround(std::clamp(acc.z, 0.0, 1.0) * 255.0));
+      v.rgb[idx * 3 + 0] = uint8_t(std::lround(std::clamp(acc.x(), 0.0, 1.0) * 255.0));
+      v.rgb[idx * 3 + 1] = uint8_t(std::lround(std::clamp(acc.y(), 0.0, 1.0) * 255.0));
+      v.rgb[idx * 3 + 2] = uint8_t(std::lround(std::clamp(acc.z(), 0.0, 1.0) * 255.0));
       SurfacePoint& sp = v.points[idx];
       if (centre.owner == SurfacePoint::kSky) {
         sp.owner = SurfacePoint::kSky;
-        sp.p = normalized(rc.d);
+        sp.p = (1.0 / rc.d.norm()) * rc.d;  // not normalized(), which divides
       } else {
         v.depth[idx] = float(centre.t);  // camera z, since the camera-space direction has z = 1
         if (centre.owner >= 0) {
@@ -610,10 +611,10 @@ View render_view(const Scene& scene, const Intrinsics& K, int frame, int camera,
 
 MotionGT motion_ground_truth(const Scene& scene, const Intrinsics& K, const View& left, int frame, int threads) {
   const Geometry g0(scene, double(frame)), g1(scene, double(frame + 1));
-  const Rigid c2_0 = scene.camera_to_world(frame, 2), c3_0 = scene.camera_to_world(frame, 3);
-  const Rigid c2_1 = scene.camera_to_world(frame + 1, 2), c3_1 = scene.camera_to_world(frame + 1, 3);
-  const Rigid w2_0 = inverse(c2_0), w3_0 = inverse(c3_0), w2_1 = inverse(c2_1), w3_1 = inverse(c3_1);
-  std::vector<Rigid> obj0(scene.objects.size()), obj1(scene.objects.size());
+  const Eigen::Isometry3d c2_0 = scene.camera_to_world(frame, 2), c3_0 = scene.camera_to_world(frame, 3);
+  const Eigen::Isometry3d c2_1 = scene.camera_to_world(frame + 1, 2), c3_1 = scene.camera_to_world(frame + 1, 3);
+  const Eigen::Isometry3d w2_0 = c2_0.inverse(), w3_0 = c3_0.inverse(), w2_1 = c2_1.inverse(), w3_1 = c3_1.inverse();
+  std::vector<Eigen::Isometry3d> obj0(scene.objects.size()), obj1(scene.objects.size());
   for (size_t k = 0; k < scene.objects.size(); ++k) {
     obj0[k] = scene.object_to_world(int(k), frame);
     obj1[k] = scene.object_to_world(int(k), frame + 1);
@@ -634,20 +635,22 @@ MotionGT motion_ground_truth(const Scene& scene, const Intrinsics& K, const View
   m.disp1_noc.assign(n, 0);
   m.obj_map.assign(n, 0);
   auto in_view = [&](double u, double v) { return u >= -0.5 && u < W - 0.5 && v >= -0.5 && v < H - 0.5; };
-  auto project = [&](Vec3 pc, double& u, double& v) {
-    u = K.fx * pc.x / pc.z + K.cx;
-    v = K.fy * pc.y / pc.z + K.cy;
+  auto project = [&](const Eigen::Vector3d& pc, double& u, double& v) {
+    u = K.fx * pc.x() / pc.z() + K.cx;
+    v = K.fy * pc.y() / pc.z() + K.cy;
   };
   // Visible from camera centre c: nothing between c and X (the point's own surface is at t = 1).
-  auto visible = [](const Geometry& g, Vec3 c, Vec3 X, Hit& last) { return !g.any(make_ray(c, X - c), 1.0 - 1e-5, &last); };
+  auto visible = [](const Geometry& g, const Eigen::Vector3d& c, const Eigen::Vector3d& X, Hit& last) {
+    return !g.any(make_ray(c, X - c), 1.0 - 1e-5, &last);
+  };
   parallel_rows(H, threads, [&](int y) {
     Hit last_sky, last3_0, last2_1, last3_1;  // occluders of the previous pixel, tried first
     for (int x = 0; x < W; ++x) {
       const size_t i = size_t(y) * W + x;
       const SurfacePoint& sp = left.points[i];
       if (sp.owner == SurfacePoint::kSky) {
-        const Vec3 dc = w2_1.rotate(sp.p);
-        if (dc.z <= 1e-9) continue;
+        const Eigen::Vector3d dc = w2_1.linear() * sp.p;
+        if (dc.z() <= 1e-9) continue;
         double u, v;
         project(dc, u, v);
         const double fu = u - x, fv = v - y;
@@ -655,44 +658,44 @@ MotionGT motion_ground_truth(const Scene& scene, const Intrinsics& K, const View
         m.flow_u[i] = float(fu);
         m.flow_v[i] = float(fv);
         m.flow_occ[i] = 1;
-        m.flow_noc[i] = in_view(u, v) && !g1.any(make_ray(c2_1.t, sp.p), kInf, &last_sky);
+        m.flow_noc[i] = in_view(u, v) && !g1.any(make_ray(c2_1.translation(), sp.p), kInf, &last_sky);
         continue;
       }
       const bool object = sp.owner >= 0;
-      const Vec3 X0 = object ? obj0[sp.owner].apply(sp.p) : sp.p;
-      const Vec3 X1 = object ? obj1[sp.owner].apply(sp.p) : sp.p;
+      const Eigen::Vector3d X0 = object ? Eigen::Vector3d(obj0[sp.owner] * sp.p) : sp.p;
+      const Eigen::Vector3d X1 = object ? Eigen::Vector3d(obj1[sp.owner] * sp.p) : sp.p;
       if (object && scene.objects[sp.owner].moving()) m.obj_map[i] = scene.objects[sp.owner].label;
       // Frame t, stereo.
-      const Vec3 p2 = w2_0.apply(X0);
-      if (p2.z > 1e-6) {
-        const double d0 = fB / p2.z;
+      const Eigen::Vector3d p2 = w2_0 * X0;
+      if (p2.z() > 1e-6) {
+        const double d0 = fB / p2.z();
         if (d0 < kMaxDepthPng) {  // the disparity PNG holds up to 255.996 px
           m.disp0_occ[i] = float(d0);
-          const Vec3 p3 = w3_0.apply(X0);
+          const Eigen::Vector3d p3 = w3_0 * X0;
           double u3, v3;
           project(p3, u3, v3);
-          if (p3.z > 1e-6 && in_view(u3, v3) && visible(g0, c3_0.t, X0, last3_0)) m.disp0_noc[i] = float(d0);
+          if (p3.z() > 1e-6 && in_view(u3, v3) && visible(g0, c3_0.translation(), X0, last3_0)) m.disp0_noc[i] = float(d0);
         }
       }
       // Frame t+1.
-      const Vec3 q2 = w2_1.apply(X1);
-      if (q2.z <= 1e-3) continue;
+      const Eigen::Vector3d q2 = w2_1 * X1;
+      if (q2.z() <= 1e-3) continue;
       double u, v;
       project(q2, u, v);
       const double fu = u - x, fv = v - y;
-      const double d1 = fB / q2.z;
+      const double d1 = fB / q2.z();
       const bool d1_ok = d1 < kMaxDepthPng;
       if (d1_ok) m.disp1_occ[i] = float(d1);
       if (std::abs(fu) >= 511.9 || std::abs(fv) >= 511.9) continue;
       m.flow_u[i] = float(fu);
       m.flow_v[i] = float(fv);
       m.flow_occ[i] = 1;
-      if (in_view(u, v) && visible(g1, c2_1.t, X1, last2_1)) {
+      if (in_view(u, v) && visible(g1, c2_1.translation(), X1, last2_1)) {
         m.flow_noc[i] = 1;
-        const Vec3 q3 = w3_1.apply(X1);
+        const Eigen::Vector3d q3 = w3_1 * X1;
         double u3, v3;
         project(q3, u3, v3);
-        if (d1_ok && q3.z > 1e-6 && in_view(u3, v3) && visible(g1, c3_1.t, X1, last3_1)) m.disp1_noc[i] = float(d1);
+        if (d1_ok && q3.z() > 1e-6 && in_view(u3, v3) && visible(g1, c3_1.translation(), X1, last3_1)) m.disp1_noc[i] = float(d1);
       }
     }
   });

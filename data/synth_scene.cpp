@@ -9,6 +9,24 @@
 #include "data/synth_random.hpp"
 
 namespace epc::data::synth {
+namespace {
+
+// [rot_y(yaw) | (x, y, z)].
+Eigen::Isometry3d yaw_pose(double yaw, double x, double y, double z) {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.linear() = rot_y(yaw);
+  pose.translation() = Eigen::Vector3d(x, y, z);
+  return pose;
+}
+
+}  // namespace
+
+Eigen::Matrix3d rot_y(double yaw) {
+  const double c = std::cos(yaw), s = std::sin(yaw);
+  Eigen::Matrix3d r;
+  r << c, 0, s, 0, 1, 0, -s, 0, c;
+  return r;
+}
 
 Intrinsics kitti_intrinsics(int width, int height) {
   Intrinsics k;
@@ -24,18 +42,18 @@ Intrinsics kitti_intrinsics(int width, int height) {
 // ---------------------------------------------------------------------------------------------
 // Poses
 // ---------------------------------------------------------------------------------------------
-Rigid Scene::camera_to_world(double frame, int camera) const {
+Eigen::Isometry3d Scene::camera_to_world(double frame, int camera) const {
   const double tau = frame / options.fps;
   const double z = ego_speed * tau +
                    ego_speed * speed_amp / speed_omega * (std::sin(speed_omega * tau + speed_phase) - std::sin(speed_phase));
   const double x = lateral_amp * std::sin(lateral_omega * tau + lateral_phase);
   const double yaw = yaw_amp * std::sin(yaw_omega * tau + yaw_phase);
-  Rigid c2{rot_y(yaw), Vec3{x, 0.0, z}};
-  if (camera == 3) return c2 * translation(Vec3{kBaseline, 0, 0});
+  const Eigen::Isometry3d c2 = yaw_pose(yaw, x, 0.0, z);
+  if (camera == 3) return c2 * Eigen::Translation3d(kBaseline, 0, 0);
   return c2;
 }
 
-Rigid Scene::object_to_world(int index, double frame) const {
+Eigen::Isometry3d Scene::object_to_world(int index, double frame) const {
   const Object& o = objects[index];
   switch (o.motion) {
     case Motion::Static: return o.pose;
@@ -49,15 +67,15 @@ Rigid Scene::object_to_world(int index, double frame) const {
       // Heading follows the path: dx/dz = weave_amp * omega * cos(phase) / (dir * speed).
       const double dxdt = o.weave_amp * o.weave_omega * std::cos(phase);
       const double yaw = std::atan2(dxdt, dir * o.speed);  // 0 or pi plus the weave
-      return Rigid{rot_y(yaw), Vec3{x, kCameraHeight, z}};
+      return yaw_pose(yaw, x, kCameraHeight, z);
     }
   }
   return o.pose;
 }
 
-Rigid Scene::camera_pose_file(int frame, int camera) const {
-  if (frame == 0) return Rigid{};  // exactly the identity
-  return inverse(camera_to_world(0.0, camera)) * camera_to_world(double(frame), camera);
+Eigen::Isometry3d Scene::camera_pose_file(int frame, int camera) const {
+  if (frame == 0) return Eigen::Isometry3d::Identity();  // exactly
+  return camera_to_world(0.0, camera).inverse() * camera_to_world(double(frame), camera);
 }
 
 int Scene::moving_count() const {
@@ -205,7 +223,7 @@ struct Builder {
       o.motion = Motion::Static;
       const double x = side * (s.road_half_width + 0.15 + W / 2 + rng.uniform(0.0, 0.25));
       const double yaw = (side < 0 ? kPi : 0.0) * (rng.chance(0.8) ? 1 : 0) + rng.uniform(-0.03, 0.03);
-      o.pose = Rigid{rot_y(yaw), Vec3{x, H, z + L / 2}};
+      o.pose = yaw_pose(yaw, x, H, z + L / 2);
       s.objects.push_back(o);
       z += L + 0.8 + mean_gap * 2 * rng.uniform();
     }
@@ -235,18 +253,18 @@ Scene make_scene(const SceneOptions& options, uint64_t seed) {
   // Appearance.
   Appearance& a = s.look;
   const double sun_el = rng.uniform(25, 65) * kPi / 180, sun_az = rng.uniform(-kPi, kPi);
-  a.sun = Vec3{std::cos(sun_el) * std::sin(sun_az), -std::sin(sun_el), std::cos(sun_el) * std::cos(sun_az)};
+  a.sun = Eigen::Vector3d{std::cos(sun_el) * std::sin(sun_az), -std::sin(sun_el), std::cos(sun_el) * std::cos(sun_az)};
   const double haze = rng.uniform(0, 1);
-  a.sky_zenith = Vec3{0.25 + 0.25 * haze, 0.45 + 0.2 * haze, 0.80 + 0.1 * haze};
-  a.sky_horizon = Vec3{0.78 + 0.1 * haze, 0.83 + 0.08 * haze, 0.90 + 0.05 * haze};
+  a.sky_zenith = Eigen::Vector3d{0.25 + 0.25 * haze, 0.45 + 0.2 * haze, 0.80 + 0.1 * haze};
+  a.sky_horizon = Eigen::Vector3d{0.78 + 0.1 * haze, 0.83 + 0.08 * haze, 0.90 + 0.05 * haze};
   a.cloud_cover = rng.uniform(0.1, 0.8);
   a.asphalt = rng.uniform(0.30, 0.45);
-  a.verge = rng.chance(0.7) ? Vec3{rng.uniform(0.25, 0.4), rng.uniform(0.38, 0.5), rng.uniform(0.12, 0.22)}
-                            : Vec3{rng.uniform(0.4, 0.5), rng.uniform(0.36, 0.44), rng.uniform(0.28, 0.34)};
+  a.verge = rng.chance(0.7) ? Eigen::Vector3d{rng.uniform(0.25, 0.4), rng.uniform(0.38, 0.5), rng.uniform(0.12, 0.22)}
+                            : Eigen::Vector3d{rng.uniform(0.4, 0.5), rng.uniform(0.36, 0.44), rng.uniform(0.28, 0.34)};
   a.seed = rng.u32();
 
   // Extent: from behind the start to well beyond the last camera position.
-  const double last = s.camera_to_world(std::max(0, options.frames - 1)).t.z;
+  const double last = s.camera_to_world(std::max(0, options.frames - 1)).translation().z();
   s.z_min = -60;
   s.z_max = last + rng.uniform(140, 220);
   for (double z = rng.uniform(15, 120); z < s.z_max - 40; z += rng.uniform(60, 200)) s.crossings.push_back(z);
@@ -275,7 +293,7 @@ Scene make_scene(const SceneOptions& options, uint64_t seed) {
     o.parts = make_car(rng, L, W);
     o.motion = Motion::EgoLocked;
     const double d = rng.uniform(9, 18);
-    o.relative = Rigid{Mat3{}, Vec3{rng.uniform(-0.2, 0.2), kCameraHeight, d + L / 2}};
+    o.relative = Eigen::Translation3d(rng.uniform(-0.2, 0.2), kCameraHeight, d + L / 2);
     o.label = ++label;
     s.objects.push_back(o);
     ahead_min = d + L + 8;
@@ -301,7 +319,7 @@ Scene make_scene(const SceneOptions& options, uint64_t seed) {
     } else {
       // In view around a random time: 8..45 m ahead of the camera then.
       const double tv = rng.uniform(0, tau_end);
-      const double zc = s.camera_to_world(tv * options.fps).t.z;
+      const double zc = s.camera_to_world(tv * options.fps).translation().z();
       z0 = zc + rng.uniform(8, 45) - dir * o.speed * tv;
     }
     bool clash = false;

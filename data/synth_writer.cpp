@@ -61,15 +61,6 @@ std::string frame_name(int i, int digits) {
   return buf;
 }
 
-Pose34 to_pose34(const Rigid& p) {
-  Pose34 o{};
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) o[r * 4 + c] = p.R(r, c);
-    o[r * 4 + 3] = comp(p.t, r);
-  }
-  return o;
-}
-
 ImageRGB to_image(const View& v) { return ImageRGB{v.width, v.height, v.rgb}; }
 
 ScalarMap depth_map(const View& v) {
@@ -191,8 +182,8 @@ GeneratorReport generate(const GeneratorOptions& o) {
       make_dirs(d / "proj_depth" / "groundtruth" / cam);
       write_text(d / cam / "timestamps.txt", timestamps(o.date, o.frames, sc.options.fps));
       write_text(d / cam / "cam.txt", cam_txt(K));
-      std::vector<Pose34> poses;
-      for (int f = 0; f < o.frames; ++f) poses.push_back(to_pose34(sc.camera_pose_file(f, cam[7] == '2' ? 2 : 3)));
+      std::vector<Eigen::Isometry3d> poses;
+      for (int f = 0; f < o.frames; ++f) poses.push_back(sc.camera_pose_file(f, cam[7] == '2' ? 2 : 3));
       write_kitti_poses(d / cam / "poses.txt", poses);
     }
     if (o.raw_motion_gt)
@@ -255,7 +246,7 @@ GeneratorReport generate(const GeneratorOptions& o) {
     write_kitti_flow_png(k15 / "flow_noc" / (id + "_10.png"), flow_map(m, true, o.sky_flow));
     write_obj_map_png(k15 / "obj_map" / (id + "_10.png"), label_map(m));
     write_text(k15 / "calib_cam_to_cam" / (id + ".txt"), calib);
-    write_kitti_poses(k15 / "poses" / (id + ".txt"), {to_pose34(sc.camera_pose_file(0)), to_pose34(sc.camera_pose_file(1))});
+    write_kitti_poses(k15 / "poses" / (id + ".txt"), {sc.camera_pose_file(0), sc.camera_pose_file(1)});
     pair_info[size_t(p)] = "pair " + id + ": moving " + std::to_string(sc.moving_count()) + ", fig4_car " +
                            (sc.ego_locked_object() >= 0 ? "yes" : "no") + "\n";
   };

@@ -41,7 +41,7 @@ void write_velodyne_bin(const std::filesystem::path& file, const std::vector<Vel
   if (!out) throw Error(file.string() + ": write error (disk full?)");
 }
 
-ScalarMap project_velodyne(const std::vector<VelodynePoint>& points, const Mat34& P, int width, int height,
+ScalarMap project_velodyne(const std::vector<VelodynePoint>& points, const Matrix34d& P, int width, int height,
                            const VelodyneProjection& options, ProjectionStats* stats) {
   if (width <= 0 || height <= 0)
     throw Error("project_velodyne: image size " + std::to_string(width) + "x" + std::to_string(height));
@@ -55,9 +55,8 @@ ScalarMap project_velodyne(const std::vector<VelodynePoint>& points, const Mat34
   for (const VelodynePoint& p : points) {
     if (!(p.x >= 0.0f)) continue;  // behind the velodyne (monodepth: velo[:, 0] >= 0)
     const double x = p.x, y = p.y, z = p.z;
-    const double u = P[0] * x + P[1] * y + P[2] * z + P[3];
-    const double v = P[4] * x + P[5] * y + P[6] * z + P[7];
-    const double w = P[8] * x + P[9] * y + P[10] * z + P[11];
+    const Eigen::Vector3d q = P.col(0) * x + P.col(1) * y + P.col(2) * z + P.col(3);  // u, v, w; summed in this order
+    const double u = q.x(), v = q.y(), w = q.z();
     if (!(w > 0.0)) continue;  // not in front of the camera
     ++s.in_front;
     // np.round: half to even, which nearbyint gives in the default rounding mode.

@@ -39,7 +39,7 @@ struct ProjectionStats {
 // 3x4 velodyne -> image matrix (see velo_to_image in calibration.hpp). Keeps points with
 // velodyne x >= 0 and positive depth, rounds to the nearest pixel (ties to even, as NumPy),
 // nearest depth wins per pixel.
-ScalarMap project_velodyne(const std::vector<VelodynePoint>& points, const Mat34& P_velo_to_image, int width,
+ScalarMap project_velodyne(const std::vector<VelodynePoint>& points, const Matrix34d& P_velo_to_image, int width,
                            int height, const VelodyneProjection& options = {}, ProjectionStats* stats = nullptr);
 
 // Raw recordings: the image size is the rectified size S_rect_0<cam> of calib_cam_to_cam.

@@ -1,6 +1,5 @@
 #include "eval/pose_metrics.hpp"
 
-#include <array>
 #include <cmath>
 #include <string>
 
@@ -8,33 +7,24 @@
 
 namespace epc::eval {
 
-data::Pose34 relative_pose(const data::Pose34& a, const data::Pose34& b) {
-  // a^-1 = [R^T | -R^T t]; a^-1 b = [R^T Rb | R^T (tb - t)].
-  data::Pose34 out{};
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 4; ++c) {
-      double v = 0;
-      for (int k = 0; k < 3; ++k) {
-        const double rt = a[size_t(k * 4 + r)];  // (R^T)[r][k]
-        const double bv = c < 3 ? b[size_t(k * 4 + c)] : b[size_t(k * 4 + 3)] - a[size_t(k * 4 + 3)];
-        v += rt * bv;
-      }
-      out[size_t(r * 4 + c)] = v;
-    }
-  }
+Eigen::Isometry3d relative_pose(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  // t_b - t_a first, as always (a.inverse() * b rounds otherwise); R_a^T times a matrix or a
+  // vector sums over k in order, so the reported digits stay what they were.
+  Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
+  out.linear() = a.linear().transpose() * b.linear();
+  out.translation() = a.linear().transpose() * (b.translation() - a.translation());
   return out;
 }
 
-double snippet_ate(const std::vector<data::Pose34>& gt, const std::vector<data::Pose34>& pred) {
+double snippet_ate(const std::vector<Eigen::Isometry3d>& gt, const std::vector<Eigen::Isometry3d>& pred) {
   if (gt.size() != pred.size() || gt.size() < 2)
     throw Error("ATE: a snippet needs the same number (>= 2) of ground-truth and predicted poses, got " +
                 std::to_string(gt.size()) + " and " + std::to_string(pred.size()));
   const size_t n = gt.size();
-  std::vector<std::array<double, 3>> g(n), p(n);
+  std::vector<Eigen::Vector3d> g(n), p(n);
   for (size_t i = 0; i < n; ++i) {
-    const auto rg = relative_pose(gt[0], gt[i]), rp = relative_pose(pred[0], pred[i]);
-    g[i] = {rg[3], rg[7], rg[11]};
-    p[i] = {rp[3], rp[7], rp[11]};
+    g[i] = relative_pose(gt[0], gt[i]).translation();
+    p[i] = relative_pose(pred[0], pred[i]).translation();
   }
   // Shift so that the first positions coincide (both are the origin after re-expression; kept
   // for exactness with SfMLearner), then the optimal scale.
@@ -55,7 +45,7 @@ double snippet_ate(const std::vector<data::Pose34>& gt, const std::vector<data::
   return std::sqrt(sq) / double(n);
 }
 
-AteResult trajectory_ate(const std::vector<data::Pose34>& gt, const std::vector<data::Pose34>& pred,
+AteResult trajectory_ate(const std::vector<Eigen::Isometry3d>& gt, const std::vector<Eigen::Isometry3d>& pred,
                          size_t snippet_length) {
   if (gt.size() != pred.size())
     throw Error("ATE: " + std::to_string(gt.size()) + " ground-truth poses but " + std::to_string(pred.size()) +

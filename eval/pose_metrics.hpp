@@ -8,15 +8,14 @@
 // the summed squares divided by N, not the root of the mean (which would be sqrt(N) times
 // larger); numbers comparable with the literature need it. Windows slide by one frame (every
 // target frame with two neighbours on each side, as SfMLearner's test snippets).
+#include <Eigen/Geometry>
 #include <cstddef>
 #include <vector>
-
-#include "data/kitti_io.hpp"
 
 namespace epc::eval {
 
 // Error (naming the sizes) unless both have the same N >= 2 frames.
-double snippet_ate(const std::vector<data::Pose34>& gt, const std::vector<data::Pose34>& pred);
+double snippet_ate(const std::vector<Eigen::Isometry3d>& gt, const std::vector<Eigen::Isometry3d>& pred);
 
 struct AteResult {
   double mean = 0, stddev = 0;  // over snippets; stddev as NumPy's np.std (population)
@@ -25,10 +24,10 @@ struct AteResult {
 };
 // gt, pred: whole trajectories (camera-to-world, KITTI odometry), one pose per frame, same
 // length. Error if they differ in length or are shorter than one snippet.
-AteResult trajectory_ate(const std::vector<data::Pose34>& gt, const std::vector<data::Pose34>& pred,
+AteResult trajectory_ate(const std::vector<Eigen::Isometry3d>& gt, const std::vector<Eigen::Isometry3d>& pred,
                          size_t snippet_length = 5);
 
-// P_a^-1 * P_b for rigid 3x4 poses.
-data::Pose34 relative_pose(const data::Pose34& a, const data::Pose34& b);
+// P_a^-1 * P_b = [R_a^T R_b | R_a^T (t_b - t_a)] for rigid poses.
+Eigen::Isometry3d relative_pose(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b);
 
 }  // namespace epc::eval

@@ -157,7 +157,7 @@ std::vector<PairResult> PairGraph::run(const std::vector<PairFrame>& frames) {
   std::vector<PairResult> out(n);
   for (size_t i = 0; i < n; ++i) {
     PairResult& r = out[i];
-    for (size_t e = 0; e < 16; ++e) r.transform[e] = double(T[16 * i + e]);
+    for (size_t e = 0; e < 16; ++e) r.transform.matrix()(e / 4, e % 4) = double(T[16 * i + e]);
     r.flow = plane_of(flow, i, 2, width_, height_);
     r.object_motion = plane_of(object, i, 3, width_, height_);
     r.depth_next_warped = plane_of(warped, i, 1, width_, height_);

@@ -75,7 +75,7 @@ struct PairFrame {
 };
 
 struct PairResult {
-  Mat4 transform{};        // T_t->t+1 (X_t+1 = R X_t + t)
+  Eigen::Isometry3d transform = Eigen::Isometry3d::Identity();  // T_t->t+1 (X_t+1 = R X_t + t)
   data::Map flow;                // F_t->t+1 [2,H,W], pixels
   data::Map mask;                // S of source t+1 [1,H,W]; empty without the mask decoder
   data::Map object_motion;       // M_d [3,H,W], metres

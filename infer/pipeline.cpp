@@ -69,9 +69,10 @@ std::vector<Slot> flatten(const Inputs& inputs, bool depth_only) {
   return slots;
 }
 
-nlohmann::json matrix12(const Mat4& m) {
+nlohmann::json matrix12(const Eigen::Isometry3d& m) {  // the top 3 rows, row-major
   nlohmann::json a = nlohmann::json::array();
-  for (size_t i = 0; i < 12; ++i) a.push_back(m[i]);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) a.push_back(m.matrix()(r, c));
   return a;
 }
 
@@ -357,9 +358,9 @@ RunSummary Pipeline::run(const Inputs& inputs) {
   summary.graphs_recorded = graphs_recorded_;
 
   if (!options_.depth_only) {
-    std::vector<data::Pose34> poses;
+    std::vector<Eigen::Isometry3d> poses;
     for (const FrameRecord& r : summary.frames)
-      if (r.pose) poses.push_back(to_pose34(*r.pose));
+      if (r.pose) poses.push_back(*r.pose);
     data::write_kitti_poses(options_.out / "poses.txt", poses);
   }
   std::ofstream(options_.out / "summary.json") << summary_json(summary, inputs).dump(2) << "\n";

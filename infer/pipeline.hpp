@@ -41,8 +41,8 @@ struct FrameRecord {
   std::string key, source, sequence;
   std::vector<std::string> outputs;  // relative to the output folder
   double ms = 0;                     // its share of the device batches + its own output writing
-  std::optional<Mat4> pose;          // camera-to-world (its line of poses.txt)
-  std::optional<Mat4> motion_to_next;  // T_t->t+1
+  std::optional<Eigen::Isometry3d> pose;            // camera-to-world (its line of poses.txt)
+  std::optional<Eigen::Isometry3d> motion_to_next;  // T_t->t+1
   bool trajectory_start = false;     // pose restarts at identity here (new sequence or gap)
 };
 

@@ -7,7 +7,7 @@ PACKAGES=(
   build-essential cmake pkg-config
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers glslang-tools
   libgtest-dev libbenchmark-dev nlohmann-json3-dev
-  libpng-dev libjpeg-dev libopencv-videoio-dev libcli11-dev
+  libpng-dev libjpeg-dev libopencv-videoio-dev libcli11-dev libeigen3-dev
 )
 
 missing=()
