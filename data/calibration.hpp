@@ -68,7 +68,8 @@ RigidCalib read_calib_rigid(const std::filesystem::path& file);
 // Object-benchmark calibration (calib/NNNNNN.txt).
 struct ObjectCalib {
   CalibFile raw;
-  std::array<Matrix34d, 4> P{Matrix34d::Zero(), Matrix34d::Zero(), Matrix34d::Zero(), Matrix34d::Zero()};  // P0..P3
+  // P0..P3
+  std::array<Matrix34d, 4> P{Matrix34d::Zero(), Matrix34d::Zero(), Matrix34d::Zero(), Matrix34d::Zero()};
   Eigen::Matrix3d R0_rect = Eigen::Matrix3d::Zero();
   Matrix34d Tr_velo_to_cam = Matrix34d::Zero();
   std::optional<Matrix34d> Tr_imu_to_velo;  // absent in some releases

@@ -21,7 +21,6 @@
 #include <string>
 #include <vector>
 
-
 namespace epc::data::synth {
 
 constexpr double kKittiFx = 721.5377, kKittiFy = 721.5377;

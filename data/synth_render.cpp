@@ -40,7 +40,8 @@ struct AABB {
 
 // Slab test. Returns the entry distance (and the entry axis) of a ray that starts outside.
 template <bool Inclusive>
-inline bool slab(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, const Ray& r, double tmax, double& tnear, int& axis) {
+inline bool slab(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, const Ray& r, double tmax, double& tnear,
+                 int& axis) {
   double t0 = (lo.x() - r.o.x()) * r.inv.x(), t1 = (hi.x() - r.o.x()) * r.inv.x();
   if (t0 > t1) std::swap(t0, t1);
   double tn = t0, tf = t1;
@@ -111,8 +112,8 @@ class Geometry {
       for (const Box& b : o.parts) local.grow(AABB{b.lo, b.hi});
       AABB world;
       for (int c = 0; c < 8; ++c)
-        world.grow(to_world_[k] * Eigen::Vector3d{c & 1 ? local.hi.x() : local.lo.x(), c & 2 ? local.hi.y() : local.lo.y(),
-                                                  c & 4 ? local.hi.z() : local.lo.z()});
+        world.grow(to_world_[k] * Eigen::Vector3d{(c & 1 ? local.hi : local.lo).x(), (c & 2 ? local.hi : local.lo).y(),
+                                                  (c & 4 ? local.hi : local.lo).z()});
       entries.push_back({world, int32_t(k), -1});
       obj_box_[k] = world;
     }
@@ -508,7 +509,8 @@ Eigen::Vector3d hit_colour(const Scene& s, const Geometry& g, const Ray& r, doub
   }
   // Footprint of the sample on the surface: distance x angular size, stretched by the incidence.
   const double dist = hit.t * len;
-  const Eigen::Vector3d nw_true = hit.owner >= 0 ? Eigen::Vector3d(g.to_world(hit.owner).linear() * n_local) : n_local;
+  const Eigen::Vector3d nw_true =
+      hit.owner >= 0 ? Eigen::Vector3d(g.to_world(hit.owner).linear() * n_local) : n_local;
   const double cosi = std::max(std::abs(nw_true.dot(r.d)) / len, 0.25);
   const double fp = dist * inv_f / cosi;
   return shade(s, surface_albedo(s, ss, fp), n_world);
@@ -533,7 +535,8 @@ View render_view(const Scene& scene, const Intrinsics& K, int frame, int camera,
   v.label.assign(size_t(W) * H, 0);
   v.points.assign(size_t(W) * H, SurfacePoint{});
   auto ray_at = [&](double u, double w) {
-    return make_ray(cw.translation(), cw.linear() * Eigen::Vector3d{(u - K.cx) / K.fx, (w - K.cy) / K.fy, 1.0});
+    const Eigen::Vector3d d{(u - K.cx) / K.fx, (w - K.cy) / K.fy, 1.0};
+    return make_ray(cw.translation(), cw.linear() * d);
   };
   // Adaptive mode: the surface hit at every pixel corner; a pixel whose corners and centre all
   // hit one face is shaded once with a pixel-sized footprint (the textures are band-limited),
@@ -674,7 +677,8 @@ MotionGT motion_ground_truth(const Scene& scene, const Intrinsics& K, const View
           const Eigen::Vector3d p3 = w3_0 * X0;
           double u3, v3;
           project(p3, u3, v3);
-          if (p3.z() > 1e-6 && in_view(u3, v3) && visible(g0, c3_0.translation(), X0, last3_0)) m.disp0_noc[i] = float(d0);
+          if (p3.z() > 1e-6 && in_view(u3, v3) && visible(g0, c3_0.translation(), X0, last3_0))
+            m.disp0_noc[i] = float(d0);
         }
       }
       // Frame t+1.
@@ -695,7 +699,8 @@ MotionGT motion_ground_truth(const Scene& scene, const Intrinsics& K, const View
         const Eigen::Vector3d q3 = w3_1 * X1;
         double u3, v3;
         project(q3, u3, v3);
-        if (d1_ok && q3.z() > 1e-6 && in_view(u3, v3) && visible(g1, c3_1.translation(), X1, last3_1)) m.disp1_noc[i] = float(d1);
+        if (d1_ok && q3.z() > 1e-6 && in_view(u3, v3) && visible(g1, c3_1.translation(), X1, last3_1))
+          m.disp1_noc[i] = float(d1);
       }
     }
   });

@@ -221,7 +221,8 @@ Eigen::Vector3d wall(const Scene&, const SurfaceSample& s, double fp) {
   face_coords(s, a, b);
   if (s.axis == 1) return grey(0.75 * (1.0 + 0.1 * fbm(a, b, seed, 0.5, 4, fp)));  // coping
   const double v = s.hi.y() - s.p.y();
-  const Eigen::Vector3d base = param(seed, 0) < 0.5 ? Eigen::Vector3d{0.72, 0.66, 0.55} : Eigen::Vector3d{0.6, 0.6, 0.58};
+  const Eigen::Vector3d base = param(seed, 0) < 0.5 ? Eigen::Vector3d{0.72, 0.66, 0.55}
+                                                    : Eigen::Vector3d{0.6, 0.6, 0.58};
   if (param(seed, 1) < 0.6) {  // stone blocks 0.6 x 0.3
     const double row = std::floor(v / 0.3), shift = std::fmod(row, 2.0) * 0.3;
     const double tone = 0.3 * aa(0.3, fp) * (unit(hash2(int32_t(std::floor((a + shift) / 0.6)), int32_t(row), seed)) - 0.5);
@@ -332,7 +333,8 @@ Eigen::Vector3d car_cabin(const Scene&, const SurfaceSample& s, double fp) {
   double glass = box1(a, a0 + 0.1, a1 - 0.1, fp) * box1(h, h0 + 0.05, h1 - 0.06, fp);
   if (s.axis == 0) glass *= 1.0 - box1(a, 0.5 * (a0 + a1) - 0.05, 0.5 * (a0 + a1) + 0.05, fp);  // B pillar
   const double rel = clamp01((h - h0) / std::max(h1 - h0, 1e-3));
-  Eigen::Vector3d g = Eigen::Vector3d{0.08, 0.10, 0.13} + grey(0.25 * rel) + grey(0.1 * fbm(a, h, seed + 3, 0.4, 4, fp));
+  Eigen::Vector3d g =
+      Eigen::Vector3d{0.08, 0.10, 0.13} + grey(0.25 * rel) + grey(0.1 * fbm(a, h, seed + 3, 0.4, 4, fp));
   return mix(body, g, glass);
 }
 

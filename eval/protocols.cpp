@@ -648,7 +648,8 @@ PoseReport evaluate_pose(const PoseProtocolOptions& o) {
                 std::to_string(gt.size()) + " (add summary.json naming the frames to evaluate a part)");
   }
   const auto first = static_cast<std::ptrdiff_t>(r.first_frame);
-  const std::vector<Eigen::Isometry3d> gt_part(gt.begin() + first, gt.begin() + first + static_cast<std::ptrdiff_t>(pred.size()));
+  const std::vector<Eigen::Isometry3d> gt_part(gt.begin() + first,
+                                               gt.begin() + first + static_cast<std::ptrdiff_t>(pred.size()));
   r.ate = trajectory_ate(gt_part, pred, o.snippet_length);
   return r;
 }

@@ -1,6 +1,8 @@
 // Calibration files of the real samples, and malformed lines naming file and line.
 #include <gtest/gtest.h>
 
+#include <random>
+
 #include "data/calibration.hpp"
 #include "tests/data/data_test_util.hpp"
 
@@ -24,8 +26,9 @@ TEST(Calibration, CamToCamFocalLengthAndBaseline) {
     EXPECT_DOUBLE_EQ(k.cy, 172.854);
     EXPECT_EQ(c.S_rect(cam), (std::array<int, 2>{1242, 375}));
   }
-  const Mat3 K = c.K(2);
-  EXPECT_EQ(K, (Mat3{721.5377, 0, 609.5593, 0, 721.5377, 172.854, 0, 0, 1}));
+  Eigen::Matrix3d K;
+  K << 721.5377, 0, 609.5593, 0, 721.5377, 172.854, 0, 0, 1;
+  EXPECT_EQ(c.K(2), K);
   EXPECT_NEAR(c.camera_centre_x(2), 4.485728e+01 / -721.5377, 1e-15);
   EXPECT_NEAR(c.camera_centre_x(3), -3.395242e+02 / -721.5377, 1e-15);
   EXPECT_NEAR(c.camera_centre_x(0), 0.0, 1e-15);
@@ -33,7 +36,7 @@ TEST(Calibration, CamToCamFocalLengthAndBaseline) {
   EXPECT_NEAR(c.stereo_baseline(), 0.5327, 0.0005);
   EXPECT_GT(c.stereo_baseline(), 0.52);
   EXPECT_LT(c.stereo_baseline(), 0.55);
-  EXPECT_EQ(c.R_rect(0)[0], 9.999239e-01);
+  EXPECT_EQ(c.R_rect(0)(0, 0), 9.999239e-01);
   // The KITTI 2015 sample's calibration of the same day.
   const CamToCamCalib c15 = read_calib_cam_to_cam(shared_data() / "kitti2015_tiny" / "calib_cam_to_cam_2011_09_26.txt");
   EXPECT_DOUBLE_EQ(c15.intrinsics(2).fx, 721.5377);
@@ -43,17 +46,16 @@ TEST(Calibration, CamToCamFocalLengthAndBaseline) {
 TEST(Calibration, VeloAndImuToCam) {
   const RigidCalib v = read_calib_rigid(raw_root() / "2011_09_26" / "calib_velo_to_cam.txt");
   EXPECT_EQ(v.raw.text.at("calib_time"), "15-Mar-2012 11:37:16");
-  EXPECT_EQ(v.R[1], -9.999714e-01);
-  EXPECT_EQ(v.T, (Vec3{-4.069766e-03, -7.631618e-02, -2.717806e-01}));
-  const Mat34 m = v.matrix();
-  EXPECT_EQ(m[3], v.T[0]);
-  EXPECT_EQ(m[4], v.R[3]);
+  EXPECT_EQ(v.R(0, 1), -9.999714e-01);
+  EXPECT_EQ(v.T, Eigen::Vector3d(-4.069766e-03, -7.631618e-02, -2.717806e-01));
+  const Matrix34d m = v.matrix();
+  EXPECT_EQ(m(0, 3), v.T(0));
+  EXPECT_EQ(m(1, 0), v.R(1, 0));
   EXPECT_EQ(v.raw.get("delta_f", 2).size(), 2u);
   // R is a rotation.
-  const Mat3 rrt = mul(v.R, Mat3{v.R[0], v.R[3], v.R[6], v.R[1], v.R[4], v.R[7], v.R[2], v.R[5], v.R[8]});
-  for (int i = 0; i < 9; ++i) EXPECT_NEAR(rrt[size_t(i)], mat3_identity()[size_t(i)], 1e-5);
+  EXPECT_LT((v.R * v.R.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 1e-5);
   const RigidCalib imu = read_calib_rigid(raw_root() / "2011_09_26" / "calib_imu_to_velo.txt");
-  EXPECT_EQ(imu.T[0], -8.086759e-01);
+  EXPECT_EQ(imu.T(0), -8.086759e-01);
 }
 
 TEST(Calibration, ObjectBenchmarkFormatMatchesTheRawFiles) {
@@ -72,14 +74,34 @@ TEST(Calibration, ObjectBenchmarkFormatMatchesTheRawFiles) {
   EXPECT_EQ(velo_to_image(o, 2), velo_to_image(c, v, 2));
 }
 
-TEST(Calibration, MatrixProducts) {
-  const Mat34 a{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12};
-  const Mat34 b{0, 1, 0, 1, 1, 0, 0, 2, 0, 0, 1, 3};
-  // [a; 0 0 0 1] * [b; 0 0 0 1], by hand.
-  EXPECT_EQ(mul(a, b), (Mat34{2, 1, 3, 18, 6, 5, 7, 46, 10, 9, 11, 74}));
-  const Mat3 r{0, 1, 0, 1, 0, 0, 0, 0, 1};
-  EXPECT_EQ(mul(a, r), (Mat34{2, 1, 3, 4, 6, 5, 7, 8, 10, 9, 11, 12}));
-  EXPECT_EQ(mul(r, a), (Mat34{5, 6, 7, 8, 1, 2, 3, 4, 9, 10, 11, 12}));
+TEST(Calibration, VeloToImageProducts) {
+  ObjectCalib o;
+  o.P[2] << 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12;
+  o.R0_rect << 0, 1, 0, 1, 0, 0, 0, 0, 1;
+  o.Tr_velo_to_cam << 0, 1, 0, 1, 1, 0, 0, 2, 0, 0, 1, 3;
+  // P2 * [R0_rect 0; 0 1] * [Tr; 0 0 0 1], by hand.
+  Matrix34d expected;
+  expected << 1, 2, 3, 17, 5, 6, 7, 45, 9, 10, 11, 73;
+  EXPECT_EQ(velo_to_image(o, 2), expected);
+  // Bit for bit the sums the ground-truth maps were made with: k in order, the translation
+  // column starting from P's (Eigen's own 3x3 product sums the third row otherwise).
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-2.0, 2.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    o.P[2] = Matrix34d::NullaryExpr([&] { return u(rng); });
+    o.R0_rect = Eigen::Matrix3d::NullaryExpr([&] { return u(rng); });
+    o.Tr_velo_to_cam = Matrix34d::NullaryExpr([&] { return u(rng); });
+    const Matrix34d& P = o.P[2];
+    const Eigen::Matrix3d& R = o.R0_rect;
+    const Matrix34d& T = o.Tr_velo_to_cam;
+    Matrix34d pr = P, sums;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) pr(i, j) = P(i, 0) * R(0, j) + P(i, 1) * R(1, j) + P(i, 2) * R(2, j);
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 4; ++j)
+        sums(i, j) = (j == 3 ? pr(i, 3) : 0.0) + pr(i, 0) * T(0, j) + pr(i, 1) * T(1, j) + pr(i, 2) * T(2, j);
+    ASSERT_EQ(velo_to_image(o, 2), sums) << "trial " << trial;
+  }
 }
 
 TEST(Calibration, MalformedLinesNameFileAndLine) {

@@ -198,22 +198,26 @@ TEST(KittiIo, ObjMapAndPosesRoundTrip) {
   EXPECT_EQ(png_decode(tmp / "o16.png").stored.bit_depth, 16);
   EXPECT_EQ(read_obj_map_png(tmp / "o16.png").labels, big.labels);
 
-  const std::vector<Pose34> poses = read_kitti_poses(raw_drive() / "image_02" / "poses.txt");
+  const std::vector<Eigen::Isometry3d> poses = read_kitti_poses(raw_drive() / "image_02" / "poses.txt");
   ASSERT_EQ(poses.size(), 474u);
-  EXPECT_NEAR(poses[0][0], 1.0, 1e-12);
-  EXPECT_NEAR(poses[0][5], 1.0, 1e-12);
-  EXPECT_NEAR(poses[0][3], 0.0, 1e-6);
-  EXPECT_NEAR(poses[1][0], 9.997620e-01, 1e-12);
+  EXPECT_NEAR(poses[0](0, 0), 1.0, 1e-12);
+  EXPECT_NEAR(poses[0](1, 1), 1.0, 1e-12);
+  EXPECT_NEAR(poses[0](0, 3), 0.0, 1e-6);
+  EXPECT_NEAR(poses[1](0, 0), 9.997620e-01, 1e-12);
+  auto expect_same = [](const std::vector<Eigen::Isometry3d>& got, const std::vector<Eigen::Isometry3d>& want) {
+    ASSERT_EQ(got.size(), want.size());
+    for (size_t i = 0; i < got.size(); ++i) EXPECT_EQ(got[i].matrix(), want[i].matrix()) << "pose " << i;
+  };
   write_kitti_poses(tmp / "p.txt", poses);
-  EXPECT_EQ(read_kitti_poses(tmp / "p.txt"), poses);
-  std::vector<Pose34> odd(3);
+  expect_same(read_kitti_poses(tmp / "p.txt"), poses);
+  std::vector<Eigen::Isometry3d> odd(3, Eigen::Isometry3d::Identity());
   std::mt19937_64 r(9);
   for (auto& p : odd)
-    for (double& v : p) v = std::ldexp(double(r()), -60) - 7.0;  // arbitrary doubles, all 53 bits used
-  odd[1][4] = 1e-300;
-  odd[2][11] = -123456789.123456789;
+    for (int k = 0; k < 12; ++k) p(k / 4, k % 4) = std::ldexp(double(r()), -60) - 7.0;  // all 53 bits used
+  odd[1](1, 0) = 1e-300;
+  odd[2](2, 3) = -123456789.123456789;
   write_kitti_poses(tmp / "odd.txt", odd);
-  EXPECT_EQ(read_kitti_poses(tmp / "odd.txt"), odd);  // bit exact
+  expect_same(read_kitti_poses(tmp / "odd.txt"), odd);  // bit exact
 }
 
 TEST(KittiIo, JpegReadsApproximatelyAndRefusesTruncatedFiles) {
@@ -308,8 +312,8 @@ TEST(KittiIo, WritersRejectValuesTheFormatCannotHold) {
   expect_error([&] { write_kitti_scalar_png(tmp / "nan.png", m); }, {"nan.png", "non-finite"});
   m.values = {1.0f};
   expect_error([&] { write_kitti_scalar_png(tmp / "short.png", m); }, {"short.png", "holds 1 values"});
-  std::vector<Pose34> poses(1);
-  poses[0][3] = INFINITY;
+  std::vector<Eigen::Isometry3d> poses(1, Eigen::Isometry3d::Identity());
+  poses[0](0, 3) = INFINITY;
   expect_error([&] { write_kitti_poses(tmp / "p.txt", poses); }, {"p.txt", "non-finite"});
 }
 

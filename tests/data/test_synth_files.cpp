@@ -124,9 +124,8 @@ TEST(SynthFiles, WritesTheKittiRawAndKitti2015Layouts) {
     }
     const auto poses = read_kitti_poses(drive / cam / "poses.txt");
     ASSERT_EQ(poses.size(), 4u);
-    const Pose34 id{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0};
-    EXPECT_EQ(poses[0], id);
-    EXPECT_GT(poses[3][11], 0.9);  // drives forward (z), at least 3 m/s over 0.3 s
+    EXPECT_EQ(poses[0].matrix(), Eigen::Matrix4d::Identity());
+    EXPECT_GT(poses[3].translation().z(), 0.9);  // drives forward (z), at least 3 m/s over 0.3 s
     EXPECT_EQ(key_layout(slurp(drive / cam / "timestamps.txt")).size(), 4u);
     EXPECT_TRUE(fs::exists(drive / cam / "cam.txt"));
   }
@@ -177,24 +176,16 @@ TEST(SynthFiles, FlowFilesMatchDepthPosesAndCalibration) {
   const auto ki = calib.intrinsics(2);
   const Intrinsics K{o.width, o.height, ki.fx, ki.fy, ki.cx, ki.cy};
   const double fB = ki.fx * calib.stereo_baseline();
-  auto check = [&](const ScalarMap& depth, const FlowMap& flow, const LabelMap& obj, const Pose34& a, const Pose34& b,
-                   const std::string& what) {
-    auto rigid = [](const Pose34& p) {
-      Rigid r;
-      for (int i = 0; i < 3; ++i) {
-        for (int j = 0; j < 3; ++j) r.R(i, j) = p[i * 4 + j];
-      }
-      r.t = {p[3], p[7], p[11]};
-      return r;
-    };
-    const Rigid rel = inverse(rigid(b)) * rigid(a);
+  auto check = [&](const ScalarMap& depth, const FlowMap& flow, const LabelMap& obj, const Eigen::Isometry3d& a,
+                   const Eigen::Isometry3d& b, const std::string& what) {
+    const Eigen::Isometry3d rel = b.inverse() * a;
     long n = 0;
     double worst = 0;
     for (size_t i = 0; i < depth.values.size(); ++i) {
       if (depth.values[i] <= 0 || !flow.valid[i] || obj.labels[i] != 0) continue;
       const double x = double(i % K.width), y = double(i / K.width);
       double u, v;
-      project(K, rel.apply(backproject(K, x, y, depth.values[i])), u, v);
+      project(K, rel * backproject(K, x, y, depth.values[i]), u, v);
       worst = std::max({worst, std::abs(u - x - flow.u[i]), std::abs(v - y - flow.v[i])});
       ++n;
     }

@@ -51,8 +51,8 @@ TEST(SynthGT, DisparityIsFocalTimesBaselineOverDepth) {
 TEST(SynthGT, StaticFlowIsTheProjectionOfDepthAndCameraMotion) {
   for (const PairCase* cp : cases()) {
     const PairCase& c = *cp;
-    const Rigid P0 = c.scene.camera_pose_file(c.frame), P1 = c.scene.camera_pose_file(c.frame + 1);
-    const Rigid rel = inverse(P1) * P0;  // camera t -> camera t+1
+    const Eigen::Isometry3d P0 = c.scene.camera_pose_file(c.frame), P1 = c.scene.camera_pose_file(c.frame + 1);
+    const Eigen::Isometry3d rel = P1.inverse() * P0;  // camera t -> camera t+1
     const int W = c.K.width;
     long checked = 0, sky = 0;
     double worst = 0;
@@ -60,11 +60,11 @@ TEST(SynthGT, StaticFlowIsTheProjectionOfDepthAndCameraMotion) {
       if (c.gt.obj_map[i] != 0 || !c.gt.flow_occ[i]) continue;
       const double x = double(i % W), y = double(i / W);
       const float z = c.left0.depth[i];
-      Vec3 q;
+      Eigen::Vector3d q;
       if (std::isfinite(z)) {
-        q = rel.apply(backproject(c.K, x, y, z));
+        q = rel * backproject(c.K, x, y, z);
       } else {  // sky, at infinity: rotation only
-        q = rel.rotate(backproject(c.K, x, y, 1.0));
+        q = rel.linear() * backproject(c.K, x, y, 1.0);
         ++sky;
       }
       double u, v;
@@ -126,7 +126,7 @@ TEST(SynthGT, WarpingByTheGroundTruthReproducesFrameT) {
 TEST(SynthGT, ObjMapMarksExactlyTheMovingPoints) {
   for (const PairCase* cp : cases()) {
     const PairCase& c = *cp;
-    const Rigid P0 = c.scene.camera_pose_file(c.frame), P1 = c.scene.camera_pose_file(c.frame + 1);
+    const Eigen::Isometry3d P0 = c.scene.camera_pose_file(c.frame), P1 = c.scene.camera_pose_file(c.frame + 1);
     const int W = c.K.width;
     const double fB = c.K.fx * kBaseline;
     long fg = 0, bg = 0;
@@ -139,9 +139,9 @@ TEST(SynthGT, ObjMapMarksExactlyTheMovingPoints) {
         continue;
       }
       const double x = double(i % W), y = double(i / W);
-      const Vec3 X0 = P0.apply(backproject(c.K, x, y, z));
-      const Vec3 X1 = P1.apply(backproject(c.K, x + c.gt.flow_u[i], y + c.gt.flow_v[i], fB / c.gt.disp1_occ[i]));
-      const double moved = norm(X1 - X0);
+      const Eigen::Vector3d X0 = P0 * backproject(c.K, x, y, z);
+      const Eigen::Vector3d X1 = P1 * backproject(c.K, x + c.gt.flow_u[i], y + c.gt.flow_v[i], fB / c.gt.disp1_occ[i]);
+      const double moved = (X1 - X0).norm();
       if (c.gt.obj_map[i] == 0) {
         worst_static = std::max(worst_static, moved);
         ++bg;
@@ -176,8 +176,8 @@ TEST(SynthGT, Fig4CarHasZeroFlowYetIsMarkedMoving) {
   ASSERT_GE(k, 0);
   const uint16_t label = c.scene.objects[k].label;
   ASSERT_GT(label, 0);
-  const Rigid P0 = c.scene.camera_pose_file(c.frame), P1 = c.scene.camera_pose_file(c.frame + 1);
-  const double ego_step = norm(P1.t - P0.t);
+  const Eigen::Isometry3d P0 = c.scene.camera_pose_file(c.frame), P1 = c.scene.camera_pose_file(c.frame + 1);
+  const double ego_step = (P1.translation() - P0.translation()).norm();
   EXPECT_GT(ego_step, 0.3);
   const int W = c.K.width;
   const double fB = c.K.fx * kBaseline;
@@ -191,9 +191,9 @@ TEST(SynthGT, Fig4CarHasZeroFlowYetIsMarkedMoving) {
     EXPECT_FLOAT_EQ(c.left1.depth[i], c.left0.depth[i]);
     EXPECT_NEAR(c.gt.disp1_occ[i], c.gt.disp0_occ[i], 1e-4);
     const double x = double(i % W), y = double(i / W);
-    const Vec3 X0 = P0.apply(backproject(c.K, x, y, c.left0.depth[i]));
-    const Vec3 X1 = P1.apply(backproject(c.K, x + c.gt.flow_u[i], y + c.gt.flow_v[i], fB / c.gt.disp1_occ[i]));
-    EXPECT_NEAR(norm(X1 - X0), ego_step, 1e-3);  // it moves with the camera
+    const Eigen::Vector3d X0 = P0 * backproject(c.K, x, y, c.left0.depth[i]);
+    const Eigen::Vector3d X1 = P1 * backproject(c.K, x + c.gt.flow_u[i], y + c.gt.flow_v[i], fB / c.gt.disp1_occ[i]);
+    EXPECT_NEAR((X1 - X0).norm(), ego_step, 1e-3);  // it moves with the camera
     // Away from its outline (where the anti-aliased edge mixes in the moving background) the
     // car looks exactly the same in both frames.
     const int xi = int(i % W), yi = int(i / W);

@@ -75,12 +75,12 @@ inline const PairCase& get_case(int k) {
 inline std::vector<const PairCase*> cases() { return {&get_case(0), &get_case(1), &get_case(2)}; }
 
 // Camera 2 coordinates of pixel (x, y) at depth z (camera z).
-inline Vec3 backproject(const Intrinsics& K, double x, double y, double z) {
+inline Eigen::Vector3d backproject(const Intrinsics& K, double x, double y, double z) {
   return {(x - K.cx) / K.fx * z, (y - K.cy) / K.fy * z, z};
 }
-inline void project(const Intrinsics& K, Vec3 p, double& u, double& v) {
-  u = K.fx * p.x / p.z + K.cx;
-  v = K.fy * p.y / p.z + K.cy;
+inline void project(const Intrinsics& K, const Eigen::Vector3d& p, double& u, double& v) {
+  u = K.fx * p.x() / p.z() + K.cx;
+  v = K.fy * p.y() / p.z() + K.cy;
 }
 
 // Bilinear sample of an 8-bit RGB image (coordinates clamped to the pixel centres).

@@ -11,16 +11,6 @@ namespace {
 
 fs::path scan_file() { return velodyne_sample() / "velodyne" / "0000000001.bin"; }
 
-// 4x4 row-major helpers for an independent recomputation.
-using M4 = std::array<double, 16>;
-M4 m4_mul(const M4& a, const M4& b) {
-  M4 c{};
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j)
-      for (int k = 0; k < 4; ++k) c[size_t(4 * i + j)] += a[size_t(4 * i + k)] * b[size_t(4 * k + j)];
-  return c;
-}
-
 TEST(Velodyne, ReadsTheSampleScan) {
   const auto pts = read_velodyne_bin(scan_file());
   EXPECT_EQ(pts.size(), 116631u);  // README
@@ -80,21 +70,16 @@ TEST(Velodyne, ConsistentWithP2R0RectTrVeloToCam) {
   const auto& P = calib.raw.get("P2", 12);
   const auto& R = calib.raw.get("R0_rect", 9);
   const auto& T = calib.raw.get("Tr_velo_to_cam", 12);
-  M4 P4{}, R4{}, T4{};
-  for (int i = 0; i < 12; ++i) P4[size_t(i)] = P[size_t(i)], T4[size_t(i)] = T[size_t(i)];
-  T4[15] = 1;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) R4[size_t(4 * i + j)] = R[size_t(3 * i + j)];
-  R4[15] = 1;
-  const M4 M = m4_mul(m4_mul(P4, R4), T4);
+  Eigen::Matrix4d P4 = Eigen::Matrix4d::Identity(), R4 = P4, T4 = P4;
+  P4.topRows<3>() = Eigen::Map<const Eigen::Matrix<double, 3, 4, Eigen::RowMajor>>(P.data());
+  R4.topLeftCorner<3, 3>() = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(R.data());
+  T4.topRows<3>() = Eigen::Map<const Eigen::Matrix<double, 3, 4, Eigen::RowMajor>>(T.data());
+  const Eigen::Matrix4d M = P4 * R4 * T4;
   const int W = 1242, H = 375;
   std::vector<double> best(size_t(W) * H, 0.0);
   for (const auto& p : pts) {
     if (p.x < 0) continue;
-    const double X[4] = {p.x, p.y, p.z, 1.0};
-    double q[3] = {0, 0, 0};
-    for (int i = 0; i < 3; ++i)
-      for (int k = 0; k < 4; ++k) q[i] += M[size_t(4 * i + k)] * X[k];
+    const Eigen::Vector4d q = M * Eigen::Vector4d(p.x, p.y, p.z, 1.0);
     if (q[2] <= 0) continue;
     const long u = std::lround(q[0] / q[2]) - 1, v = std::lround(q[1] / q[2]) - 1;  // monodepth's -1
     if (u < 0 || v < 0 || u >= W || v >= H) continue;
@@ -147,7 +132,7 @@ TEST(Velodyne, BadScansNameTheFile) {
   const auto back = read_velodyne_bin(tmp / "two.bin");
   ASSERT_EQ(back.size(), 2u);
   EXPECT_EQ(back[1].z, 6.0f);
-  expect_error([&] { project_velodyne(pts, Mat34{}, 0, 10); }, {"project_velodyne", "0x10"});
+  expect_error([&] { project_velodyne(pts, Matrix34d::Zero(), 0, 10); }, {"project_velodyne", "0x10"});
 }
 
 }  // namespace

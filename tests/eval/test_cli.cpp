@@ -65,8 +65,8 @@ TEST(EvalCli, SceneFlowSegAndPose) {
   ASSERT_EQ(seg.exit_code, 0) << seg.output;
   EXPECT_NE(seg.output.find("mean IoU"), std::string::npos) << seg.output;
 
-  std::vector<epc::data::Pose34> poses;
-  for (int i = 0; i < 6; ++i) poses.push_back({1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, double(i)});
+  std::vector<Eigen::Isometry3d> poses;
+  for (int i = 0; i < 6; ++i) poses.emplace_back(Eigen::Translation3d(0, 0, double(i)));
   epc::data::write_kitti_poses(dir.path / "gt_poses.txt", poses);
   epc::data::write_kitti_poses(dir.path / "pred" / "poses.txt", poses);
   const CliRun pose = run("pose --gt " + (dir.path / "gt_poses.txt").string() + " --pred " + (dir.path / "pred").string());

@@ -142,13 +142,12 @@ TEST(Gmm, SeparatesTwoClearModes) {
   for (uint8_t m : gmm_moving_mask(flat, gf)) EXPECT_EQ(m, 0);
 }
 
-data::Pose34 pose(double yaw, double x, double y, double z) {
-  const double c = std::cos(yaw), s = std::sin(yaw);
-  return {c, 0, s, x, 0, 1, 0, y, -s, 0, c, z};
+Eigen::Isometry3d pose(double yaw, double x, double y, double z) {
+  return Eigen::Translation3d(x, y, z) * Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitY());
 }
 
 TEST(Ate, ScaledCopyOfGroundTruthHasZeroError) {
-  std::vector<data::Pose34> gt, pred;
+  std::vector<Eigen::Isometry3d> gt, pred;
   for (int i = 0; i < 9; ++i) {
     const double yaw = 0.05 * i, x = 0.3 * std::sin(0.4 * i), z = 1.1 * i + 0.02 * i * i;
     gt.push_back(pose(yaw, x, 0.01 * i, z));
@@ -158,8 +157,8 @@ TEST(Ate, ScaledCopyOfGroundTruthHasZeroError) {
   EXPECT_EQ(r.snippets, 5u);
   EXPECT_NEAR(r.mean, 0, 1e-12);
   // A trajectory in another world frame (rotated and shifted) is the same after re-expression.
-  const data::Pose34 world = pose(0.7, 5, -1, 3);
-  std::vector<data::Pose34> moved;
+  const Eigen::Isometry3d world = pose(0.7, 5, -1, 3);
+  std::vector<Eigen::Isometry3d> moved;
   for (const auto& p : pred) {
     const auto inv_world_p = relative_pose(world, p);  // world^-1 p: a rigid change of world frame
     moved.push_back(inv_world_p);
@@ -170,7 +169,7 @@ TEST(Ate, ScaledCopyOfGroundTruthHasZeroError) {
 TEST(Ate, SfmLearnerFormula) {
   // Ground truth straight along z by 1 m per frame; prediction with a sideways offset at the
   // last frame only. Optimal scale, then sqrt(sum |e|^2) / N.
-  std::vector<data::Pose34> gt, pred;
+  std::vector<Eigen::Isometry3d> gt, pred;
   for (int i = 0; i < 5; ++i) {
     gt.push_back(pose(0, 0, 0, i));
     pred.push_back(pose(0, i == 4 ? 1.0 : 0.0, 0, i));

@@ -239,11 +239,11 @@ TEST(EigenProtocol, DenseAndVelodyneGroundTruthWithGargCrop) {
 
 TEST(PoseProtocol, ScaledTrajectoryAndSummary) {
   TempDir dir;
-  std::vector<data::Pose34> gt, pred;
+  std::vector<Eigen::Isometry3d> gt, pred;
   for (int i = 0; i < 12; ++i) {
     const double z = 0.8 * i, x = 0.1 * std::sin(double(i));
-    gt.push_back({1, 0, 0, x, 0, 1, 0, 0, 0, 0, 1, z});
-    if (i >= 3 && i < 10) pred.push_back({1, 0, 0, 2 * (x - 0.1 * std::sin(3.0)), 0, 1, 0, 0, 0, 0, 1, 2 * (z - 2.4)});
+    gt.emplace_back(Eigen::Translation3d(x, 0, z));
+    if (i >= 3 && i < 10) pred.emplace_back(Eigen::Translation3d(2 * (x - 0.1 * std::sin(3.0)), 0, 2 * (z - 2.4)));
   }
   data::write_kitti_poses(dir.path / "gt.txt", gt);
   fs::create_directories(dir.path / "pred");

@@ -79,7 +79,7 @@ TEST_F(InferCli, KittiRawSequenceEndToEnd) {
   EXPECT_EQ(flow.width, 1242);
   const auto poses = data::read_kitti_poses(out / "poses.txt");
   ASSERT_EQ(poses.size(), 7u);
-  EXPECT_EQ(poses[0], (data::Pose34{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0}));
+  EXPECT_EQ(poses[0].matrix(), Eigen::Matrix4d::Identity());
   std::ifstream in(out / "summary.json");
   const nlohmann::json j = nlohmann::json::parse(in);
   EXPECT_EQ(j["frames"].size(), 7u);

@@ -116,19 +116,19 @@ TEST(Writers, PlyHeaderAndVertexCount) {
 
 TEST(Trajectory, ChainsInverseRelativeMotion) {
   // The camera moves 1 m forward per frame: X_t+1 = X_t - (0, 0, 1).
-  Mat4 forward = identity4();
-  forward[11] = -1.0;
+  const Eigen::Isometry3d forward(Eigen::Translation3d(0, 0, -1));
   Trajectory t;
-  EXPECT_EQ(t.pose(), identity4());
+  EXPECT_EQ(t.pose().matrix(), Eigen::Matrix4d::Identity());
   t.advance(forward);
   t.advance(forward);
-  EXPECT_DOUBLE_EQ(t.pose()[11], 2.0);  // camera 2 sits at z = 2 in the world (frame 0)
-  // A rotation and its inverse compose to the identity.
-  Mat4 r = identity4();
-  const double c = std::cos(0.3), s = std::sin(0.3);
-  r[0] = c, r[2] = s, r[8] = -s, r[10] = c, r[3] = 0.5, r[7] = -0.2;
-  const Mat4 id = mul4(r, invert_rigid(r));
-  for (size_t i = 0; i < 16; ++i) EXPECT_NEAR(id[i], identity4()[i], 1e-12);
+  EXPECT_DOUBLE_EQ(t.pose().translation().z(), 2.0);  // camera 2 sits at z = 2 in the world (frame 0)
+  // Advancing by a motion and then by its inverse comes back to the start.
+  const Eigen::Isometry3d r = Eigen::Translation3d(0.5, -0.2, 0) * Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY());
+  const Eigen::Isometry3d before = t.pose();
+  t.advance(r);
+  EXPECT_GT((t.pose().matrix() - before.matrix()).cwiseAbs().maxCoeff(), 0.1);
+  t.advance(r.inverse());
+  EXPECT_LT((t.pose().matrix() - before.matrix()).cwiseAbs().maxCoeff(), 1e-12);
 }
 
 }  // namespace
