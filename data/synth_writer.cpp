@@ -12,6 +12,7 @@
 #include <mutex>
 #include <thread>
 
+#include "data/datasets.hpp"
 #include "data/kitti_io.hpp"
 #include "data/synth.hpp"
 #include "data/synth_random.hpp"
@@ -218,8 +219,9 @@ GeneratorReport generate(const GeneratorOptions& o) {
     const View right = render_view(sc, K, f, 3, ro);
     write_png_rgb(d / "image_02" / "data" / name, to_image(left));
     write_png_rgb(d / "image_03" / "data" / name, to_image(right));
-    write_kitti_scalar_png(d / "proj_depth" / "groundtruth" / "image_02" / name, depth_map(left));
-    write_kitti_scalar_png(d / "proj_depth" / "groundtruth" / "image_03" / name, depth_map(right));
+    const std::string drive = d.parent_path().filename().string() + "/" + d.filename().string();
+    write_kitti_scalar_png(kitti_raw_depth_path(o.out, drive, f, false, KittiRawDepth::groundtruth), depth_map(left));
+    write_kitti_scalar_png(kitti_raw_depth_path(o.out, drive, f, true, KittiRawDepth::groundtruth), depth_map(right));
     if (o.raw_motion_gt && f + 1 < o.frames) {
       const MotionGT m = motion_ground_truth(sc, K, left, f, 1);
       write_kitti_flow_png(d / "synth_gt" / "flow_occ" / name, flow_map(m, false, o.sky_flow));
