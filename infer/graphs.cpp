@@ -100,13 +100,8 @@ PairGraph::PairGraph(Context& ctx, const InferenceNets& nets, int batch, GraphOp
   depth_next_ = g.input({B, 1, H, W}, "infer.depth_next");
   intrinsics_ = g.input({B, 4}, "infer.intrinsics");
 
-  nets::PairInputs in;
-  in.target = image_t_;
-  in.next = image_next_;
-  in.prev = prev_;
-  in.depth_t = depth_t_;
-  in.depth_next = depth_next_;
-  in.K = intrinsics_;
+  const nets::PairInputs in{.target = image_t_, .next = image_next_, .prev = prev_, .depth_t = depth_t_,
+                            .depth_next = depth_next_, .K = intrinsics_};
   const nets::PairOutputs out = nets::pair_forward(g, nets.flow(), nets.motion(), in, {.rigid_error = true});
   transform_ = out.transform;
   flow_ = out.flow_ts;

@@ -37,6 +37,7 @@ class Checkpoints {
   // Error if there is none or it was written with another configuration.
   RunPosition resume(nets::Model& model, Adam& geometry, Adam& flow);
   bool any() const { return !kept_.empty(); }
+  const std::string& config_text() const { return config_text_; }  // to_json(config).dump()
   const std::filesystem::path& last() const { return last_; }  // empty before the first save
   int64_t last_saved_step() const { return last_step_; }
 

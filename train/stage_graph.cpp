@@ -157,15 +157,15 @@ void StageGraph::record_hmp() {
     dt.edges.push_back(slice_batch(g_, e, 0, n));
     ds.edges.push_back(slice_batch(g_, e, n, n));
   }
-  nets::PairInputs pair;
-  pair.target = in.net.target;
-  pair.next = in.net.next;
-  pair.prev = in.net.prev;
-  pair.pair_ts = in.pair_ts;
-  pair.pair_st = in.pair_st;
-  pair.depth_t = channel(g_, dt.depth[0], 0);
-  pair.depth_next = channel(g_, ds.depth[0], 0);
-  pair.K = in.loss[0].K;
+  // Braced initialisers run in order: D_t's slice is recorded before D_t+1's.
+  const nets::PairInputs pair{.target = in.net.target,
+                              .next = in.net.next,
+                              .prev = in.net.prev,
+                              .pair_ts = in.pair_ts,
+                              .pair_st = in.pair_st,
+                              .depth_t = channel(g_, dt.depth[0], 0),
+                              .depth_next = channel(g_, ds.depth[0], 0),
+                              .K = in.loss[0].K};
   // The frozen FlowNet (its parameters require no gradient here).
   const nets::PairOutputs p = nets::pair_forward(g_, model_.flow(), model_.motion(), pair, {.mode = nets::Mode::Train});
 

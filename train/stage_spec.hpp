@@ -3,7 +3,6 @@
 // and how its loader is set up. Everything that differs between stages is in this table; the
 // loss each stage records is in train/stage_graph.cpp.
 #include <cstdint>
-#include <span>
 
 #include "data/loader.hpp"
 #include "train/config.hpp"

@@ -58,7 +58,6 @@ Trainer::Trainer(Context& ctx, const TrainConfig& config, const TrainOptions& op
     : ctx_(ctx),
       config_(config),
       options_(options),
-      config_text_(to_json(config).dump()),
       data_(open_train_data(config, options.data_dir)),
       model_(ctx, config.model),
       geometry_adam_(model_.geometry_params(), {config.depth_motion.lr}),
@@ -89,7 +88,6 @@ Trainer::Trainer(Context& ctx, const TrainConfig& config, const TrainOptions& op
 Trainer::~Trainer() = default;
 
 TrainResult Trainer::run() {
-  result_.steps_done = global_;
   bool finished = true;
   for (const StageSpec& spec : kStageSpecs) {
     if (int(spec.stage) < start_.stage) continue;
@@ -102,7 +100,7 @@ TrainResult Trainer::run() {
   result_.steps_done = global_;
   result_.finished = finished;
   result_.last_checkpoint = checkpoints_.last();
-  if (finished) model_.save(options_.out_dir / "model.safetensors", {{"epc.train.config", config_text_}});
+  if (finished) model_.save(options_.out_dir / "model.safetensors", {{"epc.train.config", checkpoints_.config_text()}});
   return result_;
 }
 
@@ -154,13 +152,14 @@ StepLosses Trainer::step(StageGraph& graph, data::Loader& loader, int64_t step, 
   graph.set_batch(batch_);
   graph.run();
   StepLosses losses = graph.losses();
-  std::vector<std::pair<std::string, float>> all{{"loss", losses.total}};
-  all.insert(all.end(), losses.terms.begin(), losses.terms.end());
-  for (const auto& [name, v] : all)
+  auto check = [&](const std::string& name, float v) {
     if (!std::isfinite(v))
       throw Error("non-finite loss term '" + name + "' at stage " + spec.name + " step " + std::to_string(step + 1) +
                   " (global step " + std::to_string(global_ + 1) + "); the last good checkpoint is " +
                   (checkpoints_.last().empty() ? std::string("none") : checkpoints_.last().string()));
+  };
+  check("loss", losses.total);
+  for (const auto& [name, v] : losses.terms) check(name, v);
   return losses;
 }
 

@@ -70,7 +70,6 @@ class Trainer {
   Context& ctx_;
   const TrainConfig& config_;
   const TrainOptions& options_;
-  const std::string config_text_;
   TrainData data_;
   nets::Model model_;
   Adam geometry_adam_, flow_adam_;

@@ -70,6 +70,7 @@ void expect_directional_gradients(const std::vector<HostTensor>& inputs, const D
     // the float noise) and along a random direction.
     double largest = 0;
     for (float v : r.grads[i]) largest = std::max(largest, double(std::abs(v)));
+    EXPECT_GT(largest, 0.0) << what << ", input " << i << ": an all-zero gradient (nothing to check along it)";
     HostTensor along_gradient{inputs[i].shape, r.grads[i]};
     for (float& v : along_gradient.data) v = largest > 0 ? float(double(v) / largest) : 0.0f;
     const HostTensor directions[2] = {along_gradient, random_tensor(inputs[i].shape, uint32_t(1000 + i))};
