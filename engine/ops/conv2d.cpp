@@ -18,6 +18,7 @@
 //                   lanes8 (8-lane subgroups)             tiled (any device)            generic
 //   forward         conv2d_direct (MODE 0)                conv2d_tiled                  conv2d
 //                   conv2d_pixel_lanes (OC <= 4)
+//                   conv2d_column_quads (OC <= 16, rows of 4-multiples; + conv2d_pack_weights)
 //   backward data   conv2d_direct (MODE 1, transposed)    conv2d_tiled_bwd_data         conv2d_bwd_data
 //   backward weight conv2d_bwd_weight_direct (split-K)    conv2d_tiled_bwd_weight       conv2d_bwd_weight
 //                   all three + conv2d_bwd_weight_reduce (partial slices summed in split order)
@@ -79,6 +80,14 @@ struct PixelLanesSpec {  // shaders/conv2d_pixel_lanes.comp
     return spec_words(local, OCN, R, PJ, window.KH, window.KW, window.SH, window.SW, window.DH, window.DW, SG, IR,
                       accumulate);
   }
+};
+struct ColumnQuadsSpec {  // shaders/conv2d_column_quads.comp
+  uint32_t local;          // local_size_x_id 0: 8 * SG
+  uint32_t OCN, R;         // output channels and rows per invocation
+  uint32_t KH, KW, SH, SW;
+  uint32_t IR, E, QB;      // input rows of the tile, first tap's place in the span, vec4s per row
+  bool accumulate;         // ACCUMULATE
+  std::vector<uint32_t> constants() const { return spec_words(local, OCN, R, KH, KW, SH, SW, IR, E, QB, accumulate); }
 };
 // shaders/common/conv2d_bwd_weight_direct.glsl (conv2d_bwd_weight_direct.comp, *_texel.comp)
 struct WeightDirectSpec {
@@ -251,6 +260,44 @@ PixelTile pixel_tile(const ConvPush& c) {
   return t;
 }
 
+// ---- conv2d_column_quads: tile choice ---------------------------------------------------
+
+// Forward passes with at most this many output channels, no dilation, and input and output
+// rows of 4-multiples put quads of output columns on the lanes. Against conv2d_pixel_lanes and
+// conv2d_direct on the DepthNet and MotionNet layers at 384x128 (batch 4): 0.3-0.4 of the time
+// for 4-10 input channels at full resolution, 0.8-0.9 for 16-34 channels with 8-16 outputs;
+// slower from 32 output channels on (conv2d_direct's lanes are all busy there).
+constexpr uint32_t kQuadMaxOc = 16;
+constexpr uint32_t kQuadAccumulators = 128;  // OCN * R * 4 per invocation (64 and 256: no faster)
+
+struct QuadTile {
+  bool ok = false;
+  uint32_t OCN = 4, R = 8, SG = 1, IR = 0, E = 0, QB = 0;
+  uint32_t groups_x = 0, groups_y = 0, oc_groups = 0;
+  std::string name;
+};
+
+QuadTile quad_tile(const ConvPush& c) {
+  QuadTile t;
+  if (c.OC > kQuadMaxOc || c.DH != 1 || c.DW != 1 || c.W % 4 != 0 || c.OW % 4 != 0 || c.KH * c.KW > 64 || c.SW > 4)
+    return t;
+  t.OCN = std::min<uint32_t>(c.OC, 4);
+  t.R = kQuadAccumulators / (4 * t.OCN);
+  while (t.R > 1 && t.R / 2 >= c.OH) t.R /= 2;
+  t.IR = (t.R - 1) * c.SH + c.KH;
+  if (t.IR > kMaxTileRows) return t;
+  t.E = uint32_t(pmod(-int64_t(c.PW), 4));
+  t.QB = div_up(t.E + 3 * c.SW + c.KW, 4);
+  const uint32_t quads = c.OW / 4;
+  t.SG = quads >= 32 ? 4 : quads >= 16 ? 2 : 1;
+  t.groups_x = div_up(quads, 8 * t.SG);
+  t.groups_y = div_up(c.OH, t.R);
+  t.oc_groups = div_up(c.OC, t.OCN);
+  t.ok = true;
+  t.name = "column-quads oc" + std::to_string(t.OCN) + " r" + std::to_string(t.R) + " sg" + std::to_string(t.SG);
+  return t;
+}
+
 bool grid_fits(Context& ctx, uint32_t x, uint32_t y) {
   const auto& lim = ctx.limits().maxComputeWorkGroupCount;
   return x <= lim[0] && y <= lim[1];
@@ -323,6 +370,44 @@ void record_pixel_lanes(Graph& g, const PixelTile& t, const ConvPush& c, const T
                                          {bias.defined() ? bias : w, Access::Read},
                                          {y, (flags & kAccumulate) ? Access::ReadWrite : Access::Write}};
   record_image_grid(g, op, k, bindings, c, flags, {t.groups_x, t.groups_y}, cost);
+}
+
+// Forward through conv2d_column_quads (input as an RGBA32F texel buffer, output as vec4s).
+bool column_quads_fit(Context& ctx, const Tensor& x, const Tensor& y) {
+  return !detail::env_flag("EPC_CONV_SSBO") && texel_buffer_fits(ctx, x, TexelFormat::RGBA32F) &&
+         y.offset_in_storage() % 16 == 0;
+}
+
+struct PackPush {  // PackPush of shaders/conv2d_pack_weights.comp
+  uint32_t OC, C, KK, OCN, row, total;
+};
+
+void record_column_quads(Graph& g, const QuadTile& t, const ConvPush& c, const Tensor& x, const Tensor& w,
+                         const Tensor& bias, const Tensor& y, uint32_t flags, const char* op, OpCost cost) {
+  // The weights in the kernel's layout, vec4s per (output channel group, input channel).
+  const uint32_t kk = c.KH * c.KW, row = div_up(t.OCN * kk, 4) * 4;
+  const PackPush pp{c.OC, c.C, kk, t.OCN, row, t.oc_groups * c.C * row};
+  Tensor packed = g.alloc(Shape{int64_t(pp.total)}, "conv2d.packed_weights");
+  g.rec().dispatch(op, g.ctx().kernels().get("conv2d_pack_weights", 2), {{w, Access::Read}, {packed, Access::Write}},
+                   pp, detail::grid(pp.total), {0.0, 8.0 * pp.total});
+  const ColumnQuadsSpec spec{.local = 8 * t.SG, .OCN = t.OCN, .R = t.R, .KH = c.KH, .KW = c.KW, .SH = c.SH,
+                             .SW = c.SW, .IR = t.IR, .E = t.E, .QB = t.QB,
+                             .accumulate = (flags & kAccumulate) != 0};
+  const Kernel& k = g.ctx().kernels().get("conv2d_column_quads", 4, spec, binding_bits({0, 1}));
+  const std::vector<Binding> bindings = {{x, Access::Read, TexelFormat::RGBA32F},
+                                         {packed, Access::Read, TexelFormat::RGBA32F},
+                                         {bias.defined() ? bias : w, Access::Read},
+                                         {y, (flags & kAccumulate) ? Access::ReadWrite : Access::Write}};
+  const uint32_t per = images_per_dispatch(g.ctx(), t.oc_groups);
+  for (uint32_t n0 = 0; n0 < c.N; n0 += per) {
+    ConvPush push = c;
+    push.flags = flags;
+    push.n0 = n0;
+    const uint32_t images = std::min(per, c.N - n0);
+    const double share = double(images) / c.N;
+    g.rec().dispatch(op, k, bindings, push, {t.groups_x, t.groups_y, images * t.oc_groups},
+                     {cost.flops * share, cost.bytes * share});
+  }
 }
 
 // Generic kernels: grid x over pixels (capped: the kernels stride), y over channels, z images.
@@ -461,6 +546,7 @@ struct Plan {
   Impl impl = Impl::Generic;
   DirectTile direct;                // lanes8, forward and backward data
   PixelTile pixel;                  // lanes8, forward with few output channels (texel inputs)
+  QuadTile quads;                   // lanes8, forward with few output channels and 4-multiple rows
   WeightTile weight;                // lanes8, backward weight
   TiledSpec tiled;                  // tiled: tile and specialization constants
   uint32_t gx = 1, gy = 1, gz = 1;  // tiled: grid
@@ -562,6 +648,14 @@ Plan plan_pass(Context& ctx, Conv2dPass pass, const ConvPush& c) {
             !detail::env_flag("EPC_CONV_SSBO")) {
           plan.pixel = pt;
           plan.name = pt.name;
+        }
+        // Few output channels and rows of 4-multiples: lanes over quads of columns
+        // (EPC_CONV_NO_QUADS=1 leaves them to the kernels above, for A/B runs).
+        const QuadTile qt = pass == Conv2dPass::Forward ? quad_tile(c) : QuadTile{};
+        if (plan.impl == Impl::Direct && qt.ok && grid_fits(ctx, qt.groups_x, qt.groups_y) &&
+            !detail::env_flag("EPC_CONV_SSBO") && !detail::env_flag("EPC_CONV_NO_QUADS")) {
+          plan.quads = qt;
+          plan.name = qt.name;
         }
       }
       break;
@@ -669,7 +763,9 @@ void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& 
   const uint32_t flags = (b.defined() ? kHasBias : 0) | (accumulate ? kAccumulate : 0) | activation;
   const Plan plan = plan_pass(g.ctx(), Conv2dPass::Forward, c);
   if (plan.impl == Impl::Direct) {
-    if (plan.pixel.ok && use_texel(g.ctx(), x, w))
+    if (plan.quads.ok && column_quads_fit(g.ctx(), x, y))
+      record_column_quads(g, plan.quads, c, x, w, b, y, flags, profile_name("conv2d", c).c_str(), cost);
+    else if (plan.pixel.ok && use_texel(g.ctx(), x, w))
       record_pixel_lanes(g, plan.pixel, c, x, w, b, y, flags, profile_name("conv2d", c).c_str(), cost);
     else
       record_direct(g, plan.direct, c, false, x, w, b, y, flags, profile_name("conv2d", c).c_str(), cost);

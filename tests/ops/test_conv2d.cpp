@@ -134,6 +134,12 @@ const Case kForwardCases[] = {
     {"pixel_oc4_k7s2", 1, 9, 20, 44, 4, 7, 7, params(2, 2, 3, 3)},
     {"pixel_oc3_dilation4", 1, 6, 13, 19, 3, 3, 3, params(1, 1, 4, 4, 4, 4), false},
     {"pixel_oc1_narrow", 3, 4, 3, 5, 1, 3, 3, params(1, 1, 1, 1)},
+    // lanes8 with <= 8 output channels and rows of 4-multiples: conv2d_column_quads.
+    {"quads_oc4_3x3_row_tail", 2, 6, 9, 16, 4, 3, 3, params(1, 1, 1, 1), true, true},
+    {"quads_oc6_k7s2_partial_group", 1, 9, 13, 24, 6, 7, 7, params(2, 2, 3, 3)},
+    {"quads_oc1_k5s2", 2, 3, 10, 16, 1, 5, 5, params(2, 2, 2, 2), false},
+    {"quads_oc8_1x1", 1, 5, 7, 12, 8, 1, 1, params(1, 1, 0, 0)},
+    {"quads_oc3_k5_pad2", 1, 4, 6, 8, 3, 5, 5, params(1, 1, 2, 2)},
 };
 
 class Conv2dForward : public ::testing::TestWithParam<Case> {};
@@ -183,6 +189,9 @@ TEST(Conv2dVariants, Lanes8PathsAreTaken) {
   for (const Case& k : kForwardCases) {
     if (std::strncmp(k.name, "pixel_", 6) == 0) {
       EXPECT_EQ(variant(Conv2dPass::Forward, k).rfind("pixel-lanes", 0), 0u) << k.name;
+    }
+    if (std::strncmp(k.name, "quads_", 6) == 0) {
+      EXPECT_EQ(variant(Conv2dPass::Forward, k).rfind("column-quads", 0), 0u) << k.name;
     }
     if (std::strncmp(k.name, "fast_", 5) != 0) continue;
     EXPECT_EQ(variant(Conv2dPass::Forward, k).rfind("direct", 0), 0u) << k.name;
@@ -367,11 +376,11 @@ TEST(Conv2dVariants, TexelAndStorageBufferPathsAgreeBitwise) {
   auto texel_requests = [] {
     auto& kc = test::ctx().kernels();
     return kc.requests("conv2d_direct_texel") + kc.requests("conv2d_bwd_weight_direct_texel") +
-           kc.requests("conv2d_pixel_lanes");
+           kc.requests("conv2d_pixel_lanes") + kc.requests("conv2d_column_quads");
   };
   std::vector<const Case*> cases = {&kBackwardCases[0], &kForwardCases[9]};
   for (const Case& k : kForwardCases)
-    if (std::strncmp(k.name, "pixel_", 6) == 0) cases.push_back(&k);
+    if (std::strncmp(k.name, "pixel_", 6) == 0 || std::strncmp(k.name, "quads_", 6) == 0) cases.push_back(&k);
   for (const Case* k : cases) {
     const HostTensor x = random_tensor(k->x_shape(), 41), w = random_tensor(k->w_shape(), 42);
     const HostTensor b = random_tensor(Shape{k->OC}, 43), dy = random_tensor(k->y_shape(), 44);
