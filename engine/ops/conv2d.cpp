@@ -20,6 +20,7 @@
 //                   conv2d_pixel_lanes (OC <= 4)
 //                   conv2d_column_quads (OC <= 16, rows of 4-multiples; + conv2d_pack_weights)
 //   backward data   conv2d_direct (MODE 1, transposed)    conv2d_tiled_bwd_data         conv2d_bwd_data
+//                   conv2d_column_quads_bwd_data (C <= 16, rows of 4-multiples)
 //   backward weight conv2d_bwd_weight_direct (split-K)    conv2d_tiled_bwd_weight       conv2d_bwd_weight
 //                   all three + conv2d_bwd_weight_reduce (partial slices summed in split order)
 //   backward bias   conv2d_bwd_bias + conv2d_bwd_weight_reduce (every variant)
@@ -88,6 +89,21 @@ struct ColumnQuadsSpec {  // shaders/conv2d_column_quads.comp
   uint32_t IR, E, QB;      // input rows of the tile, first tap's place in the span, vec4s per row
   bool accumulate;         // ACCUMULATE
   std::vector<uint32_t> constants() const { return spec_words(local, OCN, R, KH, KW, SH, SW, IR, E, QB, accumulate); }
+};
+struct ColumnQuadsTSpec {  // shaders/conv2d_column_quads_bwd_data.comp
+  uint32_t local;          // local_size_x_id 0: 8 * SG
+  uint32_t OCN, R;         // dx channels and rows per invocation
+  uint32_t KH, KW, SH, SW;
+  int32_t OFFH;            // first dy row of the tile, relative
+  uint32_t IR;             // dy rows of the tile
+  int32_t OFFW;            // first dy column, relative to 4g
+  uint32_t QB;             // vec4s per dy row
+  bool accumulate;         // ACCUMULATE
+  uint32_t PH, PW, EW;
+  int32_t QOFF;
+  std::vector<uint32_t> constants() const {
+    return spec_words(local, OCN, R, KH, KW, SH, SW, OFFH, IR, OFFW, QB, accumulate, PH, PW, EW, QOFF);
+  }
 };
 // shaders/common/conv2d_bwd_weight_direct.glsl (conv2d_bwd_weight_direct.comp, *_texel.comp)
 struct WeightDirectSpec {
@@ -298,6 +314,47 @@ QuadTile quad_tile(const ConvPush& c) {
   return t;
 }
 
+int64_t floor_div(int64_t a, int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
+
+// The input gradient's twin: quads (SW = 2: octets) of dx columns on the lanes, for at most
+// kQuadMaxOc input channels (the decoders' upconvolutions to few channels and the input
+// gradients of the few-channel convs).
+struct QuadTileT {
+  bool ok = false;
+  uint32_t OCN = 4, R = 8, SG = 1, IR = 0, QB = 0, EW = 0;
+  int32_t OFFH = 0, OFFW = 0, QOFF = 0;
+  uint32_t groups_x = 0, groups_y = 0, c_groups = 0;
+  std::string name;
+};
+
+QuadTileT quad_tile_transposed(const ConvPush& c) {
+  QuadTileT t;
+  const uint32_t bw = 4 * c.SW;
+  if (c.C > kQuadMaxOc || c.DH != 1 || c.DW != 1 || c.SH > 2 || c.SW > 2 || c.W % bw != 0 || c.OW % 4 != 0 ||
+      c.KH * c.KW > 64 || c.PH < 0 || c.PW < 0)
+    return t;
+  t.OCN = std::min<uint32_t>(c.C, 4);
+  // R a multiple of SH, so that which taps reach a row of the tile is the same in every tile.
+  t.R = std::min(kQuadAccumulators / (bw * t.OCN), div_up(c.H, c.SH) * c.SH);
+  t.R = std::max<uint32_t>(c.SH, t.R / c.SH * c.SH);
+  t.OFFH = int32_t(floor_div(int64_t(c.PH) - c.KH + 1, c.SH));
+  t.IR = uint32_t(floor_div(int64_t(t.R) - 1 + c.PH, c.SH) - t.OFFH + 1);
+  t.OFFW = int32_t(floor_div(int64_t(c.PW) - c.KW + 1, c.SW));
+  t.EW = uint32_t(pmod(t.OFFW, 4));
+  t.QOFF = int32_t(floor_div(int64_t(t.OFFW) - t.EW, 4));
+  const int64_t last = floor_div(int64_t(bw) - 1 + c.PW, c.SW) - t.OFFW + t.EW;
+  t.QB = uint32_t(last / 4 + 1);
+  if (t.IR > kMaxTileRows || t.QB > 8) return t;
+  const uint32_t blocks = c.W / bw;
+  t.SG = blocks >= 32 ? 4 : blocks >= 16 ? 2 : 1;
+  t.groups_x = div_up(blocks, 8 * t.SG);
+  t.groups_y = div_up(c.H, t.R);
+  t.c_groups = div_up(c.C, t.OCN);
+  t.ok = true;
+  t.name = "column-quads-t oc" + std::to_string(t.OCN) + " r" + std::to_string(t.R) + " sg" + std::to_string(t.SG);
+  return t;
+}
+
 bool grid_fits(Context& ctx, uint32_t x, uint32_t y) {
   const auto& lim = ctx.limits().maxComputeWorkGroupCount;
   return x <= lim[0] && y <= lim[1];
@@ -379,17 +436,26 @@ bool column_quads_fit(Context& ctx, const Tensor& x, const Tensor& y) {
 }
 
 struct PackPush {  // PackPush of shaders/conv2d_pack_weights.comp
-  uint32_t OC, C, KK, OCN, row, total;
+  uint32_t groups_of, inner, KK, OCN, row, total, outer_stride, inner_stride;
 };
+
+// w [OC,C,KK] in the column-quads layout [groups of OCN][inner][OCN*KK rounded up to 4]: the
+// forward groups output channels (inner = C), the input gradient input channels (inner = OC).
+Tensor pack_weights(Graph& g, const ConvPush& c, const Tensor& w, uint32_t ocn, bool transposed) {
+  const uint32_t kk = c.KH * c.KW, row = div_up(ocn * kk, 4) * 4;
+  const uint32_t grouped = transposed ? c.C : c.OC, inner = transposed ? c.OC : c.C;
+  const PackPush pp{grouped, inner, kk, ocn, row, div_up(grouped, ocn) * inner * row,
+                    transposed ? kk : c.C * kk, transposed ? c.C * kk : kk};
+  Tensor packed = g.alloc(Shape{int64_t(pp.total)}, "conv2d.packed_weights");
+  g.rec().dispatch("conv2d_pack_weights", g.ctx().kernels().get("conv2d_pack_weights", 2),
+                   {{w, Access::Read}, {packed, Access::Write}},
+                   pp, detail::grid(pp.total), {0.0, 8.0 * pp.total});
+  return packed;
+}
 
 void record_column_quads(Graph& g, const QuadTile& t, const ConvPush& c, const Tensor& x, const Tensor& w,
                          const Tensor& bias, const Tensor& y, uint32_t flags, const char* op, OpCost cost) {
-  // The weights in the kernel's layout, vec4s per (output channel group, input channel).
-  const uint32_t kk = c.KH * c.KW, row = div_up(t.OCN * kk, 4) * 4;
-  const PackPush pp{c.OC, c.C, kk, t.OCN, row, t.oc_groups * c.C * row};
-  Tensor packed = g.alloc(Shape{int64_t(pp.total)}, "conv2d.packed_weights");
-  g.rec().dispatch(op, g.ctx().kernels().get("conv2d_pack_weights", 2), {{w, Access::Read}, {packed, Access::Write}},
-                   pp, detail::grid(pp.total), {0.0, 8.0 * pp.total});
+  const Tensor packed = pack_weights(g, c, w, t.OCN, false);
   const ColumnQuadsSpec spec{.local = 8 * t.SG, .OCN = t.OCN, .R = t.R, .KH = c.KH, .KW = c.KW, .SH = c.SH,
                              .SW = c.SW, .IR = t.IR, .E = t.E, .QB = t.QB,
                              .accumulate = (flags & kAccumulate) != 0};
@@ -406,6 +472,30 @@ void record_column_quads(Graph& g, const QuadTile& t, const ConvPush& c, const T
     const uint32_t images = std::min(per, c.N - n0);
     const double share = double(images) / c.N;
     g.rec().dispatch(op, k, bindings, push, {t.groups_x, t.groups_y, images * t.oc_groups},
+                     {cost.flops * share, cost.bytes * share});
+  }
+}
+
+// Input gradient through conv2d_column_quads_bwd_data (dy as an RGBA32F texel buffer).
+void record_column_quads_t(Graph& g, const QuadTileT& t, const ConvPush& c, const Tensor& dy, const Tensor& w,
+                           const Tensor& dx, uint32_t flags, const char* op, OpCost cost) {
+  const Tensor packed = pack_weights(g, c, w, t.OCN, true);
+  const ColumnQuadsTSpec spec{.local = 8 * t.SG, .OCN = t.OCN, .R = t.R, .KH = c.KH, .KW = c.KW, .SH = c.SH,
+                              .SW = c.SW, .OFFH = t.OFFH, .IR = t.IR, .OFFW = t.OFFW, .QB = t.QB,
+                              .accumulate = (flags & kAccumulate) != 0, .PH = uint32_t(c.PH),
+                              .PW = uint32_t(c.PW), .EW = t.EW, .QOFF = t.QOFF};
+  const Kernel& k = g.ctx().kernels().get("conv2d_column_quads_bwd_data", 3, spec, binding_bits({0, 1}));
+  const std::vector<Binding> bindings = {{dy, Access::Read, TexelFormat::RGBA32F},
+                                         {packed, Access::Read, TexelFormat::RGBA32F},
+                                         {dx, (flags & kAccumulate) ? Access::ReadWrite : Access::Write}};
+  const uint32_t per = images_per_dispatch(g.ctx(), t.c_groups);
+  for (uint32_t n0 = 0; n0 < c.N; n0 += per) {
+    ConvPush push = c;
+    push.flags = flags;
+    push.n0 = n0;
+    const uint32_t images = std::min(per, c.N - n0);
+    const double share = double(images) / c.N;
+    g.rec().dispatch(op, k, bindings, push, {t.groups_x, t.groups_y, images * t.c_groups},
                      {cost.flops * share, cost.bytes * share});
   }
 }
@@ -547,6 +637,7 @@ struct Plan {
   DirectTile direct;                // lanes8, forward and backward data
   PixelTile pixel;                  // lanes8, forward with few output channels (texel inputs)
   QuadTile quads;                   // lanes8, forward with few output channels and 4-multiple rows
+  QuadTileT quads_t;                // lanes8, backward data with few input channels and 4-multiple rows
   WeightTile weight;                // lanes8, backward weight
   TiledSpec tiled;                  // tiled: tile and specialization constants
   uint32_t gx = 1, gy = 1, gz = 1;  // tiled: grid
@@ -656,6 +747,12 @@ Plan plan_pass(Context& ctx, Conv2dPass pass, const ConvPush& c) {
             !detail::env_flag("EPC_CONV_SSBO") && !detail::env_flag("EPC_CONV_NO_QUADS")) {
           plan.quads = qt;
           plan.name = qt.name;
+        }
+        const QuadTileT qtt = pass == Conv2dPass::BackwardData ? quad_tile_transposed(c) : QuadTileT{};
+        if (plan.impl == Impl::Direct && qtt.ok && grid_fits(ctx, qtt.groups_x, qtt.groups_y) &&
+            !detail::env_flag("EPC_CONV_SSBO") && !detail::env_flag("EPC_CONV_NO_QUADS")) {
+          plan.quads_t = qtt;
+          plan.name = qtt.name;
         }
       }
       break;
@@ -795,7 +892,11 @@ void record_backward_data(Graph& g, const ConvPush& c, const Tensor& dy, const T
   const uint32_t flags = accumulate ? kAccumulate : 0;
   const Plan plan = plan_pass(g.ctx(), Conv2dPass::BackwardData, c);
   if (plan.impl == Impl::Direct) {
-    record_direct(g, plan.direct, c, true, dy, w, Tensor(), dx, flags, profile_name("conv2d_bwd_data", c).c_str(), cost);
+    if (plan.quads_t.ok && column_quads_fit(g.ctx(), dy, dx))
+      record_column_quads_t(g, plan.quads_t, c, dy, w, dx, flags, profile_name("conv2d_bwd_data", c).c_str(), cost);
+    else
+      record_direct(g, plan.direct, c, true, dy, w, Tensor(), dx, flags, profile_name("conv2d_bwd_data", c).c_str(),
+                    cost);
     return;
   }
   const std::vector<Binding> bindings = {{dy, Access::Read}, {w, Access::Read},

@@ -195,7 +195,11 @@ TEST(Conv2dVariants, Lanes8PathsAreTaken) {
     }
     if (std::strncmp(k.name, "fast_", 5) != 0) continue;
     EXPECT_EQ(variant(Conv2dPass::Forward, k).rfind("direct", 0), 0u) << k.name;
-    EXPECT_EQ(variant(Conv2dPass::BackwardData, k).rfind("direct-t", 0), 0u) << k.name;
+    // Few input channels and rows of 8-multiples: the input gradient takes column quads.
+    const std::string bwd_data = variant(Conv2dPass::BackwardData, k);
+    const bool quads = k.C <= 16 && k.W % (4 * k.p.stride_w) == 0 && k.p.dilation_w == 1 && k.p.dilation_h == 1;
+    EXPECT_EQ(bwd_data.rfind(quads ? "column-quads-t" : "direct-t", 0), 0u)
+        << k.name << ": " << bwd_data;
     EXPECT_EQ(variant(Conv2dPass::BackwardWeight, k).rfind("direct", 0), 0u) << k.name;
   }
   EXPECT_EQ(variant(Conv2dPass::Forward, kForwardCases[0]), "direct q1 r4 p8 sg1");
@@ -324,9 +328,23 @@ const Case kBackwardCases[] = {
     {"k4s2_8to16_transposed_conv", 2, 8, 10, 14, 16, 4, 4, params(2, 2, 1, 1)},  // conv_transpose2d's k4 s2
     {"k7s2_3to8", 1, 3, 16, 20, 8, 7, 7, params(2, 2, 3, 3)},
     {"s2_d2_phase_without_taps", 1, 5, 9, 10, 6, 3, 3, params(2, 2, 2, 2, 2, 2)},  // odd rows: no tap reaches
+    // lanes8 input gradients with <= 16 input channels and rows of 4-multiples: column quads.
+    {"quads_t_k4s2_4to8", 2, 4, 12, 16, 8, 4, 4, params(2, 2, 1, 1)},  // conv_transpose2d 8 -> 4
+    {"quads_t_3x3_6to4_partial_group", 1, 6, 9, 12, 4, 3, 3, params(1, 1, 1, 1)},
+    {"quads_t_k7s2_3to8", 1, 3, 13, 24, 8, 7, 7, params(2, 2, 3, 3)},
+    {"quads_t_k5_16to16", 1, 16, 6, 8, 16, 5, 5, params(1, 1, 2, 2)},
 };
 
 class Conv2dBackward : public ::testing::TestWithParam<Case> {};
+
+TEST(Conv2dVariants, ColumnQuadsInputGradientIsTaken) {
+  if (!supports(KernelVariant::Lanes8)) GTEST_SKIP() << "device has no 8-lane subgroups: no lanes8 kernels";
+  ScopedKernelVariant use(KernelVariant::Lanes8);
+  for (const Case& k : kBackwardCases)
+    if (std::strncmp(k.name, "quads_t_", 8) == 0) {
+      EXPECT_EQ(variant(Conv2dPass::BackwardData, k).rfind("column-quads-t", 0), 0u) << k.name;
+    }
+}
 
 TEST_P(Conv2dBackward, EveryKernelMatchesReference) {
   const Case& k = GetParam();
@@ -376,11 +394,14 @@ TEST(Conv2dVariants, TexelAndStorageBufferPathsAgreeBitwise) {
   auto texel_requests = [] {
     auto& kc = test::ctx().kernels();
     return kc.requests("conv2d_direct_texel") + kc.requests("conv2d_bwd_weight_direct_texel") +
-           kc.requests("conv2d_pixel_lanes") + kc.requests("conv2d_column_quads");
+           kc.requests("conv2d_pixel_lanes") + kc.requests("conv2d_column_quads") +
+           kc.requests("conv2d_column_quads_bwd_data");
   };
   std::vector<const Case*> cases = {&kBackwardCases[0], &kForwardCases[9]};
   for (const Case& k : kForwardCases)
     if (std::strncmp(k.name, "pixel_", 6) == 0 || std::strncmp(k.name, "quads_", 6) == 0) cases.push_back(&k);
+  for (const Case& k : kBackwardCases)
+    if (std::strncmp(k.name, "quads_t_", 8) == 0) cases.push_back(&k);
   for (const Case* k : cases) {
     const HostTensor x = random_tensor(k->x_shape(), 41), w = random_tensor(k->w_shape(), 42);
     const HostTensor b = random_tensor(Shape{k->OC}, 43), dy = random_tensor(k->y_shape(), 44);
