@@ -3,17 +3,42 @@
 #extension GL_EXT_control_flow_attributes : require
 // Backward pass 3: dx = gamma * invstd * (dy - mean(dy) - xhat * mean(dy * xhat)) with batch
 // statistics (TRAINING), or gamma * invstd * dy with running statistics (constants).
-// Storage-buffer loads: the fallback of batch_norm_bwd_data_texel.comp past the texel limits.
+#include "epc.glsl"
+#include "batch_norm.glsl"
+layout(local_size_x = EPC_LOCAL) in;
+layout(constant_id = 0) const bool TRAINING = true;
 layout(std430, binding = 0) readonly buffer X { float x[]; };
 layout(std430, binding = 0) readonly buffer X4 { vec4 x4[]; };
 layout(std430, binding = 1) readonly buffer DY { float dy[]; };
 layout(std430, binding = 1) readonly buffer DY4 { vec4 dy4[]; };
+layout(std430, binding = 2) readonly buffer Stats { float stats[]; };
+layout(std430, binding = 3) readonly buffer Gamma { float gamma[]; };
+layout(std430, binding = 4) readonly buffer Coef { float coef[]; };
+layout(std430, binding = 5) buffer DX { float dx[]; };
+layout(std430, binding = 5) buffer DX4 { vec4 dx4[]; };
 layout(std430, binding = 6) readonly buffer Y { float y[]; };  // the fused relu's output (RELU)
 layout(std430, binding = 6) readonly buffer Y4 { vec4 y4[]; };
-#define LX1(i) x[i]
-#define LX4(i) x4[i]
-#define LDY1(i) dy[i]
-#define LDY4(i) dy4[i]
-#define LY1(i) y[i]
-#define LY4(i) y4[i]
-#include "batch_norm_bwd_data.glsl"
+layout(constant_id = 1) const bool RELU = false;
+void main() {
+  uint c = gl_WorkGroupID.y, n = gl_WorkGroupID.z;
+  uint begin = (gl_WorkGroupID.x * EPC_LOCAL + gl_LocalInvocationID.x) * EW_CHUNK;
+  if (begin >= pc.HW) return;
+  float mean = stats[2u * c], invstd = stats[2u * c + 1u];
+  float k = gamma[c] * invstd;
+  float m_dy = TRAINING ? coef[2u * c] : 0.0, m_dyx = TRAINING ? coef[2u * c + 1u] : 0.0;
+  uint base = (n * pc.C + c) * pc.HW;
+  if (base % 4u == 0u && begin + EW_CHUNK <= pc.HW) {  // whole aligned chunk: vec4 loads and stores
+    [[unroll]] for (uint q = 0u; q < EW_CHUNK / 4u; ++q) {
+      const uint v = (base + begin) / 4u + q;
+      const vec4 xhat = (x4[v] - mean) * invstd;
+      const vec4 g = k * ((RELU ? relu_mask(dy4[v], y4[v]) : dy4[v]) - m_dy - xhat * m_dyx);
+      dx4[v] = (pc.flags & 1u) != 0u ? dx4[v] + g : g;
+    }
+    return;
+  }
+  for (uint i = begin; i < min(begin + EW_CHUNK, pc.HW); ++i) {
+    float xhat = (x[base + i] - mean) * invstd;
+    float g = k * ((RELU ? relu_mask(dy[base + i], y[base + i]) : dy[base + i]) - m_dy - xhat * m_dyx);
+    dx[base + i] = (pc.flags & 1u) != 0u ? dx[base + i] + g : g;
+  }
+}

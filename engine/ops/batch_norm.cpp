@@ -45,20 +45,6 @@ void check_vector(const Tensor& t, int64_t c, const char* what, const Tensor& x)
                 std::to_string(c) + " channels of input " + x.shape().str());
 }
 
-// The vec4 view of t over its whole vec4s (the kernels read the tail through the float view), and
-// whether both views fit the texel limits, so that the _texel kernels may read t.
-struct TexelViews {
-  Tensor vec4;
-  bool fit = false;
-};
-TexelViews texel_views(Context& ctx, const Tensor& t) {
-  TexelViews v;
-  if (t.numel() < 4 || detail::env_flag("EPC_BN_SSBO")) return v;
-  v.vec4 = Tensor::view(t, 0, Shape{t.numel() / 4 * 4}, t.name());
-  v.fit = texel_buffer_fits(ctx, t, TexelFormat::R32F) && texel_buffer_fits(ctx, v.vec4, TexelFormat::RGBA32F);
-  return v;
-}
-
 }  // namespace
 
 Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool training, bool relu) {
@@ -90,18 +76,19 @@ Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool train
   KernelCache& kc = g.ctx().kernels();
   // x through texel buffers where it fits them (on lavapipe 0.75 of the forward's batch-norm time
   // in DepthNet), else storage buffers; the same loads in the same order either way.
-  const TexelViews xv = texel_views(g.ctx(), x);
-  const bool texel = xv.fit;
-  const Tensor& x4 = xv.vec4;
+  // The vec4 view spans the whole vec4s of x: the kernels read the tail through the float view.
+  const Tensor x4 = x.numel() >= 4 ? Tensor::view(x, 0, Shape{x.numel() / 4 * 4}, x.name()) : Tensor();
+  const bool texel = !detail::env_flag("EPC_BN_SSBO") && texel_buffer_fits(g.ctx(), x, TexelFormat::R32F) &&
+                     texel_buffer_fits(g.ctx(), x4, TexelFormat::RGBA32F);
   const Kernel& k_stats = texel ? kc.get("batch_norm_stats_texel", 3, std::vector<uint32_t>{}, binding_bits({0, 2}))
                                 : kc.get("batch_norm_stats", 2);
   const Kernel& k_final = kc.get("batch_norm_finalize", 4, BnFinalizeSpec{.training = training});
   const BnApplySpec apply_spec{.relu = relu};
   const Kernel& k_apply = texel ? kc.get("batch_norm_texel", 6, apply_spec, binding_bits({0, 5}))
                                 : kc.get("batch_norm", 5, apply_spec);
+  const Kernel& k_bwd_reduce = kc.get("batch_norm_bwd_reduce", 5, BnBwdReduceSpec{.relu = relu});
   const Kernel& k_bwd_params = kc.get("batch_norm_bwd_params", 4);
-  const BnBwdReduceSpec reduce_spec{.relu = relu};
-  const BnBwdDataSpec data_spec{.training = training, .relu = relu};
+  const Kernel& k_bwd_data = kc.get("batch_norm_bwd_data", 7, BnBwdDataSpec{.training = training, .relu = relu});
 
   Tensor stats = g.alloc(Shape{C, 2}, "batch_norm2d.stats");
   Tensor y = g.alloc(x.shape(), std::string(relu ? "relu(batch_norm2d(" : "batch_norm2d(") + x.name() + (relu ? "))" : ")"));
@@ -132,24 +119,13 @@ Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool train
   if (g.needs_grad({x, bn.gamma, bn.beta})) {
     g.record_backward("batch_norm2d", {y}, [=](Graph& gg) {
       Tensor dy = gg.grad(y);
-      const Tensor& mask_src = relu ? y : dy;  // the fused relu's output (read only with RELU)
-      const TexelViews xb = texel_views(gg.ctx(), x), dv = texel_views(gg.ctx(), dy);
-      const TexelViews mv = texel_views(gg.ctx(), mask_src);
-      const bool bwd_texel = xb.fit && dv.fit && mv.fit;
-      const TexelFormat f = bwd_texel ? TexelFormat::R32F : TexelFormat::None;
       Tensor part = gg.alloc(Shape{int64_t(chunks), 2}, "batch_norm2d.bwd_partials");
       Tensor coef = gg.alloc(Shape{C, 2}, "batch_norm2d.bwd_coef");
-      KernelCache& kk = gg.ctx().kernels();
-      std::vector<Binding> reduce_io = {{x, Access::Read, f}, {dy, Access::Read, f}, {stats, Access::Read},
-                                        {part, Access::Write}, {mask_src, Access::Read, f}};
-      if (bwd_texel)
-        for (const Tensor* t : {&xb.vec4, &dv.vec4, &mv.vec4})
-          reduce_io.push_back({*t, Access::Read, TexelFormat::RGBA32F});
-      const Kernel& k_bwd_reduce =
-          bwd_texel ? kk.get("batch_norm_bwd_reduce_texel", 8, reduce_spec, binding_bits({0, 1, 4, 5, 6, 7}))
-                    : kk.get("batch_norm_bwd_reduce", 5, reduce_spec);
-      gg.rec().dispatch("batch_norm2d_bwd", k_bwd_reduce, reduce_io, push, detail::grid(chunks),
-                        {4 * n, 2 * double(x.bytes())});
+      gg.rec().dispatch("batch_norm2d_bwd", k_bwd_reduce,
+                        {{x, Access::Read}, {dy, Access::Read}, {stats, Access::Read}, {part, Access::Write},
+                         {relu ? y : dy, Access::Read}},
+                        push,
+                        detail::grid(chunks), {4 * n, 2 * double(x.bytes())});
       BnPush bp = push;
       // Gradients nobody asked for go to scratch tensors.
       GradTarget dgamma = bn.gamma.requires_grad() ? gg.grad_target(bn.gamma)
@@ -166,20 +142,10 @@ Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool train
       if (x.requires_grad()) {
         GradTarget dx = gg.grad_target(x);
         bp.flags = dx.accumulate ? kAccDx : 0;
-        std::vector<Binding> data_io = {{x, Access::Read, f},
-                                        {dy, Access::Read, f},
-                                        {stats, Access::Read},
-                                        {bn.gamma, Access::Read},
-                                        {coef, Access::Read},
-                                        {dx.grad, dx.accumulate ? Access::ReadWrite : Access::Write},
-                                        {mask_src, Access::Read, f}};
-        if (bwd_texel)
-          for (const Tensor* t : {&xb.vec4, &dv.vec4, &mv.vec4})
-            data_io.push_back({*t, Access::Read, TexelFormat::RGBA32F});
-        const Kernel& k_bwd_data =
-            bwd_texel ? kk.get("batch_norm_bwd_data_texel", 10, data_spec, binding_bits({0, 1, 6, 7, 8, 9}))
-                  : kk.get("batch_norm_bwd_data", 7, data_spec);
-        gg.rec().dispatch("batch_norm2d_bwd", k_bwd_data, data_io,
+        gg.rec().dispatch("batch_norm2d_bwd", k_bwd_data,
+                          {{x, Access::Read}, {dy, Access::Read}, {stats, Access::Read}, {bn.gamma, Access::Read},
+                           {coef, Access::Read}, {dx.grad, dx.accumulate ? Access::ReadWrite : Access::Write},
+                           {relu ? y : dy, Access::Read}},
                           bp, plane_grid, {6 * n, (3.0 + dx.accumulate) * double(x.bytes())});
       }
     });

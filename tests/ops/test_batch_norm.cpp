@@ -120,7 +120,7 @@ TEST(BatchNorm, FusedReluMatchesBatchNormThenReluBitwise) {
     }
 }
 
-// The kernels read x, dy and y through texel buffers where they fit them (the default) or through
+// The forward kernels read x through texel buffers where it fits them (the default) or through
 // storage buffers (EPC_BN_SSBO=1, and past the texel limits): the same loads in the same order.
 TEST(BatchNorm, TexelAndStorageBufferPathsAgreeBitwise) {
   for (const Shape& s : {Shape{2, 3, 8, 8}, Shape{3, 2, 5, 7}, Shape{1, 5, 9, 13}}) {
@@ -135,16 +135,9 @@ TEST(BatchNorm, TexelAndStorageBufferPathsAgreeBitwise) {
       return ops::batch_norm2d(g, in[0], bn, true, true);
     };
     auto& kc = test::ctx().kernels();
-    auto texel_requests = [&] {
-      size_t n = 0;
-      for (const char* k : {"batch_norm_stats_texel", "batch_norm_texel", "batch_norm_bwd_reduce_texel",
-                            "batch_norm_bwd_data_texel"})
-        n += kc.requests(k);
-      return n;
-    };
-    const size_t texel_before = texel_requests();
+    const size_t texel_before = kc.requests("batch_norm_stats_texel") + kc.requests("batch_norm_texel");
     auto texel = test::run_op({x, gamma, beta}, op, &dy.data);
-    EXPECT_GE(texel_requests(), texel_before + 4) << s.str();
+    EXPECT_GE(kc.requests("batch_norm_stats_texel") + kc.requests("batch_norm_texel"), texel_before + 2) << s.str();
     setenv("EPC_BN_SSBO", "1", 1);
     auto ssbo = test::run_op({x, gamma, beta}, op, &dy.data);
     unsetenv("EPC_BN_SSBO");
