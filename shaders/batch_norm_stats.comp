@@ -1,10 +1,40 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // Pass 1 of the batch statistics: (count, mean, M2) of each chunk, two loops over the chunk
-// (mean first, then squared deviations) for accuracy. x through storage buffers: the fallback
-// of batch_norm_stats_texel.comp for tensors past the texel limits.
+// (mean first, then squared deviations) for accuracy.
+#include "epc.glsl"
+#include "batch_norm.glsl"
+layout(local_size_x = EPC_LOCAL) in;
 layout(std430, binding = 0) readonly buffer X { float x[]; };
 layout(std430, binding = 0) readonly buffer X4 { vec4 x4[]; };
-#define LOAD1(i) x[i]
-#define LOAD4(i) x4[i]
-#include "batch_norm_stats.glsl"
+layout(std430, binding = 1) writeonly buffer Part { float part[]; };  // [C][N][Q][3]
+void main() {
+  uint j = flat_invocation(EPC_LOCAL);
+  if (j >= pc.C * pc.N * pc.Q) return;
+  uint q = j % pc.Q, n = (j / pc.Q) % pc.N, c = j / (pc.Q * pc.N);
+  uint begin = q * pc.L, end = min(begin + pc.L, pc.HW);
+  uint base = (n * pc.C + c) * pc.HW;
+  // Both loops in index order, through aligned vec4 loads between a scalar head and tail
+  // (a lane-varying load is a per-lane loop on lavapipe: one per 4 values instead of per value).
+  const uint a = bn_aligned(base, begin, end);
+  float s = 0.0;
+  uint i = begin;
+  for (; i < a; ++i) s += x[base + i];
+  for (; i + 4u <= end; i += 4u) {
+    const vec4 v = x4[(base + i) / 4u];
+    s += v.x; s += v.y; s += v.z; s += v.w;
+  }
+  for (; i < end; ++i) s += x[base + i];
+  float cnt = float(end > begin ? end - begin : 0u);
+  float mean = cnt > 0.0 ? s / cnt : 0.0;
+  float m2 = 0.0;
+  for (i = begin; i < a; ++i) m2 += (x[base + i] - mean) * (x[base + i] - mean);
+  for (; i + 4u <= end; i += 4u) {
+    const vec4 d = x4[(base + i) / 4u] - mean;
+    m2 += d.x * d.x; m2 += d.y * d.y; m2 += d.z * d.z; m2 += d.w * d.w;
+  }
+  for (; i < end; ++i) m2 += (x[base + i] - mean) * (x[base + i] - mean);
+  part[3u * j] = cnt;
+  part[3u * j + 1u] = mean;
+  part[3u * j + 2u] = m2;
+}

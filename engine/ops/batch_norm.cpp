@@ -74,18 +74,9 @@ Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool train
   const std::array<uint32_t, 3> plane_grid{div_up(div_up(push.HW, detail::kChunk), detail::kLocal), push.C, push.N};
 
   KernelCache& kc = g.ctx().kernels();
-  // x through texel buffers where it fits them (on lavapipe 0.75 of the forward's batch-norm time
-  // in DepthNet), else storage buffers; the same loads in the same order either way.
-  // The vec4 view spans the whole vec4s of x: the kernels read the tail through the float view.
-  const Tensor x4 = x.numel() >= 4 ? Tensor::view(x, 0, Shape{x.numel() / 4 * 4}, x.name()) : Tensor();
-  const bool texel = !detail::env_flag("EPC_BN_SSBO") && texel_buffer_fits(g.ctx(), x, TexelFormat::R32F) &&
-                     texel_buffer_fits(g.ctx(), x4, TexelFormat::RGBA32F);
-  const Kernel& k_stats = texel ? kc.get("batch_norm_stats_texel", 3, std::vector<uint32_t>{}, binding_bits({0, 2}))
-                                : kc.get("batch_norm_stats", 2);
+  const Kernel& k_stats = kc.get("batch_norm_stats", 2);
   const Kernel& k_final = kc.get("batch_norm_finalize", 4, BnFinalizeSpec{.training = training});
-  const BnApplySpec apply_spec{.relu = relu};
-  const Kernel& k_apply = texel ? kc.get("batch_norm_texel", 6, apply_spec, binding_bits({0, 5}))
-                                : kc.get("batch_norm", 5, apply_spec);
+  const Kernel& k_apply = kc.get("batch_norm", 5, BnApplySpec{.relu = relu});
   const Kernel& k_bwd_reduce = kc.get("batch_norm_bwd_reduce", 5, BnBwdReduceSpec{.relu = relu});
   const Kernel& k_bwd_params = kc.get("batch_norm_bwd_params", 4);
   const Kernel& k_bwd_data = kc.get("batch_norm_bwd_data", 7, BnBwdDataSpec{.training = training, .relu = relu});
@@ -95,9 +86,8 @@ Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool train
   const double n = double(x.numel());
   if (training) {
     Tensor part = g.alloc(Shape{int64_t(chunks), 3}, "batch_norm2d.partials");
-    std::vector<Binding> io = {{x, Access::Read}, {part, Access::Write}};
-    if (texel) io = {{x, Access::Read, TexelFormat::R32F}, {part, Access::Write}, {x4, Access::Read, TexelFormat::RGBA32F}};
-    g.rec().dispatch("batch_norm2d", k_stats, io, push, detail::grid(chunks), {3 * n, 2 * double(x.bytes())});
+    g.rec().dispatch("batch_norm2d", k_stats, {{x, Access::Read}, {part, Access::Write}}, push,
+                     detail::grid(chunks), {3 * n, 2 * double(x.bytes())});
     g.rec().dispatch("batch_norm2d", k_final,
                      {{part, Access::Read}, {bn.running_mean, Access::ReadWrite}, {bn.running_var, Access::ReadWrite},
                       {stats, Access::Write}},
@@ -108,13 +98,10 @@ Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool train
                       {bn.running_var, Access::Read}, {stats, Access::Write}},
                      push, detail::grid(C), {2.0 * double(C), 16.0 * double(C)});
   }
-  std::vector<Binding> apply_io = {{x, Access::Read, texel ? TexelFormat::R32F : TexelFormat::None},
-                                   {stats, Access::Read},
-                                   {bn.gamma, Access::Read},
-                                   {bn.beta, Access::Read},
-                                   {y, Access::Write}};
-  if (texel) apply_io.push_back({x4, Access::Read, TexelFormat::RGBA32F});
-  g.rec().dispatch("batch_norm2d", k_apply, apply_io, push, plane_grid, {2 * n, 2 * double(x.bytes())});
+  g.rec().dispatch("batch_norm2d", k_apply,
+                   {{x, Access::Read}, {stats, Access::Read}, {bn.gamma, Access::Read}, {bn.beta, Access::Read},
+                    {y, Access::Write}},
+                   push, plane_grid, {2 * n, 2 * double(x.bytes())});
 
   if (g.needs_grad({x, bn.gamma, bn.beta})) {
     g.record_backward("batch_norm2d", {y}, [=](Graph& gg) {

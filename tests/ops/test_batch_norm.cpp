@@ -4,7 +4,6 @@
 
 #include <cstring>
 
-#include "engine/kernel.hpp"
 #include "engine/ops/batch_norm.hpp"
 #include "engine/ops/elementwise.hpp"
 #include "tests/reference/batch_norm_ref.hpp"
@@ -118,32 +117,6 @@ TEST(BatchNorm, FusedReluMatchesBatchNormThenReluBitwise) {
       EXPECT_EQ(fused.output, plain.output) << what;
       for (size_t i = 0; i < 3; ++i) EXPECT_EQ(fused.grads[i], plain.grads[i]) << what << " gradient " << i;
     }
-}
-
-// The forward kernels read x through texel buffers where it fits them (the default) or through
-// storage buffers (EPC_BN_SSBO=1, and past the texel limits): the same loads in the same order.
-TEST(BatchNorm, TexelAndStorageBufferPathsAgreeBitwise) {
-  for (const Shape& s : {Shape{2, 3, 8, 8}, Shape{3, 2, 5, 7}, Shape{1, 5, 9, 13}}) {
-    HostTensor x = test::random_tensor(s, 91, -2.f, 2.f);
-    HostTensor gamma = test::random_tensor(Shape{s[1]}, 92, 0.5f, 1.5f), beta = test::random_tensor(Shape{s[1]}, 93);
-    HostTensor dy = test::random_tensor(s, 94);
-    auto op = [](Graph& g, const std::vector<Tensor>& in) {
-      const int64_t C = in[0].shape()[1];
-      ops::BatchNorm2d bn{in[1], in[2], g.alloc(Shape{C}, "rm"), g.alloc(Shape{C}, "rv")};
-      ops::fill(g, bn.running_mean, 0.25f);
-      ops::fill(g, bn.running_var, 2.0f);
-      return ops::batch_norm2d(g, in[0], bn, true, true);
-    };
-    auto& kc = test::ctx().kernels();
-    const size_t texel_before = kc.requests("batch_norm_stats_texel") + kc.requests("batch_norm_texel");
-    auto texel = test::run_op({x, gamma, beta}, op, &dy.data);
-    EXPECT_GE(kc.requests("batch_norm_stats_texel") + kc.requests("batch_norm_texel"), texel_before + 2) << s.str();
-    setenv("EPC_BN_SSBO", "1", 1);
-    auto ssbo = test::run_op({x, gamma, beta}, op, &dy.data);
-    unsetenv("EPC_BN_SSBO");
-    EXPECT_EQ(texel.output, ssbo.output) << s.str();
-    for (size_t i = 0; i < 3; ++i) EXPECT_EQ(texel.grads[i], ssbo.grads[i]) << s.str() << " gradient " << i;
-  }
 }
 
 TEST(BatchNorm, BadInputsThrowAndRecordNothing) {
