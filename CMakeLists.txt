@@ -16,6 +16,13 @@ find_package(yaml-cpp REQUIRED)  # Debian 12: the target is yaml-cpp
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)  # host linear algebra (Debian: libeigen3-dev)
 find_package(CLI11 CONFIG QUIET)
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
+# Data-parallel training over MPI (Debian: libopenmpi-dev, openmpi-bin). Without it the build
+# has the single-process communicator only, and the tests that need mpirun are not registered.
+option(EPC_WITH_MPI "Build the MPI communicator when MPI is found" ON)
+if(EPC_WITH_MPI)
+  set(MPI_CXX_SKIP_MPICXX ON)  # the C API only; no deprecated C++ bindings
+  find_package(MPI COMPONENTS CXX)
+endif()
 
 # Warnings apply to the project's own targets only.
 # `VkFooInfo info{VK_STRUCTURE_TYPE_FOO}` (the idiomatic Vulkan C initialiser) zero-fills the
@@ -31,6 +38,7 @@ add_subdirectory(nets)
 add_subdirectory(data)
 add_subdirectory(eval)
 add_subdirectory(infer)
+add_subdirectory(dist)
 add_subdirectory(train)
 add_subdirectory(apps)
 

@@ -58,6 +58,25 @@ Loader::Loader(std::shared_ptr<const Dataset> dataset, LoaderOptions options, Lo
     throw Error("Loader: start position " + std::to_string(start.position) + " beyond the epoch of " +
                 std::to_string(n) + " samples");
   base_ = start.epoch * uint64_t(n) + start.position;
+  if (options_.shards < 1 || options_.shard_begin < 0 || options_.shard_end <= options_.shard_begin ||
+      options_.shard_end > options_.shards)
+    throw Error("Loader: shards [" + std::to_string(options_.shard_begin) + ", " + std::to_string(options_.shard_end) +
+                ") of " + std::to_string(options_.shards) + " is not a range of shards");
+  if (sharded()) {
+    if (!options_.drop_last || options_.skip_bad)
+      throw Error("Loader: sharded batches need drop_last and no skip_bad (every shard must see its own slice)");
+    global_size_ = uint64_t(options_.batch_size) * uint64_t(options_.shards);
+    per_epoch_ = uint64_t(n) / global_size_;
+    served_ = uint64_t(options_.batch_size) * uint64_t(options_.shard_end - options_.shard_begin);
+    if (per_epoch_ == 0)
+      throw Error("Loader: a global batch of " + std::to_string(global_size_) + " samples (" +
+                  std::to_string(options_.shards) + " x " + std::to_string(options_.batch_size) +
+                  ") is larger than the epoch of " + std::to_string(n) + " samples");
+    if (start.position % global_size_ != 0 && start.position < per_epoch_ * global_size_)
+      throw Error("Loader: start position " + std::to_string(start.position) +
+                  " is not at the start of a global batch of " + std::to_string(global_size_) + " samples");
+    base_ = start.epoch * per_epoch_ + std::min(per_epoch_, (start.position + global_size_ - 1) / global_size_);
+  }
   for (int i = 0; i < options_.threads; ++i) threads_.emplace_back([this] { worker(); });
 }
 
@@ -70,8 +89,16 @@ Loader::~Loader() {
   for (std::thread& t : threads_) t.join();
 }
 
-uint64_t Loader::ticket_epoch(uint64_t ticket) const { return (base_ + ticket) / uint64_t(dataset_->size()); }
-uint64_t Loader::ticket_position(uint64_t ticket) const { return (base_ + ticket) % uint64_t(dataset_->size()); }
+uint64_t Loader::ticket_epoch(uint64_t ticket) const {
+  if (sharded()) return (base_ + ticket / served_) / per_epoch_;
+  return (base_ + ticket) / uint64_t(dataset_->size());
+}
+uint64_t Loader::ticket_position(uint64_t ticket) const {
+  if (sharded())
+    return (base_ + ticket / served_) % per_epoch_ * global_size_ +
+           uint64_t(options_.shard_begin) * uint64_t(options_.batch_size) + ticket % served_;
+  return (base_ + ticket) % uint64_t(dataset_->size());
+}
 bool Loader::ticket_valid(uint64_t ticket) const {
   return options_.epochs == 0 || ticket_epoch(ticket) < options_.epochs;
 }
@@ -290,6 +317,10 @@ bool Loader::next(Batch& out) {
 }
 
 LoaderState Loader::state() const {
+  if (sharded()) {
+    const uint64_t global = base_ + (consumed_ + served_ - 1) / served_;
+    return {global / per_epoch_, global % per_epoch_ * global_size_};
+  }
   const uint64_t abs = base_ + consumed_;
   const uint64_t n = uint64_t(dataset_->size());
   return {abs / n, abs % n};

@@ -50,6 +50,13 @@ struct LoaderOptions {
   // A sample whose load fails (unreadable, truncated, wrong bit depth, size mismatch) is
   // skipped and counted in skipped(); without it, next() throws that sample's Error.
   bool skip_bad = false;
+  // Data-parallel shards. The stream is cut into global batches of `shards` batches
+  // (batch_size * shards samples of one epoch; a short one at an epoch's end is dropped), and
+  // this loader serves batches [shard_begin, shard_end) of each, in order. What a sample is and
+  // how it is augmented depends on its place in the global batch only, so the loaders of all
+  // shards together serve exactly the batches of one loader with batch_size * shards.
+  // shards > 1 needs drop_last and no skip_bad (a skip would shift one shard only).
+  int shards = 1, shard_begin = 0, shard_end = 1;
 };
 
 // Where the loader is in its sample stream: epoch, and position within that epoch's order.
@@ -97,7 +104,8 @@ class Loader {
   // The next batch; false when `epochs` are exhausted. Throws the Error of a sample that
   // failed to load (without skip_bad); the loader then stays failed.
   bool next(Batch& out);
-  // The state after the last batch next() returned: save it with a checkpoint.
+  // The state after the last batch next() returned: save it with a checkpoint. Sharded: the
+  // start of the global batch after the last one next() served from (the same on every shard).
   LoaderState state() const;
   // Samples per epoch and the epoch's order (the dataset indices in the order served).
   size_t epoch_size() const { return dataset_->size(); }
@@ -112,6 +120,7 @@ class Loader {
   uint64_t ticket_epoch(uint64_t ticket) const;
   uint64_t ticket_position(uint64_t ticket) const;
   bool ticket_valid(uint64_t ticket) const;
+  bool sharded() const { return options_.shards > 1; }
   void worker();
   std::shared_ptr<const std::vector<size_t>> order_for(uint64_t epoch) const;
 
@@ -119,6 +128,8 @@ class Loader {
   LoaderOptions options_;
   int num_sources_ = 0;
   uint64_t base_ = 0;      // start.epoch * N + start.position: ticket 0's absolute position
+  // Sharded: ticket t is served sample t of this shard; base_ counts global batches instead.
+  uint64_t global_size_ = 0, per_epoch_ = 0, served_ = 0;  // samples of a global batch, global batches per epoch, samples served of each
   uint64_t consumed_ = 0;  // tickets consumed by next() (after the last returned batch)
 
   // Worker side.

@@ -47,7 +47,8 @@ Tensor Adam::moment(int which, const Tensor& param) const {
 
 void Adam::record_step(Graph& g) {
   Graph::OpScope scope(g, "adam");
-  if (!g.backward_done()) throw Error("adam: record the step after backward()");
+  if (!g.backward_done() && g.rec().command_count() != 0)
+    throw Error("adam: record the step after backward(), or in a graph of its own");
   Tensor hyper = g.input(Shape{4}, "adam.hyper");
   const Kernel& k = g.ctx().kernels().get("adam", 5, AdamSpec{.decoupled = options_.decoupled_weight_decay});
   const auto& buckets = params_.buckets();

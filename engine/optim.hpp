@@ -20,8 +20,10 @@ class Adam {
  public:
   Adam(ParameterSet& params, AdamOptions options = {});
 
-  // Appends the update to g (after backward). Before each run of g the step count
-  // advances and the bias corrections of that step are written for the kernel.
+  // Appends the update to g: after backward, or into a graph of its own that runs after the
+  // one that wrote the gradients (the trainer sums gradients over ranks in between). Before
+  // each run of g the step count advances and the bias corrections of that step are written
+  // for the kernel.
   void record_step(Graph& g);
 
   uint64_t step() const { return step_; }

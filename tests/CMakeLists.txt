@@ -117,3 +117,42 @@ if(EPC_TRAIN_TESTS AND TARGET epc_train)
     endif()
   endforeach()
 endif()
+
+# Data-parallel training: the communicator's local pieces always; with MPI, two-rank runs under
+# mpirun (label mpi: in-process trainers on both ranks, and epc-train launched, killed, resumed).
+add_executable(test_dist dist/test_communicator.cpp)
+target_link_libraries(test_dist PRIVATE epc_dist GTest::gtest_main)
+target_compile_options(test_dist PRIVATE ${EPC_WARNINGS})
+epc_discover(test_dist test_dist_TESTS "dist;fast" "")
+if(MPI_CXX_FOUND AND MPIEXEC_EXECUTABLE AND TARGET epc_train AND TARGET epc-train AND TARGET epc-synth)
+  # Root (CI's containers) may run mpirun only when it says so; 2 ranks on 2 cores oversubscribe.
+  set(mpi_env "EPC_VALIDATION=1;EPC_CACHE_DIR=${CMAKE_BINARY_DIR}/test-cache;OMPI_ALLOW_RUN_AS_ROOT=1;"
+              "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+  string(REPLACE ";;" ";" mpi_env "${mpi_env}")
+  add_executable(test_mpi_train dist/test_mpi_train.cpp)
+  target_include_directories(test_mpi_train PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(test_mpi_train PRIVATE epc_train GTest::gtest)
+  target_compile_options(test_mpi_train PRIVATE ${EPC_WARNINGS})
+  target_compile_definitions(test_mpi_train PRIVATE EPC_SYNTH_EXE="$<TARGET_FILE:epc-synth>")
+  add_dependencies(test_mpi_train epc-synth)
+  # DISCRETE: also with EPC_MEMORY=discrete (the gradient sum through staging copies, as on a GPU).
+  foreach(t WeightsStayBitwiseEqualAfterEveryStepAndTheLossFalls EqualOneRankAccumulatingTheSameMicroBatches
+            ResumeIsBitwiseExactAndNeedsTheSameRanks NonFiniteLossStopsBothRanksWithOneMessage)
+    add_test(NAME mpi.TwoRanks.${t} COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe
+             $<TARGET_FILE:test_mpi_train> --gtest_filter=TwoRanks.${t})
+    set_tests_properties(mpi.TwoRanks.${t} PROPERTIES LABELS "mpi" ENVIRONMENT "${mpi_env}" PROCESSORS 2 TIMEOUT 900)
+  endforeach()
+  add_test(NAME discrete.mpi.TwoRanks.EqualOneRankAccumulatingTheSameMicroBatches
+           COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe $<TARGET_FILE:test_mpi_train>
+                   --gtest_filter=TwoRanks.EqualOneRankAccumulatingTheSameMicroBatches)
+  set_tests_properties(discrete.mpi.TwoRanks.EqualOneRankAccumulatingTheSameMicroBatches PROPERTIES
+                       LABELS "discrete" ENVIRONMENT "${mpi_env};EPC_MEMORY=discrete" PROCESSORS 2 TIMEOUT 900)
+
+  add_executable(test_mpi_launch dist/test_mpi_launch.cpp)
+  target_link_libraries(test_mpi_launch PRIVATE epc_train GTest::gtest_main)
+  target_compile_options(test_mpi_launch PRIVATE ${EPC_WARNINGS})
+  target_compile_definitions(test_mpi_launch PRIVATE EPC_SYNTH_EXE="$<TARGET_FILE:epc-synth>"
+                             EPC_TRAIN_EXE="$<TARGET_FILE:epc-train>" EPC_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  add_dependencies(test_mpi_launch epc-synth epc-train)
+  epc_discover(test_mpi_launch test_mpi_launch_TESTS "mpi" "${mpi_env}" TEST_PREFIX "mpi.")
+endif()

@@ -21,12 +21,14 @@ std::vector<fs::path> list_checkpoints(const fs::path& out_dir) {
   return out;
 }
 
-Checkpoints::Checkpoints(const fs::path& out_dir, const TrainConfig& config)
+Checkpoints::Checkpoints(const fs::path& out_dir, const TrainConfig& config, int ranks, bool writer)
     : dir_(out_dir / "checkpoints"),
       config_(config),
       config_text_(to_json(config).dump()),
+      ranks_(ranks),
+      writer_(writer),
       keep_(config.schedule.keep_checkpoints) {
-  fs::create_directories(dir_);
+  if (writer) fs::create_directories(dir_);
   for (const auto& f : list_checkpoints(out_dir)) kept_.push_back(f);
 }
 
@@ -35,18 +37,20 @@ fs::path Checkpoints::save(nets::Model& model, Adam& geometry, Adam& flow, const
   std::snprintf(name, sizeof name, "step_%08lld.safetensors", static_cast<long long>(at.global_step));
   const fs::path file = dir_ / name;
   const StageSpec& spec = kStageSpecs[size_t(at.stage)];
-  model.save(file,
-             {{"epc.train.config", config_text_},
-              {"epc.train.stage", std::to_string(at.stage)},
-              {"epc.train.stage_name", spec.name},
-              {"epc.train.stage_step", std::to_string(at.stage_step)},
-              {"epc.train.global_step", std::to_string(at.global_step)},
-              {"epc.train.loader_epoch", std::to_string(at.loader.epoch)},
-              {"epc.train.loader_position", std::to_string(at.loader.position)}},
-             &geometry, &flow);
+  if (writer_)
+    model.save(file,
+               {{"epc.train.config", config_text_},
+                {"epc.train.stage", std::to_string(at.stage)},
+                {"epc.train.stage_name", spec.name},
+                {"epc.train.stage_step", std::to_string(at.stage_step)},
+                {"epc.train.global_step", std::to_string(at.global_step)},
+                {"epc.train.loader_epoch", std::to_string(at.loader.epoch)},
+                {"epc.train.loader_position", std::to_string(at.loader.position)},
+                {"epc.train.ranks", std::to_string(ranks_)}},
+               &geometry, &flow);
   if (kept_.empty() || kept_.back() != file) kept_.push_back(file);
   while (int(kept_.size()) > keep_) {
-    fs::remove(kept_.front());
+    if (writer_) fs::remove(kept_.front());
     kept_.pop_front();
   }
   last_ = file;
@@ -66,6 +70,12 @@ RunPosition Checkpoints::resume(nets::Model& model, Adam& geometry, Adam& flow) 
   if (!same_config(get("epc.train.config"), config_))
     throw Error("--resume: the configuration differs from the one " + file.string() +
                 " was trained with; an exact resume needs the same configuration");
+  // Written before data-parallel training existed: one process.
+  const int ranks = meta.count("epc.train.ranks") ? std::stoi(meta.at("epc.train.ranks")) : 1;
+  if (ranks != ranks_)
+    throw Error("--resume: " + file.string() + " was written by a run of " + std::to_string(ranks) + " rank" +
+                (ranks == 1 ? "" : "s") + ", this run has " + std::to_string(ranks_) +
+                "; resume with the same number of ranks (the global batch and every rank's shard of it depend on it)");
   RunPosition at;
   at.stage = std::stoi(get("epc.train.stage"));
   at.stage_step = std::stoll(get("epc.train.stage_step"));

@@ -1,7 +1,8 @@
 #pragma once
 // The checkpoints of a run folder: RUN/checkpoints/step_NNNNNNNN.safetensors, the last K kept,
-// each with the model, both optimizers and where the run stands (the position below), so that
-// --resume continues bit for bit.
+// each with the model, both optimizers, where the run stands (the position below) and its
+// number of ranks, so that --resume continues bit for bit. Each file is written to a temporary
+// and renamed into place, so a process killed while writing leaves the last one intact.
 #include <cstdint>
 #include <deque>
 #include <filesystem>
@@ -29,12 +30,14 @@ struct RunPosition {
 
 class Checkpoints {
  public:
-  // The configuration the run trains with: stored in every checkpoint, compared on resume.
-  Checkpoints(const std::filesystem::path& out_dir, const TrainConfig& config);
+  // The configuration the run trains with and its number of ranks: stored in every checkpoint,
+  // compared on resume. Only the `writer` (rank 0) writes; the other ranks keep track of the
+  // names it writes.
+  Checkpoints(const std::filesystem::path& out_dir, const TrainConfig& config, int ranks = 1, bool writer = true);
   // Writes the checkpoint of `at` and removes the oldest beyond `keep`; returns its file.
   std::filesystem::path save(nets::Model& model, Adam& geometry, Adam& flow, const RunPosition& at);
   // Loads the newest checkpoint into the model and optimizers and returns its position; an
-  // Error if there is none or it was written with another configuration.
+  // Error if there is none, or it was written with another configuration or number of ranks.
   RunPosition resume(nets::Model& model, Adam& geometry, Adam& flow);
   bool any() const { return !kept_.empty(); }
   const std::string& config_text() const { return config_text_; }  // to_json(config).dump()
@@ -45,6 +48,8 @@ class Checkpoints {
   std::filesystem::path dir_;
   const TrainConfig& config_;
   std::string config_text_;
+  int ranks_;
+  bool writer_;
   int keep_;
   std::deque<std::filesystem::path> kept_;
   std::filesystem::path last_;

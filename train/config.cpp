@@ -15,7 +15,8 @@ using settings::Range;
 Fields fields(StageConfig& c) {
   return {{"steps", &c.steps, Range::at_least(0), "steps of the stage; 0 switches it off"},
           {"lr", &c.lr, Range::open(0, 1), "Adam learning rate"},
-          {"batch", &c.batch, Range::at_least(1), "batch size"},
+          {"batch", &c.batch, Range::at_least(1),
+           "batch of one rank's micro-batch; the global batch is ranks x grad_accumulation x batch"},
           {"lr_decay", &c.lr_decay, Range::left_open(0, 1),
            "the learning rate at the stage's last step, as a fraction of lr (linear decay)"}};
 }
@@ -51,6 +52,11 @@ Fields fields(LossConfig& c) {
            "hmp stage: pixels S marks are explained by the flow in the temporal L_vs"}};
 }
 
+Fields fields(StepConfig& c) {
+  return {{"grad_accumulation", &c.grad_accumulation, Range::at_least(1),
+           "micro-batches (each of the stage's batch) per optimizer step, on every rank; gradients summed in order, then averaged"}};
+}
+
 Fields fields(ScheduleConfig& c) {
   return {{"log_every", &c.log_every, Range::at_least(1), "steps per log window (metrics.jsonl, progress)"},
           {"checkpoint_every", &c.checkpoint_every, Range::at_least(1), "global steps between checkpoints"},
@@ -81,6 +87,7 @@ Fields fields(TrainConfig& c) {
   add("stages.depth_motion", fields(c.depth_motion));
   add("stages.flow", fields(c.flow));
   add("stages.hmp", fields(c.hmp_stage));
+  add("train", fields(c.train));
   add("loss", fields(c.loss));
   add("schedule", fields(c.schedule));
   return f;
@@ -121,6 +128,7 @@ bool same_config(const std::string& stored, const TrainConfig& c) {
     if (j["hmp"] == false) j["stages"]["hmp"]["steps"] = 0;
     j.erase("hmp");
   }
+  if (j.is_object() && !j.contains("train")) j["train"] = {{"grad_accumulation", 1}};
   return j == to_json(c);
 }
 

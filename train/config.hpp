@@ -56,6 +56,13 @@ struct ScheduleConfig {
   bool summary_png = true;
 };
 
+// How one optimizer step is formed (docs/training.md, "Data-parallel training").
+struct StepConfig {
+  // Micro-batches of the stage's batch per optimizer step (on every rank): their gradients are
+  // summed in order and averaged, as N ranks' are.
+  int grad_accumulation = 1;
+};
+
 struct TrainConfig {
   std::string name = "epc";
   uint64_t seed = 1;
@@ -63,6 +70,7 @@ struct TrainConfig {
   bool stereo = true;  // the right image as an extra source with the known pose (eq. 6)
   DataConfig data;
   StageConfig depth_motion{300, 2e-3f, 4, 1.0f}, flow{300, 1e-4f, 4, 1.0f}, hmp_stage{200, 2e-4f, 4, 1.0f};
+  StepConfig train;
   LossConfig loss;
   ScheduleConfig schedule;
 };
@@ -77,7 +85,8 @@ TrainConfig read_config(const std::filesystem::path& yaml_file);
 // The reference table of docs/training.md: every key, its default, range and meaning (Markdown).
 std::string config_reference();
 // Whether `stored` (to_json(...).dump() of a checkpoint's run) is c. Also reads the configs
-// stored before the top-level `hmp` switch went: `hmp: false` was `stages.hmp.steps: 0`.
+// stored before the top-level `hmp` switch went (`hmp: false` was `stages.hmp.steps: 0`) and
+// before `train.grad_accumulation` existed (it was 1).
 bool same_config(const std::string& stored, const TrainConfig& c);
 
 }  // namespace epc::train

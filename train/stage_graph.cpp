@@ -40,7 +40,7 @@ Tensor weighted(Graph& g, const Tensor& x, float w) { return w == 1.0f ? x : sca
 StageGraph::StageGraph(Context& ctx, nets::Model& model, const TrainConfig& config, const StageSpec& spec, Adam& adam,
                        StageGraphOptions options)
     : model_(model), config_(config), spec_(spec), g_(ctx, GraphOptions{options.profile}),
-      in_(std::make_unique<Inputs>()) {
+      update_(ctx, GraphOptions{options.profile}), in_(std::make_unique<Inputs>()) {
   if (spec.temporal_prev && model.config().sources != 2)
     throw Error(std::string("stage ") + spec.name + ": training needs MotionNet with two sources (t-1, t+1); the model has " +
                 std::to_string(model.config().sources));
@@ -60,7 +60,7 @@ StageGraph::StageGraph(Context& ctx, nets::Model& model, const TrainConfig& conf
   g_.fetch(total_);
   for (const auto& t : terms_) g_.fetch(t.second);
   g_.backward(total_);
-  adam.record_step(g_);
+  adam.record_step(update_);
 }
 
 StageGraph::~StageGraph() = default;
@@ -244,12 +244,20 @@ void StageGraph::set_batch(const data::Batch& b) {
   }
 }
 
-void StageGraph::run() { g_.run(); }
+void StageGraph::run_gradients() { g_.run(); }
+void StageGraph::run_update() { update_.run(); }
 
 std::vector<OpProfile> StageGraph::profile() const {
   std::vector<OpProfile> rows = g_.profile();
+  for (const OpProfile& r : update_.profile()) rows.push_back(r);
   std::sort(rows.begin(), rows.end(), [](const OpProfile& a, const OpProfile& b) { return a.ms > b.ms; });
   return rows;
+}
+
+std::vector<std::string> StageGraph::term_names() const {
+  std::vector<std::string> names;
+  for (const auto& t : terms_) names.push_back(t.first);
+  return names;
 }
 
 StepLosses StageGraph::losses() {

@@ -1,6 +1,8 @@
 #pragma once
-// One training step of one stage as a recorded Graph (inputs -> networks -> losses ->
-// backward -> Adam), recorded once and replayed with each new batch (DESIGN.md). What each
+// One training step of one stage as two recorded Graphs, each recorded once and replayed with
+// each new batch: the gradients (inputs -> networks -> losses -> backward, which writes the
+// trained set's gradient buckets) and the update (Adam). Between the two the trainer may sum
+// gradients over micro-batches and ranks (train/gradient_sync.hpp). What each
 // stage reads and trains: train/stage_spec.hpp; the losses: train/losses.hpp.
 //   depth_motion: DepthNet + MotionNet, L_vs (eq. 4, 4 scales, temporal sources and, with
 //                 stereo, the right image with the known pose both ways: eq. 6) + L_dne.
@@ -45,10 +47,13 @@ class StageGraph {
   ~StageGraph();
 
   void set_batch(const data::Batch& batch);
-  void run();
-  StepLosses losses();  // of the last run
+  void run_gradients();  // forward and backward of the batch set last: losses() and the gradient buckets
+  void run_update();     // Adam on the gradient buckets
+  void run() { run_gradients(); run_update(); }  // one optimizer step on one batch
+  StepLosses losses();   // of the last run_gradients()
+  std::vector<std::string> term_names() const;  // of losses().terms, in order
   const StageSpec& spec() const { return spec_; }
-  // Per-op times of the last run, slowest first (needs options.profile).
+  // Per-op times of the last run of both graphs, slowest first (needs options.profile).
   std::vector<OpProfile> profile() const;
   // How the step's own tensors were placed (memory reuse), once it has run.
   const GraphMemory& memory() const { return g_.memory(); }
@@ -66,7 +71,7 @@ class StageGraph {
   nets::Model& model_;
   const TrainConfig& config_;
   const StageSpec& spec_;
-  Graph g_;
+  Graph g_, update_;
   int batch_ = 0;
   bool stereo_ = false;
   std::unique_ptr<Inputs> in_;

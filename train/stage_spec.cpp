@@ -4,7 +4,7 @@ namespace epc::train {
 
 const StageSpec& stage_spec(Stage s) { return kStageSpecs[size_t(s)]; }
 
-data::LoaderOptions loader_options(const TrainConfig& c, const StageSpec& s) {
+data::LoaderOptions loader_options(const TrainConfig& c, const StageSpec& s, int ranks, int rank) {
   data::LoaderOptions o;
   o.batch_size = (c.*s.schedule).batch;
   o.width = int(c.model.width);
@@ -15,6 +15,10 @@ data::LoaderOptions loader_options(const TrainConfig& c, const StageSpec& s) {
   o.stereo = uses_stereo(c, s);
   o.keep_unjittered = c.data.augment;
   o.threads = c.data.threads;
+  const int k = c.train.grad_accumulation;
+  o.shards = ranks * k;
+  o.shard_begin = rank * k;
+  o.shard_end = (rank + 1) * k;
   return o;
 }
 

@@ -41,7 +41,10 @@ inline bool uses_stereo(const TrainConfig& c, const StageSpec& s) { return c.ste
 // The stage's steps; 0 switches it off.
 inline int64_t stage_steps(const TrainConfig& c, const StageSpec& s) { return (c.*s.schedule).steps; }
 
-// What the loader must provide for a stage.
-data::LoaderOptions loader_options(const TrainConfig& c, const StageSpec& s);
+// What the loader of `rank` of `ranks` must provide for a stage: its grad_accumulation
+// micro-batches of every global batch (ranks x grad_accumulation batches), rank-major, so that
+// rank r's micro-batch k is batch r K + k of the global batch. One rank with K = 1: every
+// batch in order, as a single process always read.
+data::LoaderOptions loader_options(const TrainConfig& c, const StageSpec& s, int ranks = 1, int rank = 0);
 
 }  // namespace epc::train

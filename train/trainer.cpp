@@ -58,12 +58,13 @@ Trainer::Trainer(Context& ctx, const TrainConfig& config, const TrainOptions& op
     : ctx_(ctx),
       config_(config),
       options_(options),
+      comm_(options.comm ? *options.comm : static_cast<dist::Communicator&>(local_)),
       data_(open_train_data(config, options.data_dir)),
       model_(ctx, config.model),
       geometry_adam_(model_.geometry_params(), {config.depth_motion.lr}),
       flow_adam_(model_.flow_params(), {config.flow.lr}),
-      checkpoints_(options.out_dir, config),
-      progress_(options.quiet) {
+      checkpoints_(options.out_dir, config, comm_.size(), writer()),
+      progress_(options.quiet || !writer()) {
   model_.init(config.seed);
   if (options.resume) {
     start_ = checkpoints_.resume(model_, geometry_adam_, flow_adam_);
@@ -75,6 +76,7 @@ Trainer::Trainer(Context& ctx, const TrainConfig& config, const TrainOptions& op
     model_.load(options.init);
   }
   global_ = start_.global_step;
+  if (!writer()) return;
 
   const fs::path metrics = options.out_dir / "metrics.jsonl";
   log_.open(metrics, options.resume ? std::ios::app : std::ios::trunc);
@@ -89,18 +91,27 @@ Trainer::~Trainer() = default;
 
 TrainResult Trainer::run() {
   bool finished = true;
-  for (const StageSpec& spec : kStageSpecs) {
-    if (int(spec.stage) < start_.stage) continue;
-    if (!run_stage(spec)) {
-      finished = false;
-      break;
+  try {
+    for (const StageSpec& spec : kStageSpecs) {
+      if (int(spec.stage) < start_.stage) continue;
+      if (!run_stage(spec)) {
+        finished = false;
+        break;
+      }
+      start_ = RunPosition{int(spec.stage) + 1, 0, global_, {}};  // later stages start from their beginning
     }
-    start_ = RunPosition{int(spec.stage) + 1, 0, global_, {}};  // later stages start from their beginning
+    if (finished && writer())
+      model_.save(options_.out_dir / "model.safetensors", {{"epc.train.config", checkpoints_.config_text()}});
+  } catch (const RunStopped&) {
+    throw;
+  } catch (const std::exception& e) {
+    if (comm_.size() == 1) throw;
+    // Outside the step's exchange (a checkpoint, validation): this rank alone knows.
+    throw Error("rank " + std::to_string(comm_.rank()) + ", after step " + std::to_string(global_) + ": " + e.what());
   }
   result_.steps_done = global_;
   result_.finished = finished;
   result_.last_checkpoint = checkpoints_.last();
-  if (finished) model_.save(options_.out_dir / "model.safetensors", {{"epc.train.config", checkpoints_.config_text()}});
   return result_;
 }
 
@@ -113,7 +124,9 @@ bool Trainer::run_stage(const StageSpec& spec) {
   progress_.message(std::string("stage ") + spec.name + ": recording the step graph");
   ctx_.allocator().reset_peak();
   StageGraph graph(ctx_, model_, config_, spec, optimizer(spec.trains), {.profile = options_.profile});
-  data::Loader loader(data_.train, loader_options(config_, spec), resumed_here ? start_.loader : data::LoaderState{});
+  data::Loader loader(data_.train, loader_options(config_, spec, comm_.size(), comm_.rank()),
+                      resumed_here ? start_.loader : data::LoaderState{});
+  GradientSync sync(parameters(model_, spec.trains), comm_, config_.train.grad_accumulation);
   first_window_ = true;
   batch_ = data::Batch{};
   Window window;
@@ -123,10 +136,13 @@ bool Trainer::run_stage(const StageSpec& spec) {
       progress_.end_stage();
       return false;
     }
-    const StepLosses losses = this->step(graph, loader, step, steps);
+    const StepLosses losses = this->step(graph, loader, sync, step, steps);
     ++step;
     ++global_;
     ++window.steps;
+    window.allreduce_s += sync.allreduce_seconds();
+    window.sync_s += sync.host_seconds();
+    if (options_.after_step) options_.after_step(global_, model_);
     if (window.sum.terms.empty()) {
       window.sum = losses;
     } else {
@@ -136,30 +152,82 @@ bool Trainer::run_stage(const StageSpec& spec) {
     if (step % config_.schedule.log_every == 0 || step == steps) log(graph, step, steps, window);
     else progress_.update(spec, step, steps, rate_, losses, false);
     if (global_ % config_.schedule.checkpoint_every == 0 || step == steps) checkpoint(spec, step, loader.state());
-    if (validator_->active() && (global_ % config_.schedule.validate_every == 0 || step == steps)) validate(spec);
+    if (validator_ && validator_->active() && (global_ % config_.schedule.validate_every == 0 || step == steps)) validate(spec);
   }
   progress_.end_stage();
   return true;
 }
 
-StepLosses Trainer::step(StageGraph& graph, data::Loader& loader, int64_t step, int64_t steps) {
+double Trainer::micro_batches(StageGraph& graph, data::Loader& loader, GradientSync& sync, std::span<double> losses,
+                              std::exception_ptr& error) {
+  try {
+    for (int k = 0; k < config_.train.grad_accumulation; ++k) {
+      if (!loader.next(batch_)) throw Error("the training loader ran out of samples");
+      graph.set_batch(batch_);
+      graph.run_gradients();
+      const StepLosses l = graph.losses();
+      // 1 + the index of the first non-finite value of (total, terms...): the step stops there.
+      if (!std::isfinite(l.total)) return 1;
+      for (size_t i = 0; i < l.terms.size(); ++i)
+        if (!std::isfinite(l.terms[i].second)) return double(2 + i);
+      losses[0] += double(l.total);
+      for (size_t i = 0; i < l.terms.size(); ++i) losses[1 + i] += double(l.terms[i].second);
+      sync.add_micro_batch();
+    }
+  } catch (...) {
+    error = std::current_exception();
+    return -1;
+  }
+  return 0;
+}
+
+StepLosses Trainer::step(StageGraph& graph, data::Loader& loader, GradientSync& sync, int64_t step, int64_t steps) {
   const StageSpec& spec = graph.spec();
-  if (!loader.next(batch_)) throw Error("the training loader ran out of samples");
+  const std::vector<std::string> names = graph.term_names();
+  // This rank's [status, total, terms...] (sums over its micro-batches), then every rank's.
+  std::vector<double> mine(2 + names.size(), 0.0);
+  std::exception_ptr error;
+  mine[0] = micro_batches(graph, loader, sync, std::span(mine).subspan(1), error);
+  const std::vector<double> all = comm_.allgather(mine);
+  const size_t width = mine.size();
+  for (int r = 0; r < comm_.size(); ++r) {
+    const double status = all[size_t(r) * width];
+    if (status == 0) continue;
+    const bool alone = comm_.size() == 1;
+    const std::string at = alone ? std::string()
+                                 : "rank " + std::to_string(r) + ", step " + std::to_string(global_ + 1) + ": ";
+    if (status < 0) {  // the failing rank says why; the others only stop
+      if (alone) std::rethrow_exception(error);
+      if (r != comm_.rank()) throw RunStopped(at + "stopped (the message of rank " + std::to_string(r) + ")", false);
+      try {
+        std::rethrow_exception(error);
+      } catch (const std::exception& e) {
+        throw RunStopped(at + e.what(), true);
+      }
+    }
+    const size_t term = size_t(status) - 1;
+    const std::string message = at + "non-finite loss term '" + (term == 0 ? std::string("loss") : names[term - 1]) +
+                                "' at stage " + spec.name + " step " + std::to_string(step + 1) + " (global step " +
+                                std::to_string(global_ + 1) + "); the last good checkpoint is " +
+                                (checkpoints_.last().empty() ? std::string("none") : checkpoints_.last().string());
+    if (alone) throw Error(message);
+    throw RunStopped(message, comm_.root());
+  }
+  // The step's losses: each rank's mean over its micro-batches, averaged over the ranks in rank order.
+  const double parts = double(config_.train.grad_accumulation);
+  std::vector<double> mean(width - 1, 0.0);
+  for (int r = 0; r < comm_.size(); ++r)
+    for (size_t i = 0; i + 1 < width; ++i) mean[i] += all[size_t(r) * width + 1 + i] / parts;
+  StepLosses losses;
+  losses.total = float(mean[0] / double(comm_.size()));
+  for (size_t i = 0; i < names.size(); ++i) losses.terms.emplace_back(names[i], float(mean[1 + i] / double(comm_.size())));
+
+  sync.finish_step();
   // The learning rate decays linearly to lr * lr_decay at the stage's last step.
   const StageConfig& sc = config_.*spec.schedule;
   const float progress = steps > 1 ? float(step) / float(steps - 1) : 0.0f;
   optimizer(spec.trains).set_lr(sc.lr * (1.0f - (1.0f - sc.lr_decay) * progress));
-  graph.set_batch(batch_);
-  graph.run();
-  StepLosses losses = graph.losses();
-  auto check = [&](const std::string& name, float v) {
-    if (!std::isfinite(v))
-      throw Error("non-finite loss term '" + name + "' at stage " + spec.name + " step " + std::to_string(step + 1) +
-                  " (global step " + std::to_string(global_ + 1) + "); the last good checkpoint is " +
-                  (checkpoints_.last().empty() ? std::string("none") : checkpoints_.last().string()));
-  };
-  check("loss", losses.total);
-  for (const auto& [name, v] : losses.terms) check(name, v);
+  graph.run_update();
   return losses;
 }
 
@@ -174,10 +242,16 @@ void Trainer::log(const StageGraph& graph, int64_t step, int64_t steps, Window& 
             {"lr", optimizer(spec.trains).lr()},      {"steps_per_s", rate_}, {"epoch", batch_.epoch},
             {"loss", mean.total}};
   for (const auto& [name, v] : mean.terms) line[name] = v;
-  log_ << line.dump() << "\n" << std::flush;
+  if (comm_.size() > 1 || config_.train.grad_accumulation > 1) {
+    line["ranks"] = comm_.size();
+    line["global_batch"] = comm_.size() * config_.train.grad_accumulation * (config_.*spec.schedule).batch;
+    line["allreduce_ms"] = 1e3 * window.allreduce_s / double(window.steps);  // rank 0's
+    line["sync_ms"] = 1e3 * window.sync_s / double(window.steps);
+  }
+  if (writer()) log_ << line.dump() << "\n" << std::flush;
   if (first_window_) {
     result_.first_loss = mean.total;
-    if (options_.profile) {
+    if (options_.profile && writer()) {
       const std::string memory = memory_line(ctx_.allocator().stats(), graph.memory());
       progress_.message(std::string("stage ") + spec.name + ": " + memory);
       write_profile(graph, memory, options_.out_dir / (std::string("profile_") + spec.name + ".txt"));

@@ -2,21 +2,28 @@
 // The EPC training procedure (sec. 3.2, 4.1): the stages of train/stage_spec.hpp in order,
 // each a StageGraph replayed over loader batches; logs (metrics.jsonl), progress, checkpoints
 // (keep the last K), validation on held-out drives with a visual summary, exact resume, and a
-// stop on a non-finite loss. The walk through one step: docs/training.md.
+// stop on a non-finite loss. Data-parallel over the ranks of a Communicator, with gradient
+// accumulation (every rank runs this same loop on its shard; rank 0 alone writes). The walk
+// through one step: docs/training.md.
 #include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <exception>
+#include <functional>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
+#include "dist/communicator.hpp"
 #include "engine/context.hpp"
 #include "engine/optim.hpp"
 #include "nets/model.hpp"
 #include "train/checkpoints.hpp"
 #include "train/config.hpp"
+#include "train/gradient_sync.hpp"
 #include "train/progress.hpp"
 #include "train/stage_graph.hpp"
 #include "train/validation.hpp"
@@ -37,6 +44,23 @@ struct TrainOptions {
   // Time every dispatch and write each stage's per-op table (RUN_DIR/profile_<stage>.txt)
   // after its first log window.
   bool profile = false;
+  // The ranks of a data-parallel run (dist/communicator.hpp); null: this process alone.
+  dist::Communicator* comm = nullptr;
+  // Called on every rank after each optimizer step with the global step (tests compare the
+  // ranks' weights with it).
+  std::function<void(int64_t global_step, nets::Model& model)> after_step;
+};
+
+// A failure that every rank of a run learned at the same step, through the step's exchange of
+// losses and status (a non-finite loss, or an error on one rank): each rank stops with it and
+// exactly one of them, reporter(), prints it.
+class RunStopped : public Error {
+ public:
+  RunStopped(const std::string& what, bool reporter) : Error(what), reporter_(reporter) {}
+  bool reporter() const { return reporter_; }
+
+ private:
+  bool reporter_;
 };
 
 struct TrainResult {
@@ -57,19 +81,28 @@ class Trainer {
   struct Window {
     int64_t steps = 0;
     StepLosses sum;
+    double allreduce_s = 0, sync_s = 0;  // gradient sum over ranks, and its host side (GradientSync)
     std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
   };
   bool run_stage(const StageSpec& spec);  // false: stopped at options.max_steps
-  StepLosses step(StageGraph& graph, data::Loader& loader, int64_t step, int64_t steps);
+  // One optimizer step: grad_accumulation micro-batches on every rank, the exchange of losses
+  // and status, the gradient sum, Adam. Returns the losses averaged over micro-batches and ranks.
+  StepLosses step(StageGraph& graph, data::Loader& loader, GradientSync& sync, int64_t step, int64_t steps);
+  // This rank's micro-batches: their summed losses and gradients; the status of step().
+  double micro_batches(StageGraph& graph, data::Loader& loader, GradientSync& sync, std::span<double> losses,
+                       std::exception_ptr& error);
   void log(const StageGraph& graph, int64_t step, int64_t steps, Window& window);
   void checkpoint(const StageSpec& spec, int64_t stage_step, const data::LoaderState& loader);
   void validate(const StageSpec& spec);
   Adam& optimizer(ParamGroup group) { return group == ParamGroup::Flow ? flow_adam_ : geometry_adam_; }
   bool out_of_steps() const { return options_.max_steps && global_ >= *options_.max_steps; }
+  bool writer() const { return comm_.root(); }  // rank 0 writes the run folder
 
   Context& ctx_;
   const TrainConfig& config_;
   const TrainOptions& options_;
+  dist::LocalCommunicator local_;
+  dist::Communicator& comm_;
   TrainData data_;
   nets::Model model_;
   Adam geometry_adam_, flow_adam_;
@@ -78,7 +111,7 @@ class Trainer {
   int64_t global_ = 0;  // steps done in all
   std::ofstream log_;
   Progress progress_;
-  std::unique_ptr<Validator> validator_;
+  std::unique_ptr<Validator> validator_;  // rank 0 only
   data::Batch batch_;  // the last batch (its buffers are reused)
   TrainResult result_;
   bool first_window_ = true;

@@ -1,5 +1,6 @@
 // Batching: shapes and intrinsics after resizing, flip with stereo swap, colour jitter,
-// seeded and resumable order, background threads giving the same batches, bad samples.
+// seeded and resumable order, background threads giving the same batches, bad samples, and the
+// data-parallel shards of a global batch.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -277,6 +278,107 @@ TEST(Loader, ResumesFromASavedState) {
     }
   }
   expect_error([&] { Loader bad(raw.ds, o, LoaderState{0, 10}); }, {"start position 10"});
+}
+
+// Shards of global batches (data-parallel ranks, micro-batches): together they serve exactly the
+// batches of one loader with the global batch, samples and augmentation alike, whatever the
+// split; their states agree and resume.
+TEST(Loader, ShardsTogetherServeTheGlobalBatch) {
+  SmallRaw raw(16);  // 14 samples: two global batches of 6 per epoch, 2 dropped
+  LoaderOptions o;
+  o.width = 24;
+  o.height = 10;
+  o.seed = 11;
+  o.augment = true;
+  o.stereo = true;
+  o.keep_unjittered = true;
+  o.epochs = 2;
+  o.batch_size = 6;
+  std::vector<Batch> global;
+  {
+    Loader l(raw.ds, o);
+    Batch b;
+    while (l.next(b)) global.push_back(b);
+  }
+  ASSERT_EQ(global.size(), 4u);
+  // 3 ranks x batch 2; 1 rank x batch 2 x 3 micro-batches; ranks of 1 and 2 micro-batches.
+  for (std::vector<std::pair<int, int>> split : {std::vector<std::pair<int, int>>{{0, 1}, {1, 2}, {2, 3}},
+                                                 std::vector<std::pair<int, int>>{{0, 3}},
+                                                 std::vector<std::pair<int, int>>{{0, 1}, {1, 3}}}) {
+    std::vector<std::vector<Batch>> served(split.size());
+    std::vector<std::vector<LoaderState>> states(split.size());
+    for (size_t r = 0; r < split.size(); ++r) {
+      LoaderOptions p = o;
+      p.batch_size = 2;
+      p.shards = 3;
+      p.shard_begin = split[r].first;
+      p.shard_end = split[r].second;
+      p.threads = int(r % 2) * 2;  // with and without threads
+      Loader l(raw.ds, p);
+      Batch b;
+      while (l.next(b)) {
+        served[r].push_back(b);
+        states[r].push_back(l.state());
+      }
+    }
+    for (size_t q = 0; q < global.size(); ++q) {
+      std::vector<size_t> indices;
+      std::vector<float> target, stereo_plain;
+      std::vector<uint8_t> flipped;
+      for (size_t r = 0; r < split.size(); ++r) {
+        const int per = split[r].second - split[r].first;
+        ASSERT_EQ(served[r].size(), global.size() * size_t(per));
+        for (int k = 0; k < per; ++k) {
+          const Batch& b = served[r][q * size_t(per) + size_t(k)];
+          EXPECT_EQ(b.epoch, global[q].epoch);
+          indices.insert(indices.end(), b.indices.begin(), b.indices.end());
+          target.insert(target.end(), b.target.begin(), b.target.end());
+          stereo_plain.insert(stereo_plain.end(), b.stereo_plain.begin(), b.stereo_plain.end());
+          flipped.insert(flipped.end(), b.flipped.begin(), b.flipped.end());
+        }
+        // Every shard's state after its last batch of a global batch is the same.
+        EXPECT_EQ(states[r][(q + 1) * size_t(per) - 1], states[0][(q + 1) * size_t(split[0].second - split[0].first) - 1]);
+      }
+      EXPECT_EQ(indices, global[q].indices) << "global batch " << q;
+      EXPECT_EQ(target, global[q].target);
+      EXPECT_EQ(stereo_plain, global[q].stereo_plain);
+      EXPECT_EQ(flipped, global[q].flipped);
+    }
+  }
+  // Resume a shard from the state after global batch 1 (an epoch boundary: 2 samples dropped).
+  LoaderOptions p = o;
+  p.batch_size = 2;
+  p.shards = 3;
+  p.shard_begin = 1;
+  p.shard_end = 2;
+  LoaderState after;
+  std::vector<Batch> rest;
+  {
+    Loader l(raw.ds, p);
+    Batch b;
+    ASSERT_TRUE(l.next(b));
+    ASSERT_TRUE(l.next(b));
+    after = l.state();
+    while (l.next(b)) rest.push_back(b);
+  }
+  EXPECT_EQ(after, (LoaderState{1, 0}));
+  Loader resumed(raw.ds, p, after);
+  Batch b;
+  for (const Batch& want : rest) {
+    ASSERT_TRUE(resumed.next(b));
+    EXPECT_EQ(b.indices, want.indices);
+    EXPECT_EQ(b.target, want.target);
+  }
+  EXPECT_FALSE(resumed.next(b));
+  expect_error([&] { Loader bad(raw.ds, p, LoaderState{0, 2}); }, {"start position 2", "global batch of 6"});
+  p.skip_bad = true;
+  expect_error([&] { Loader bad(raw.ds, p); }, {"sharded", "skip_bad"});
+  p.skip_bad = false;
+  p.shards = 8;
+  p.shard_end = 2;
+  expect_error([&] { Loader bad(raw.ds, p); }, {"global batch of 16", "epoch of 14"});
+  p.shard_end = 9;
+  expect_error([&] { Loader bad(raw.ds, p); }, {"not a range of shards"});
 }
 
 TEST(Loader, EpochEndsWithOrWithoutTheShortBatch) {

@@ -1,0 +1,10 @@
+# Data-parallel training: the communicator (local, and MPI where CMake finds it).
+add_library(epc_dist STATIC communicator.cpp)
+target_include_directories(epc_dist PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(epc_dist PUBLIC epc_engine)
+target_compile_options(epc_dist PRIVATE ${EPC_WARNINGS})
+if(MPI_CXX_FOUND)
+  target_sources(epc_dist PRIVATE mpi_communicator.cpp)
+  target_link_libraries(epc_dist PUBLIC MPI::MPI_CXX)
+  target_compile_definitions(epc_dist PUBLIC EPC_HAVE_MPI=1)
+endif()
