@@ -96,7 +96,7 @@ fs::path write_config(const fs::path& dir, int steps) {
                       "model: {height: 64, width: 128, depth_width: 0.25, motion_width: 0.25, flow_width: 0.25, min_depth: 0.5}\n"
                       "data: {val_drives: [2000_01_01/2000_01_01_drive_0003_sync], val_frames: 2, threads: 1}\n"
                       "stages:\n"
-                      "  depth_motion: {steps: " << steps << ", batch: 1}\n"
+                      "  depth_motion: {steps: " << steps << ", batch: 2}\n"
                       "  flow: {steps: 0}\n"
                       "  hmp: {steps: 0}\n"
                       "schedule: {log_every: 1, checkpoint_every: 2, keep_checkpoints: 2, validate_every: 1000, summary_png: false}\n";
