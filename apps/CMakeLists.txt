@@ -28,3 +28,11 @@ foreach(app train infer eval)
     target_compile_options(epc-${app} PRIVATE ${EPC_WARNINGS})
   endif()
 endforeach()
+
+# epc-allreduce-bench: the gradient sum of data-parallel training, under mpirun (MPI builds only).
+if(TARGET epc_train AND MPI_CXX_FOUND)
+  add_executable(epc-allreduce-bench ${CMAKE_CURRENT_SOURCE_DIR}/allreduce_bench/main.cpp)
+  target_include_directories(epc-allreduce-bench PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(epc-allreduce-bench PRIVATE epc_train CLI11::CLI11)
+  target_compile_options(epc-allreduce-bench PRIVATE ${EPC_WARNINGS})
+endif()

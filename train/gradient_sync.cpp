@@ -1,6 +1,8 @@
 #include "train/gradient_sync.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <span>
 
 #include "engine/context.hpp"
 #include "engine/error.hpp"
@@ -26,7 +28,14 @@ void GradientSync::add_micro_batch() {
   if (added_ == 0) allreduce_s_ = host_s_ = 0;
   const auto& buckets = params_.buckets();
   for (size_t b = 0; b < buckets.size(); ++b) {
-    std::vector<float> g = buckets[b].grads.download(params_.ctx());
+    const Tensor& grads = buckets[b].grads;
+    if (const float* mapped = grads.host_ptr()) {  // host-mapped memory: read in place, into a kept buffer
+      const std::span<const float> g(mapped, size_t(buckets[b].floats));
+      if (added_ == 0) sum_[b].assign(g.begin(), g.end());
+      else dist::add_in_place(sum_[b], g);
+      continue;
+    }
+    std::vector<float> g = grads.download(params_.ctx());  // staged, as on a discrete GPU
     if (added_ == 0) sum_[b] = std::move(g);
     else dist::add_in_place(sum_[b], g);
   }
@@ -46,7 +55,8 @@ void GradientSync::finish_step() {
     allreduce_s_ += since(t0);
     const auto t1 = Clock::now();
     dist::divide_in_place(sum_[b], float(parts_));
-    buckets[b].grads.upload(params_.ctx(), sum_[b]);
+    if (float* mapped = buckets[b].grads.host_ptr()) std::copy(sum_[b].begin(), sum_[b].end(), mapped);
+    else buckets[b].grads.upload(params_.ctx(), sum_[b]);
     host_s_ += since(t1);
   }
   added_ = 0;
