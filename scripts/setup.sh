@@ -8,6 +8,7 @@ PACKAGES=(
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers glslang-tools
   libgtest-dev libbenchmark-dev nlohmann-json3-dev
   libpng-dev libjpeg-dev libopencv-videoio-dev libcli11-dev libyaml-cpp-dev libeigen3-dev
+  libopenmpi-dev openmpi-bin
 )
 
 missing=()
