@@ -112,6 +112,9 @@ TrainResult Trainer::run() {
   result_.steps_done = global_;
   result_.finished = finished;
   result_.last_checkpoint = checkpoints_.last();
+  // No rank returns before rank 0's last checkpoint and model are on disk: a caller that goes on
+  // to read them (a resume in the same process) would otherwise race rank 0's writes.
+  comm_.barrier();
   return result_;
 }
 
