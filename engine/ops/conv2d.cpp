@@ -374,6 +374,23 @@ bool use_texel(Context& ctx, const Tensor& a, const Tensor& b) {
          texel_buffer_fits(ctx, b, TexelFormat::R32F);
 }
 
+// A grid of workgroups per image (generic kernels: x pixels, y channel groups; pixel lanes and
+// column quads: x column groups, y row groups; per_image z groups each, e.g. channel groups),
+// once per batch of images that fits the z limit of the grid.
+void record_image_grid(Graph& g, const char* op, const Kernel& k, const std::vector<Binding>& bindings, const ConvPush& c,
+                       uint32_t flags, std::array<uint32_t, 2> groups, const OpCost& cost, uint32_t per_image = 1) {
+  const uint32_t per = images_per_dispatch(g.ctx(), per_image);
+  for (uint32_t n0 = 0; n0 < c.N; n0 += per) {
+    ConvPush push = c;
+    push.flags = flags;
+    push.n0 = n0;
+    const uint32_t images = std::min(per, c.N - n0);
+    const double share = double(images) / c.N;
+    g.rec().dispatch(op, k, bindings, push, {groups[0], groups[1], images * per_image},
+                     {cost.flops * share, cost.bytes * share});
+  }
+}
+
 // Forward (transposed = false) or backward data (true) through conv2d_direct.
 void record_direct(Graph& g, const DirectTile& t, const ConvPush& c, bool transposed, const Tensor& src,
                    const Tensor& w, const Tensor& bias, const Tensor& dst, uint32_t flags, const char* op,
@@ -389,31 +406,7 @@ void record_direct(Graph& g, const DirectTile& t, const ConvPush& c, bool transp
                                          {w, Access::Read, f},
                                          {bias.defined() ? bias : w, Access::Read},
                                          {dst, (flags & kAccumulate) ? Access::ReadWrite : Access::Write}};
-  const uint32_t per = images_per_dispatch(g.ctx(), t.ocwgs);
-  for (uint32_t n0 = 0; n0 < c.N; n0 += per) {
-    ConvPush push = c;
-    push.flags = flags;
-    push.n0 = n0;
-    const uint32_t images = std::min(per, c.N - n0);
-    const double share = double(images) / c.N;
-    g.rec().dispatch(op, k, bindings, push, {t.groups_x, t.groups_y, images * t.ocwgs},
-                     {cost.flops * share, cost.bytes * share});
-  }
-}
-
-// A 2-D grid of workgroups per image (generic kernels: x pixels, y channel groups; pixel lanes:
-// x column groups, y row groups), once per batch of images that fits the z limit of the grid.
-void record_image_grid(Graph& g, const char* op, const Kernel& k, const std::vector<Binding>& bindings, const ConvPush& c,
-                       uint32_t flags, std::array<uint32_t, 2> groups, const OpCost& cost) {
-  const uint32_t per = images_per_dispatch(g.ctx(), 1);
-  for (uint32_t n0 = 0; n0 < c.N; n0 += per) {
-    ConvPush push = c;
-    push.flags = flags;
-    push.n0 = n0;
-    const uint32_t images = std::min(per, c.N - n0);
-    const double share = double(images) / c.N;
-    g.rec().dispatch(op, k, bindings, push, {groups[0], groups[1], images}, {cost.flops * share, cost.bytes * share});
-  }
+  record_image_grid(g, op, k, bindings, c, flags, {t.groups_x, t.groups_y}, cost, t.ocwgs);
 }
 
 // Forward through conv2d_pixel_lanes (input and weights as texel buffers).
@@ -464,16 +457,7 @@ void record_column_quads(Graph& g, const QuadTile& t, const ConvPush& c, const T
                                          {packed, Access::Read, TexelFormat::RGBA32F},
                                          {bias.defined() ? bias : w, Access::Read},
                                          {y, (flags & kAccumulate) ? Access::ReadWrite : Access::Write}};
-  const uint32_t per = images_per_dispatch(g.ctx(), t.oc_groups);
-  for (uint32_t n0 = 0; n0 < c.N; n0 += per) {
-    ConvPush push = c;
-    push.flags = flags;
-    push.n0 = n0;
-    const uint32_t images = std::min(per, c.N - n0);
-    const double share = double(images) / c.N;
-    g.rec().dispatch(op, k, bindings, push, {t.groups_x, t.groups_y, images * t.oc_groups},
-                     {cost.flops * share, cost.bytes * share});
-  }
+  record_image_grid(g, op, k, bindings, c, flags, {t.groups_x, t.groups_y}, cost, t.oc_groups);
 }
 
 // Input gradient through conv2d_column_quads_bwd_data (dy as an RGBA32F texel buffer).
@@ -488,16 +472,7 @@ void record_column_quads_t(Graph& g, const QuadTileT& t, const ConvPush& c, cons
   const std::vector<Binding> bindings = {{dy, Access::Read, TexelFormat::RGBA32F},
                                          {packed, Access::Read, TexelFormat::RGBA32F},
                                          {dx, (flags & kAccumulate) ? Access::ReadWrite : Access::Write}};
-  const uint32_t per = images_per_dispatch(g.ctx(), t.c_groups);
-  for (uint32_t n0 = 0; n0 < c.N; n0 += per) {
-    ConvPush push = c;
-    push.flags = flags;
-    push.n0 = n0;
-    const uint32_t images = std::min(per, c.N - n0);
-    const double share = double(images) / c.N;
-    g.rec().dispatch(op, k, bindings, push, {t.groups_x, t.groups_y, images * t.c_groups},
-                     {cost.flops * share, cost.bytes * share});
-  }
+  record_image_grid(g, op, k, bindings, c, flags, {t.groups_x, t.groups_y}, cost, t.c_groups);
 }
 
 // Generic kernels: grid x over pixels (capped: the kernels stride), y over channels, z images.
