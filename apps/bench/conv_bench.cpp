@@ -71,7 +71,9 @@ void bench_pass(benchmark::State& state, const ConvCase& k, Conv2dPass pass) {
   Context& c = ctx();
   const Shape xs{k.N, k.C, k.H, k.W}, ws{k.OC, k.C, k.K, k.K};
   const Shape ys = ops::conv2d_output_shape(xs, ws, k.p);
-  Graph g(c);
+  // EPC_NET_PROFILE set: every dispatch timed, the per-op table of the last replay printed.
+  const bool profile = std::getenv("EPC_NET_PROFILE") != nullptr;
+  Graph g(c, GraphOptions{profile});
   ops::detail::Conv2dPassArgs a;
   double bytes = 0;
   auto tensor = [&](const Shape& s, const char* name, uint32_t seed) {
@@ -112,6 +114,7 @@ void bench_pass(benchmark::State& state, const ConvCase& k, Conv2dPass pass) {
   run_graph(state, g, flops, bytes);
   const double replays = double(state.iterations()) + 1;  // run_graph replays once to warm up
   state.counters["cpu_ms"] = (cpu_seconds() - cpu0) / replays * 1e3;
+  if (profile) std::fprintf(stderr, "%s", Recorder::format_profile(g.profile()).c_str());
 }
 
 // The decoders' upconvolution: kernel 4, stride 2, padding 1, 64 -> 32 channels, output

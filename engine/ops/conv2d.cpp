@@ -10,6 +10,7 @@
 #include "engine/context.hpp"
 #include "engine/format.hpp"
 #include "engine/kernel.hpp"
+#include "engine/ops/conv2d_winograd.hpp"
 #include "engine/ops/elementwise.hpp"
 #include "engine/ops/op_common.hpp"
 
@@ -821,6 +822,11 @@ std::string profile_name(const char* op, const ConvPush& c) {
   return s;
 }
 
+// Stride-1, dilation-1 3x3 passes: the shapes Winograd's transforms serve (conv2d_winograd).
+bool is_winograd_shape(const ConvPush& c) {
+  return c.KH == 3 && c.KW == 3 && c.SH == 1 && c.SW == 1 && c.DH == 1 && c.DW == 1 && c.PH <= 2 && c.PW <= 2;
+}
+
 // activation: kLeakyRelu (y = leaky_relu(conv + b) with c.slope), kRelu or 0; not with accumulate.
 void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& w, const Tensor& b,
                     const Tensor& y, bool accumulate, uint32_t activation = 0) {
@@ -833,6 +839,13 @@ void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& 
   const OpCost cost{2 * conv_macs(c), double(x.bytes() + w.bytes() + y.bytes() * (accumulate ? 2 : 1) +
                                              (b.defined() ? b.bytes() : 0))};
   const uint32_t flags = (b.defined() ? kHasBias : 0) | (accumulate ? kAccumulate : 0) | activation;
+  if (is_winograd_shape(c) && use_texel(g.ctx(), x, x)) {
+    const detail::WinogradPass wp{c.N, c.C, c.H, c.W, c.OC, c.OH, c.OW, c.PH, c.PW, false, flags, c.slope};
+    if (const uint32_t m = detail::winograd_tile(g.ctx(), wp)) {
+      detail::record_winograd(g, wp, m, x, w, b, y, profile_name("conv2d", c).c_str(), cost.flops);
+      return;
+    }
+  }
   const Plan plan = plan_pass(g.ctx(), Conv2dPass::Forward, c);
   if (plan.impl == Impl::Direct) {
     if (plan.quads.ok && column_quads_fit(g.ctx(), x, y))
@@ -865,6 +878,13 @@ void record_backward_data(Graph& g, const ConvPush& c, const Tensor& dy, const T
   }
   const OpCost cost{2 * conv_macs(c), double(dy.bytes() + w.bytes() + dx.bytes() * (accumulate ? 2 : 1))};
   const uint32_t flags = accumulate ? kAccumulate : 0;
+  if (is_winograd_shape(c) && use_texel(g.ctx(), dy, dy)) {
+    const detail::WinogradPass wp{c.N, c.OC, c.OH, c.OW, c.C, c.H, c.W, 2 - c.PH, 2 - c.PW, true, flags, 0.0f};
+    if (const uint32_t m = detail::winograd_tile(g.ctx(), wp)) {
+      detail::record_winograd(g, wp, m, dy, w, Tensor(), dx, profile_name("conv2d_bwd_data", c).c_str(), cost.flops);
+      return;
+    }
+  }
   const Plan plan = plan_pass(g.ctx(), Conv2dPass::BackwardData, c);
   if (plan.impl == Impl::Direct) {
     if (plan.quads_t.ok && column_quads_fit(g.ctx(), dy, dx))

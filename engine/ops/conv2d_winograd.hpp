@@ -1,0 +1,30 @@
+#pragma once
+// Winograd F(MxM, 3x3) for the stride-1 3x3 convolutions (forward and input gradient):
+// four passes (weight transform, input transform, batched product, output transform) that do
+// 2.25x (M = 2) or 4x (M = 4) fewer multiply-adds than the direct kernels, at the price of the
+// transformed tensors' memory traffic and a different rounding (docs/kernels.md, Winograd).
+#include <cstdint>
+
+#include "engine/graph.hpp"
+
+namespace epc::ops::detail {
+
+// One stride-1, dilation-1 3x3 pass: src [N, IN, H, W] -> dst [N, OUT, OH, OW].
+struct WinogradPass {
+  uint32_t N, IN, H, W, OUT, OH, OW;
+  int32_t PH, PW;
+  bool transposed;   // the input gradient of a conv2d (weights [IN = OC, OUT = C, 3, 3] turned)
+  uint32_t flags;    // ConvPush flags: bias, accumulate, activation
+  float slope;
+};
+
+// The tile size M (2 or 4) for this pass, or 0 for the direct kernels. Opt-in for now
+// (EPC_CONV_WINOGRAD=2 or 4): on lavapipe the transforms' memory traffic has so far cost
+// about what the product saves (docs/kernels.md). 0 also where a transformed tensor would not
+// fit one texel or storage binding.
+uint32_t winograd_tile(Context& ctx, const WinogradPass& p);
+
+void record_winograd(Graph& g, const WinogradPass& p, uint32_t m, const Tensor& src, const Tensor& w,
+                     const Tensor& bias, const Tensor& dst, const char* op, double flops);
+
+}  // namespace epc::ops::detail

@@ -1,0 +1,143 @@
+// conv2d's Winograd passes (engine/ops/conv2d_winograd.*, opt-in with EPC_CONV_WINOGRAD=2|4):
+// forward (bias, activation, accumulation) and input gradient against the double-precision CPU
+// reference, for both tile sizes, on shapes with tile and channel-block tails and paddings 0-2.
+//
+// Tolerance: the transforms scale the terms before they are summed (B^T of F(4x4, 3x3) has
+// entries up to 5, G down to 1/24, A^T up to 8), so the rounding error grows beyond the direct
+// sum's (tests/ops/test_conv2d.cpp; Lavin & Gray 2016 measure the same growth with the tile
+// size). The allowance is the direct tolerance times 4 (M = 2) or 40 (M = 4); an indexing
+// mistake still changes outputs by O(1).
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <ostream>
+#include <string>
+
+#include "engine/kernel.hpp"
+#include "engine/ops/conv2d.hpp"
+#include "tests/reference/conv2d_ref.hpp"
+#include "tests/support/op_harness.hpp"
+#include "tests/support/test_env.hpp"
+
+namespace epc::test {
+namespace {
+
+using ops::Conv2dParams;
+using ops::detail::Conv2dPass;
+using ops::detail::Conv2dPassArgs;
+
+struct WinoCase {
+  const char* name;
+  int64_t N, C, H, W, OC, pad;
+  ref::ConvGeometry geometry() const {
+    ref::ConvGeometry g;
+    g.N = N; g.C = C; g.H = H; g.W = W; g.OC = OC; g.KH = 3; g.KW = 3;
+    g.SH = 1; g.SW = 1; g.PH = pad; g.PW = pad; g.DH = 1; g.DW = 1;
+    return g;
+  }
+  Conv2dParams params() const { return {1, 1, int(pad), int(pad), 1, 1}; }
+  Shape x() const { return Shape{N, C, H, W}; }
+  Shape w() const { return Shape{OC, C, 3, 3}; }
+  Shape y() const { const auto g = geometry(); return Shape{N, OC, g.OH(), g.OW()}; }
+};
+
+std::ostream& operator<<(std::ostream& os, const WinoCase& c) { return os << c.name; }
+
+const WinoCase kCases[] = {
+    {"tails_5to6", 2, 5, 7, 9, 6, 1},        // odd sizes: partial tiles; OC 6 in a block of 4 (+2 zero)
+    {"wide_20to19", 1, 20, 10, 13, 19, 1},   // channel blocks of 8 with a tail
+    {"pad0_3to8", 2, 3, 9, 11, 8, 0},
+    {"pad2_4to5", 1, 4, 6, 6, 5, 2},
+    {"many_tiles_16to32", 3, 16, 16, 24, 32, 1},  // tiles across images, quads across rows
+};
+
+// Sets EPC_CONV_WINOGRAD for the scope (record time reads it).
+struct ScopedWinograd {
+  explicit ScopedWinograd(int m) { setenv("EPC_CONV_WINOGRAD", std::to_string(m).c_str(), 1); }
+  ~ScopedWinograd() { unsetenv("EPC_CONV_WINOGRAD"); }
+};
+
+std::vector<float> run_pass(const WinoCase& k, Conv2dPass pass, const std::vector<const HostTensor*>& ins,
+                            const Shape& out_shape, const std::vector<float>* init) {
+  Graph g(ctx());
+  Conv2dPassArgs a;
+  auto in = [&](const HostTensor* h, const char* name) {
+    if (!h) return Tensor();
+    Tensor t = g.input(h->shape, name);
+    g.set_input(t, h->data);
+    return t;
+  };
+  if (pass == Conv2dPass::Forward) {
+    a.x = in(ins[0], "x");
+    a.w = in(ins[1], "w");
+    a.b = in(ins[2], "b");
+  } else {
+    a.dy = in(ins[0], "dy");
+    a.w = in(ins[1], "w");
+  }
+  a.out = g.input(out_shape, "out");
+  a.accumulate = init != nullptr;
+  if (init) g.set_input(a.out, *init);
+  ops::detail::conv2d_pass(g, pass, k.x(), k.w(), k.params(), a);
+  g.fetch(a.out);
+  g.run();
+  return g.read(a.out);
+}
+
+std::vector<double> plus(std::vector<double> a, const std::vector<float>& b) {
+  for (size_t i = 0; i < a.size(); ++i) a[i] += b[i];
+  return a;
+}
+
+double tolerance(int m, int64_t terms) { return (m == 2 ? 4.0 : 40.0) * (1e-6 + 4e-7 * double(terms)); }
+
+class Conv2dWinograd : public ::testing::TestWithParam<std::tuple<WinoCase, int>> {};
+
+TEST_P(Conv2dWinograd, ForwardAndInputGradientMatchReference) {
+  const auto& [k, m] = GetParam();
+  const auto geo = k.geometry();
+  const HostTensor x = random_tensor(k.x(), 61), w = random_tensor(k.w(), 62), b = random_tensor(Shape{k.OC}, 63);
+  const HostTensor dy = random_tensor(k.y(), 64);
+  const HostTensor base_y = random_tensor(k.y(), 65), base_x = random_tensor(k.x(), 66);
+  const auto xd = to_double(x.data), wd = to_double(w.data), bd = to_double(b.data), dyd = to_double(dy.data);
+  const auto want_y = ref::conv2d_forward<double>(geo, xd, wd, &bd);
+  const auto want_dx = ref::conv2d_backward_data<double>(geo, dyd, wd);
+  const std::string tag = std::string(k.name) + " F(" + std::to_string(m) + "x" + std::to_string(m) + ")";
+
+  KernelCache& kc = ctx().kernels();
+  const size_t before = kc.requests("conv2d_winograd_gemm");
+  ScopedWinograd use(m);
+  expect_close(run_pass(k, Conv2dPass::Forward, {&x, &w, &b}, k.y(), nullptr), want_y,
+               tolerance(m, k.C * 9), 1e-5, tag + " y");
+  expect_close(run_pass(k, Conv2dPass::Forward, {&x, &w, &b}, k.y(), &base_y.data), plus(want_y, base_y.data),
+               tolerance(m, k.C * 9), 1e-5, tag + " y accumulate");
+  expect_close(run_pass(k, Conv2dPass::BackwardData, {&dy, &w}, k.x(), nullptr), want_dx,
+               tolerance(m, k.OC * 9), 1e-5, tag + " dx");
+  expect_close(run_pass(k, Conv2dPass::BackwardData, {&dy, &w}, k.x(), &base_x.data), plus(want_dx, base_x.data),
+               tolerance(m, k.OC * 9), 1e-5, tag + " dx accumulate");
+  EXPECT_GE(kc.requests("conv2d_winograd_gemm"), before + 4) << tag << ": the Winograd passes were not taken";
+}
+
+// The fused activation is applied after the bias, on the transformed sum.
+TEST(Conv2dWinogradActivation, LeakyReluMatchesReference) {
+  const WinoCase k = kCases[1];
+  const HostTensor x = random_tensor(k.x(), 71), w = random_tensor(k.w(), 72), b = random_tensor(Shape{k.OC}, 73);
+  const auto xd = to_double(x.data), wd = to_double(w.data), bd = to_double(b.data);
+  auto want = ref::conv2d_forward<double>(k.geometry(), xd, wd, &bd);
+  for (double& v : want) v = v > 0 ? v : 0.1 * v;
+  for (int m : {2, 4}) {
+    ScopedWinograd use(m);
+    const OpResult r = run_op({x, w, b}, [&](Graph& g, const std::vector<Tensor>& in) {
+      return ops::conv2d_leaky_relu(g, in[0], in[1], in[2], k.params(), 0.1f);
+    });
+    expect_close(r.output, want, tolerance(m, k.C * 9), 1e-5, "leaky F(" + std::to_string(m) + ")");
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Shapes, Conv2dWinograd, ::testing::Combine(::testing::ValuesIn(kCases), ::testing::Values(2, 4)),
+                         [](const auto& i) {
+                           return std::string(std::get<0>(i.param).name) + "_F" + std::to_string(std::get<1>(i.param));
+                         });
+
+}  // namespace
+}  // namespace epc::test
