@@ -14,6 +14,8 @@ add_library(epc_engine STATIC
   parameters.cpp
   optim.cpp
   checkpoint.cpp
+  atomic_file.cpp
+  fault_injection.cpp
   settings.cpp
   ${EPC_OP_SOURCES}
 )

@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "engine/atomic_file.hpp"
 #include "engine/error.hpp"
 #include "engine/optim.hpp"
 #include "engine/parameters.hpp"
@@ -45,29 +46,10 @@ void write_safetensors(const fs::path& file, const SafeTensors& st) {
   for (int i = 0; i < 8; ++i) len[i] = uint8_t(n >> (8 * i));  // little-endian on any host
   std::error_code ec;
   if (!file.parent_path().empty()) fs::create_directories(file.parent_path(), ec);
-  fs::path tmp = file;
-  tmp += ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw Error(where(file) + ": cannot write " + tmp.string());
-    out.write(reinterpret_cast<const char*>(len), 8);
-    out.write(text.data(), std::streamsize(text.size()));
-    for (const auto& [name, t] : st.tensors) {
-      // The host is little-endian (x86, ARM as run); the static_assert above pins float32.
-      out.write(reinterpret_cast<const char*>(t.data.data()), std::streamsize(t.data.size() * 4));
-    }
-    out.flush();
-    if (!out) {
-      out.close();
-      fs::remove(tmp, ec);
-      throw Error(where(file) + ": write failed (disk full?)");
-    }
-  }
-  fs::rename(tmp, file, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw Error(where(file) + ": cannot replace the file: " + ec.message());
-  }
+  // The host is little-endian (x86, ARM as run); the static_assert above pins float32.
+  std::vector<std::span<const char>> parts{{reinterpret_cast<const char*>(len), 8}, {text.data(), text.size()}};
+  for (const auto& [name, t] : st.tensors) parts.emplace_back(reinterpret_cast<const char*>(t.data.data()), t.data.size() * 4);
+  write_file_atomically(file, parts);
 }
 
 SafeTensors read_safetensors(const fs::path& file) {

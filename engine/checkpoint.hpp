@@ -2,8 +2,8 @@
 // Checkpoints in the safetensors format (https://github.com/huggingface/safetensors):
 // 8-byte little-endian header length, a JSON header {name: {dtype, shape, data_offsets}} plus
 // "__metadata__" (string -> string), then the raw little-endian data. Python users open them
-// with `safetensors.numpy.load_file`. Writes are atomic (temporary file + rename); reads check
-// every field and name the offending tensor.
+// with `safetensors.numpy.load_file`. Writes are atomic and durable (engine/atomic_file.hpp); reads
+// check every field and name the offending tensor.
 #include <cstdint>
 #include <filesystem>
 #include <map>

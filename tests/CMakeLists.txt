@@ -103,8 +103,9 @@ endif()
 # Training: short runs of every stage, resume, configs.
 file(GLOB EPC_TRAIN_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/train/test_*.cpp)
 if(EPC_TRAIN_TESTS AND TARGET epc_train)
+  # Not rerun with discrete memory: CrashSafety runs epc-train processes (device-side it repeats Train.*).
   epc_test(test_train LABELS "train;slow" SOURCES ${EPC_TRAIN_TESTS}
-    DISCRETE "*")
+    DISCRETE "-CrashSafety.*")
   target_link_libraries(test_train PRIVATE epc_train)
   target_compile_definitions(test_train PRIVATE EPC_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
                                                 EPC_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs"

@@ -1,13 +1,38 @@
 #include "train/checkpoints.hpp"
 
-#include <algorithm>
-#include <cstdio>
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
 
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+
+#include "engine/atomic_file.hpp"
 #include "engine/error.hpp"
 
 namespace epc::train {
 
 namespace fs = std::filesystem;
+
+namespace {
+
+// An exclusive flock on `file`, released by the kernel whatever ends the process; returns its fd.
+int lock_run_folder(const fs::path& file) {
+  const int fd = ::open(file.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) throw Error(file.string() + ": cannot open: " + std::strerror(errno));
+  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    const int err = errno;
+    ::close(fd);
+    if (err == EWOULDBLOCK)
+      throw Error(file.string() + ": another process is training into " + file.parent_path().parent_path().string());
+    throw Error(file.string() + ": cannot lock: " + std::strerror(err));
+  }
+  return fd;
+}
+
+}  // namespace
 
 std::vector<fs::path> list_checkpoints(const fs::path& out_dir) {
   std::vector<fs::path> out;
@@ -28,8 +53,16 @@ Checkpoints::Checkpoints(const fs::path& out_dir, const TrainConfig& config, int
       ranks_(ranks),
       writer_(writer),
       keep_(config.schedule.keep_checkpoints) {
-  if (writer) fs::create_directories(dir_);
+  if (writer) {
+    fs::create_directories(dir_);
+    lock_fd_ = lock_run_folder(dir_ / ".lock");
+    remove_stale_temporaries(dir_);  // of a write that was killed; never listed as checkpoints
+  }
   for (const auto& f : list_checkpoints(out_dir)) kept_.push_back(f);
+}
+
+Checkpoints::~Checkpoints() {
+  if (lock_fd_ >= 0) ::close(lock_fd_);
 }
 
 fs::path Checkpoints::save(nets::Model& model, Adam& geometry, Adam& flow, const RunPosition& at) {
@@ -37,20 +70,27 @@ fs::path Checkpoints::save(nets::Model& model, Adam& geometry, Adam& flow, const
   std::snprintf(name, sizeof name, "step_%08lld.safetensors", static_cast<long long>(at.global_step));
   const fs::path file = dir_ / name;
   const StageSpec& spec = kStageSpecs[size_t(at.stage)];
-  if (writer_)
-    model.save(file,
-               {{"epc.train.config", config_text_},
-                {"epc.train.stage", std::to_string(at.stage)},
-                {"epc.train.stage_name", spec.name},
-                {"epc.train.stage_step", std::to_string(at.stage_step)},
-                {"epc.train.global_step", std::to_string(at.global_step)},
-                {"epc.train.loader_epoch", std::to_string(at.loader.epoch)},
-                {"epc.train.loader_position", std::to_string(at.loader.position)},
-                {"epc.train.ranks", std::to_string(ranks_)}},
-               &geometry, &flow);
+  if (writer_) {
+    try {
+      model.save(file,
+                 {{"epc.train.config", config_text_},
+                  {"epc.train.stage", std::to_string(at.stage)},
+                  {"epc.train.stage_name", spec.name},
+                  {"epc.train.stage_step", std::to_string(at.stage_step)},
+                  {"epc.train.global_step", std::to_string(at.global_step)},
+                  {"epc.train.loader_epoch", std::to_string(at.loader.epoch)},
+                  {"epc.train.loader_position", std::to_string(at.loader.position)},
+                  {"epc.train.ranks", std::to_string(ranks_)}},
+                 &geometry, &flow);
+    } catch (const Error& e) {
+      throw Error(std::string(e.what()) + " (the last checkpoint, " +
+                  (kept_.empty() ? std::string("none") : kept_.back().string()) + ", is unchanged)");
+    }
+  }
   if (kept_.empty() || kept_.back() != file) kept_.push_back(file);
   while (int(kept_.size()) > keep_) {
-    if (writer_) fs::remove(kept_.front());
+    std::error_code ec;  // one left behind is removed by the next save of a later run
+    if (writer_) fs::remove(kept_.front(), ec);
     kept_.pop_front();
   }
   last_ = file;

@@ -1,8 +1,9 @@
 #pragma once
 // The checkpoints of a run folder: RUN/checkpoints/step_NNNNNNNN.safetensors, the last K kept,
 // each with the model, both optimizers, where the run stands (the position below) and its
-// number of ranks, so that --resume continues bit for bit. Each file is written to a temporary
-// and renamed into place, so a process killed while writing leaves the last one intact.
+// number of ranks, so that --resume continues bit for bit. Each file is written atomically
+// (engine/atomic_file.hpp): a process killed or a disk full while writing leaves the last one
+// intact, and the temporaries of a killed write are removed when the run folder is opened again.
 #include <cstdint>
 #include <deque>
 #include <filesystem>
@@ -33,8 +34,14 @@ class Checkpoints {
   // The configuration the run trains with and its number of ranks: stored in every checkpoint,
   // compared on resume. Only the `writer` (rank 0) writes; the other ranks keep track of the
   // names it writes.
+  // The writer holds a lock on the folder (RUN/checkpoints/.lock) while it lives: a second
+  // process training into the same folder is an error.
   Checkpoints(const std::filesystem::path& out_dir, const TrainConfig& config, int ranks = 1, bool writer = true);
-  // Writes the checkpoint of `at` and removes the oldest beyond `keep`; returns its file.
+  ~Checkpoints();
+  Checkpoints(const Checkpoints&) = delete;
+  Checkpoints& operator=(const Checkpoints&) = delete;
+  // Writes the checkpoint of `at` and removes the oldest beyond `keep`; returns its file. An
+  // Error naming the file if it cannot be written (the earlier checkpoints are untouched).
   std::filesystem::path save(nets::Model& model, Adam& geometry, Adam& flow, const RunPosition& at);
   // Loads the newest checkpoint into the model and optimizers and returns its position; an
   // Error if there is none, or it was written with another configuration or number of ranks.
@@ -54,6 +61,7 @@ class Checkpoints {
   std::deque<std::filesystem::path> kept_;
   std::filesystem::path last_;
   int64_t last_step_ = -1;
+  int lock_fd_ = -1;
 };
 
 }  // namespace epc::train

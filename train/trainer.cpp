@@ -3,7 +3,9 @@
 #include <cmath>
 #include <cstdio>
 
+#include "engine/atomic_file.hpp"
 #include "engine/error.hpp"
+#include "engine/fault_injection.hpp"
 #include "engine/memory.hpp"
 
 namespace epc::train {
@@ -31,6 +33,36 @@ std::string memory_line(const MemoryStats& stats, const GraphMemory& m) {
                 mib(stats.peak_in_use), m.shared_tensors, m.arenas, mib(m.arena_bytes), mib(m.shared_bytes),
                 mib(m.peak_live_bytes), m.kept_tensors, mib(m.kept_bytes));
   return buf;
+}
+
+void write_json_file(const fs::path& file, const json& j) {
+  const std::string text = j.dump(2) + "\n";
+  write_file_atomically(file, {{text.data(), text.size()}});
+}
+
+// metrics.jsonl as it was when the checkpoint of `global_step` was written: the lines of later
+// steps (logged before a kill or a failed write) and a last line cut short by a kill go, so that
+// the resumed run logs them again, once.
+void truncate_metrics(const fs::path& file, int64_t global_step) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return;
+  std::string kept, line;
+  bool changed = false;
+  while (std::getline(in, line)) {
+    if (in.eof()) {  // no newline: the write of this line was cut short
+      changed = true;
+      break;
+    }
+    const json j = json::parse(line, nullptr, false);
+    if (j.is_object() && j.contains("global_step") && j["global_step"].is_number_integer() &&
+        j["global_step"].get<int64_t>() > global_step) {
+      changed = true;
+      continue;
+    }
+    kept += line + "\n";
+  }
+  in.close();
+  if (changed) write_file_atomically(file, {{kept.data(), kept.size()}});
 }
 
 void write_profile(const StageGraph& graph, const std::string& memory, const fs::path& file) {
@@ -78,13 +110,19 @@ Trainer::Trainer(Context& ctx, const TrainConfig& config, const TrainOptions& op
   global_ = start_.global_step;
   if (!writer()) return;
 
+  remove_stale_temporaries(options.out_dir);  // of a killed write of model.safetensors or config.json
   const fs::path metrics = options.out_dir / "metrics.jsonl";
+  if (options.resume) truncate_metrics(metrics, global_);
   log_.open(metrics, options.resume ? std::ios::app : std::ios::trunc);
-  if (!log_) throw Error("cannot write " + metrics.string());
-  if (!options.resume) std::ofstream(options.out_dir / "config.json") << to_json(config).dump(2) << "\n";
+  if (!log_) throw Error(metrics.string() + ": cannot write");
+  if (!options.resume) write_json_file(options.out_dir / "config.json", to_json(config));
   validator_ = std::make_unique<Validator>(ctx, model_, config, data_);
-  if (validator_->active() && !options.resume)
-    log_ << json{{"event", "baseline"}, {"train_mean", validator_->baseline()}}.dump() << "\n" << std::flush;
+  if (validator_->active() && !options.resume) write_metrics({{"event", "baseline"}, {"train_mean", validator_->baseline()}});
+}
+
+void Trainer::write_metrics(const json& line) {
+  log_ << line.dump() << "\n" << std::flush;
+  if (!log_) throw Error((options_.out_dir / "metrics.jsonl").string() + ": write failed (disk full?)");
 }
 
 Trainer::~Trainer() = default;
@@ -154,8 +192,10 @@ bool Trainer::run_stage(const StageSpec& spec) {
     }
     if (step % config_.schedule.log_every == 0 || step == steps) log(graph, step, steps, window);
     else progress_.update(spec, step, steps, rate_, losses, false);
-    if (global_ % config_.schedule.checkpoint_every == 0 || step == steps) checkpoint(spec, step, loader.state());
+    // Validation first: a checkpoint covers everything of its step (its metrics lines and
+    // summary), so a run resumed from it logs and writes exactly what an uninterrupted one would.
     if (validator_ && validator_->active() && (global_ % config_.schedule.validate_every == 0 || step == steps)) validate(spec);
+    if (global_ % config_.schedule.checkpoint_every == 0 || step == steps) checkpoint(spec, step, loader.state());
   }
   progress_.end_stage();
   return true;
@@ -230,6 +270,7 @@ StepLosses Trainer::step(StageGraph& graph, data::Loader& loader, GradientSync& 
   const StageConfig& sc = config_.*spec.schedule;
   const float progress = steps > 1 ? float(step) / float(steps - 1) : 0.0f;
   optimizer(spec.trains).set_lr(sc.lr * (1.0f - (1.0f - sc.lr_decay) * progress));
+  fault::kill_point("step:" + std::to_string(global_ + 1));
   graph.run_update();
   return losses;
 }
@@ -251,7 +292,7 @@ void Trainer::log(const StageGraph& graph, int64_t step, int64_t steps, Window& 
     line["allreduce_ms"] = 1e3 * window.allreduce_s / double(window.steps);  // rank 0's
     line["sync_ms"] = 1e3 * window.sync_s / double(window.steps);
   }
-  if (writer()) log_ << line.dump() << "\n" << std::flush;
+  if (writer()) write_metrics(line);
   if (first_window_) {
     result_.first_loss = mean.total;
     if (options_.profile && writer()) {
@@ -272,8 +313,8 @@ void Trainer::checkpoint(const StageSpec& spec, int64_t stage_step, const data::
 
 void Trainer::validate(const StageSpec& spec) {
   const json v = validator_->run();
-  log_ << json{{"event", "validation"}, {"stage", spec.name}, {"global_step", global_}, {"depth", v}}.dump() << "\n"
-       << std::flush;
+  fault::kill_point("validation:" + std::to_string(global_));
+  write_metrics({{"event", "validation"}, {"stage", spec.name}, {"global_step", global_}, {"depth", v}});
   char buf[200];
   std::snprintf(buf, sizeof buf, "validation @%lld: abs_rel %.4f rmse %.3f a1 %.3f (train-mean abs_rel %.4f)",
                 static_cast<long long>(global_), v["abs_rel"].get<double>(), v["rmse"].get<double>(),

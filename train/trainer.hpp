@@ -94,6 +94,7 @@ class Trainer {
   void log(const StageGraph& graph, int64_t step, int64_t steps, Window& window);
   void checkpoint(const StageSpec& spec, int64_t stage_step, const data::LoaderState& loader);
   void validate(const StageSpec& spec);
+  void write_metrics(const nlohmann::json& line);  // one line of metrics.jsonl, flushed
   Adam& optimizer(ParamGroup group) { return group == ParamGroup::Flow ? flow_adam_ : geometry_adam_; }
   bool out_of_steps() const { return options_.max_steps && global_ >= *options_.max_steps; }
   bool writer() const { return comm_.root(); }  // rank 0 writes the run folder
