@@ -47,7 +47,8 @@ endfunction()
 epc_test(test_engine LABELS "engine;fast" DISCRETE "*" SOURCES
   engine/test_context.cpp engine/test_memory.cpp engine/test_memory_policy.cpp engine/test_kernel_cache.cpp
   engine/test_recorder.cpp engine/test_graph.cpp engine/test_profiler.cpp engine/test_checkpoint.cpp
-  engine/test_memory_plan.cpp engine/test_memory_reuse.cpp engine/test_settings.cpp)
+  engine/test_memory_plan.cpp engine/test_memory_reuse.cpp engine/test_settings.cpp
+  engine/test_atomic_file.cpp)
 target_link_libraries(test_engine PRIVATE nlohmann_json::nlohmann_json)
 file(GLOB EPC_OP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ops/test_*.cpp)
 epc_test(test_ops LABELS "ops" DISCRETE "*" SOURCES ${EPC_OP_TESTS})

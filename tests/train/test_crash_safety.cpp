@@ -24,6 +24,7 @@
 #include <nlohmann/json.hpp>
 
 #include "engine/checkpoint.hpp"
+#include "engine/error.hpp"
 #include "tests/train/train_fixtures.hpp"
 #include "train/checkpoints.hpp"
 #include "train/config.hpp"
@@ -212,6 +213,27 @@ TEST_F(CrashSafety, AFullDiskWhileWritingACheckpointNamesTheFileAndKeepsThePrevi
   const Exit again = run_train(four, {}, *dir_ / "full_resumed.log");
   ASSERT_EQ(again.code, 0) << read_text(*dir_ / "full_resumed.log");
   EXPECT_EQ(list_checkpoints(run), (std::vector<fs::path>{checkpoint(run, 2), checkpoint(run, 4)}));
+}
+
+TEST(RunFolder, HasOneWriterAtATime) {
+  const fs::path run = temp_dir("lock");
+  const TrainConfig c = micro_config();
+  {
+    Checkpoints writer(run, c);
+    std::ofstream(run / "checkpoints" / "step_00000002.safetensors.tmp.99") << "cut short";
+    try {
+      Checkpoints second(run, c);
+      ADD_FAILURE() << "a second writer opened the folder";
+    } catch (const Error& e) {
+      EXPECT_EQ(std::string(e.what()), (run / "checkpoints" / ".lock").string() +
+                                           ": another process is training into " + run.string());
+    }
+    EXPECT_NO_THROW(Checkpoints(run, c, 2, false));  // a rank that does not write takes no lock
+    EXPECT_TRUE(fs::exists(run / "checkpoints" / "step_00000002.safetensors.tmp.99"));  // nor cleans
+  }
+  Checkpoints again(run, c);  // released with its holder; the next writer removes the temporary
+  EXPECT_FALSE(fs::exists(run / "checkpoints" / "step_00000002.safetensors.tmp.99"));
+  fs::remove_all(run);
 }
 
 }  // namespace
