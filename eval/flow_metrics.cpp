@@ -1,7 +1,9 @@
 #include "eval/flow_metrics.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "engine/error.hpp"
 
@@ -23,7 +25,64 @@ void check_size(const Map* map, const char* what, int width, int height) {
                 std::to_string(height));
 }
 
+// The devkit's two passes on any map. valid(i): pixel i holds a value; copy(i, j): pixel i
+// takes pixel j's value (and is valid); fill_min(i, a, b): pixel i takes the smaller of
+// pixels a's and b's values (per component).
+template <class Valid, class Copy, class FillMin>
+void fill_background(int width, int height, Valid valid, Copy copy, FillMin fill_min) {
+  auto at = [width](int x, int y) { return size_t(y) * size_t(width) + size_t(x); };
+  for (int y = 0; y < height; ++y) {
+    int first = -1, last = -1;  // the row's first and latest valid pixel
+    for (int x = 0; x < width; ++x) {
+      if (!valid(at(x, y))) continue;
+      for (int g = last + 1; last >= 0 && g < x; ++g) fill_min(at(g, y), at(last, y), at(x, y));
+      if (first < 0) first = x;
+      last = x;
+    }
+    if (first < 0) continue;
+    for (int x = 0; x < first; ++x) copy(at(x, y), at(first, y));
+    for (int x = last + 1; x < width; ++x) copy(at(x, y), at(last, y));
+  }
+  for (int x = 0; x < width; ++x) {
+    int first = -1, last = -1;
+    for (int y = 0; y < height; ++y)
+      if (valid(at(x, y))) {
+        if (first < 0) first = y;
+        last = y;
+      }
+    if (first < 0) continue;
+    for (int y = 0; y < first; ++y) copy(at(x, y), at(x, first));
+    for (int y = last + 1; y < height; ++y) copy(at(x, y), at(x, last));
+  }
+}
+
 }  // namespace
+
+void interpolate_background(data::ScalarMap& m) {
+  std::vector<float>& d = m.values;
+  fill_background(
+      m.width, m.height, [&](size_t i) { return d[i] > 0; }, [&](size_t i, size_t j) { d[i] = d[j]; },
+      [&](size_t i, size_t a, size_t b) { d[i] = std::min(d[a], d[b]); });
+  for (float& v : d)
+    if (v <= 0) v = -1.0f;  // still invalid: the devkit's stored value, which it scores
+}
+
+void interpolate_background(data::FlowMap& f) {
+  fill_background(
+      f.width, f.height, [&](size_t i) { return f.valid[i] != 0; },
+      [&](size_t i, size_t j) {
+        f.u[i] = f.u[j];
+        f.v[i] = f.v[j];
+        f.valid[i] = 1;
+      },
+      [&](size_t i, size_t a, size_t b) {
+        f.u[i] = std::min(f.u[a], f.u[b]);
+        f.v[i] = std::min(f.v[a], f.v[b]);
+        f.valid[i] = 1;
+      });
+  for (size_t i = 0; i < f.valid.size(); ++i)
+    if (!f.valid[i]) f.u[i] = f.v[i] = 0.0f;  // still invalid: scored as (0, 0), as the devkit does
+}
 
 void SceneFlowAccumulator::add(const SceneFlowFrame& f) {
   int width = 0, height = 0;

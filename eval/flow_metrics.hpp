@@ -8,14 +8,28 @@
 //   D2: disparity of frame t+1 mapped into frame t (sampled at p + F(p)) vs disp_occ_1
 //   FL: optical flow t -> t+1          vs flow_occ
 //   SF: outlier in D1, D2 or FL, on the pixels valid in all three ground truths
-// The devkit fills invalid predicted pixels by background interpolation; we do not: an
-// invalid predicted pixel (disparity 0, flow not valid) is scored with its stored value
-// (0), so sparse predictions are penalised rather than repaired (epc-infer writes dense maps).
+// Invalid predicted pixels (disparity 0, flow not valid): the devkit fills them first with
+// interpolate_background below; the protocol does the same by default (SceneFlowProtocolOptions::
+// interpolate_background), or scores them with their stored value (0). epc-infer writes dense
+// maps, for which both give the same numbers.
 #include <cstddef>
 
 #include "data/kitti_io.hpp"
 
 namespace epc::eval {
+
+// The KITTI 2015 devkit's interpolateBackground (io_disp.h, io_flow.h), in place:
+//  1. each row: a run of invalid pixels between two valid ones takes the smaller of the two
+//     values (for flow, u and v each the smaller of the two: the background, farther away);
+//     the pixels before the first valid one take its value, those after the last valid one
+//     take that one's;
+//  2. each column: the rows above the first valid pixel take its value, those below the last
+//     valid one take that one's.
+// A row with no valid pixel between rows with one stays invalid; it is then scored as the
+// devkit scores it: disparity -1 (its stored invalid value), flow (0, 0). A map without any
+// valid pixel is all invalid. Invalid: disparity <= 0, flow valid == 0; filled flow is valid.
+void interpolate_background(data::ScalarMap& disparity);
+void interpolate_background(data::FlowMap& flow);
 
 struct OutlierThresholds {
   double abs_px = 3.0;  // end-point error in pixels

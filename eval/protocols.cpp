@@ -89,12 +89,13 @@ std::vector<float> resize_bilinear(const std::vector<float>& src, int sw, int sh
 
 namespace {
 
-data::ScalarMap load_scalar(const fs::path& file, const PredictionLoad& to, bool scale_values) {
+data::ScalarMap load_scalar(const fs::path& file, const PredictionLoad& to, bool disparity) {
   data::ScalarMap m = data::read_kitti_scalar_png(file);
+  if (disparity && to.interpolate_background) interpolate_background(m);
   if (!needs_resize(file, m.width, m.height, to)) return m;
   const float s = float(to.width) / float(m.width);
   m.values = resize_bilinear(m.values, m.width, m.height, to.width, to.height);
-  if (scale_values)
+  if (disparity)
     for (float& v : m.values) v *= s;
   m.width = to.width;
   m.height = to.height;
@@ -113,6 +114,7 @@ std::vector<float> load_predicted_residual(const fs::path& file, const Predictio
 
 data::FlowMap load_predicted_flow(const fs::path& file, const PredictionLoad& to) {
   data::FlowMap f = data::read_kitti_flow_png(file);
+  if (to.interpolate_background) interpolate_background(f);
   if (!needs_resize(file, f.width, f.height, to)) return f;
   const float sx = float(to.width) / float(f.width), sy = float(to.height) / float(f.height);
   std::vector<float> valid(f.valid.begin(), f.valid.end());
@@ -447,6 +449,7 @@ SceneFlowReport evaluate_scene_flow(const SceneFlowProtocolOptions& o) {
   const PredictionStore store(o.pred);
   const auto frames = list_kitti2015(o.gt);
   SceneFlowReport r;
+  r.interpolate_background = o.interpolate_background;
   // A measure is evaluated when its prediction folder exists and some frame has its ground truth.
   auto any = [&](fs::path Kitti2015Frame::*m) {
     return std::any_of(frames.begin(), frames.end(), [&](const auto& f) { return !(f.*m).empty(); });
@@ -496,9 +499,10 @@ SceneFlowReport evaluate_scene_flow(const SceneFlowProtocolOptions& o) {
       check_gt(f.obj_map, obj->width, obj->height);
       r.has_obj_map = true;
     }
-    if (d1) p0 = load_predicted_disparity(store.file("disp", f.key), {w, h, f.disp_occ_0, o.resize});
-    if (d2) p1 = load_predicted_disparity(store.file("disp_next", f.key), {w, h, f.disp_occ_1, o.resize});
-    if (fl) pf = load_predicted_flow(store.file("flow", f.key), {w, h, f.flow_occ, o.resize});
+    const bool fill = o.interpolate_background;
+    if (d1) p0 = load_predicted_disparity(store.file("disp", f.key), {w, h, f.disp_occ_0, o.resize, fill});
+    if (d2) p1 = load_predicted_disparity(store.file("disp_next", f.key), {w, h, f.disp_occ_1, o.resize, fill});
+    if (fl) pf = load_predicted_flow(store.file("flow", f.key), {w, h, f.flow_occ, o.resize, fill});
     SceneFlowFrame frame;
     frame.gt_disp0 = gt0 ? &*gt0 : nullptr;
     frame.gt_disp1 = gt1 ? &*gt1 : nullptr;

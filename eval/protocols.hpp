@@ -50,10 +50,13 @@ std::vector<float> resize_bilinear(const std::vector<float>& src, int src_width,
 // Without `resize` a different size is an Error naming both files and sizes; with it the map
 // is resampled, disparities multiplied by width / source width and flow u, v by the factor of
 // their axis (a shift of n source pixels is n * s target pixels).
+// With `interpolate_background` a disparity or flow map is first filled as the KITTI devkit
+// does (eval/flow_metrics.hpp), at its own size, before any resampling.
 struct PredictionLoad {
   int width = 0, height = 0;  // of the ground truth
   fs::path gt_file;           // for messages
   bool resize = false;
+  bool interpolate_background = false;
 };
 data::ScalarMap load_predicted_depth(const fs::path& file, const PredictionLoad& to);      // metres
 data::ScalarMap load_predicted_disparity(const fs::path& file, const PredictionLoad& to);  // px, rescaled
@@ -144,12 +147,16 @@ DepthReport evaluate_depth(const DepthProtocolOptions& options);
 struct SceneFlowProtocolOptions {
   fs::path gt, pred;
   bool resize = false, allow_missing = false;
+  // Invalid predicted pixels: filled by the devkit's background interpolation (true, as the
+  // KITTI leaderboard scores), or scored with their stored value 0 (false).
+  bool interpolate_background = true;
   OutlierThresholds thresholds;
   fs::path error_maps;  // <dir>/{d1,d2,fl}/<key>.png
 };
 struct SceneFlowReport {
   SceneFlowMetrics metrics;
   bool has_d1 = false, has_d2 = false, has_fl = false, has_obj_map = false;
+  bool interpolate_background = true;  // as in the options
   size_t frames = 0;
   std::vector<std::string> missing;
 };

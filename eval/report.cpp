@@ -98,7 +98,10 @@ std::string depth_table(const DepthReport& r, const std::string& method) {
 std::string scene_flow_table(const SceneFlowReport& r, const std::string& method) {
   const auto& m = r.metrics;
   std::string head = "Scene flow, KITTI 2015: " + std::to_string(r.frames - r.missing.size()) + " of " +
-                     std::to_string(r.frames) + " frames; outliers (%): > 3 px and > 5 %, over all pixels\n";
+                     std::to_string(r.frames) + " frames; outliers (%): > 3 px and > 5 %, over all pixels; " +
+                     (r.interpolate_background ? "invalid predicted pixels filled by background interpolation (KITTI devkit)"
+                                               : "invalid predicted pixels scored as stored (0), not interpolated") +
+                     "\n";
   std::vector<std::vector<std::string>> rows = {{"Method", "D1-bg", "D1-fg", "D1-all", "D2-bg", "D2-fg", "D2-all",
                                                  "FL-bg", "FL-fg", "FL-all", "SF-bg", "SF-fg", "SF-all"}};
   rows.push_back({method, percent(m.d1.bg), percent(m.d1.fg), percent(m.d1.all), percent(m.d2.bg), percent(m.d2.fg),
@@ -154,7 +157,7 @@ nlohmann::json to_json(const DepthReport& r) {
 
 nlohmann::json to_json(const SceneFlowReport& r) {
   nlohmann::json j = {{"frames", r.frames}, {"missing", r.missing}, {"images", r.metrics.images},
-                      {"has_obj_map", r.has_obj_map}};
+                      {"has_obj_map", r.has_obj_map}, {"interpolate_background", r.interpolate_background}};
   if (r.has_d1) j["d1"] = to_json(r.metrics.d1);
   if (r.has_d2) j["d2"] = to_json(r.metrics.d2);
   if (r.has_fl) j["fl"] = to_json(r.metrics.fl);

@@ -91,6 +91,10 @@ int main(int argc, char** argv) {
   SceneFlowProtocolOptions sf;
   auto* sf_cmd = app.add_subcommand("sceneflow", "KITTI 2015 D1, D2, FL, SF outlier rates (bg / fg / all)");
   add_common(sf_cmd, sf_c, true, true);
+  sf_cmd->add_flag("--interpolate-background,!--no-interpolate", sf.interpolate_background,
+                   "fill invalid predicted pixels by the KITTI devkit's background interpolation before scoring (on by "
+                   "default, as the leaderboard scores); --no-interpolate scores them as stored (disparity 0, flow 0)")
+      ->capture_default_str();
 
   SegProtocolOptions seg;
   std::string rigid_rule = "threshold", residual_rule = "gmm";

@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <utility>
+#include <vector>
 #include <unistd.h>
 
 #include "data/kitti_io.hpp"
@@ -98,6 +100,75 @@ inline void write_perfect_predictions(const fs::path& pred) {
     for (size_t i = 0; i < obj.labels.size(); ++i) mask[i] = obj.labels[i] ? 255 : 0;
     data::png_encode(pred / "mask" / (key + ".png"), kW, kH, 1, 8, mask.data(), nullptr);
   }
+}
+
+// A 5x4 frame with sparse predictions (0 = invalid), for the devkit's background interpolation
+// (tests/eval/test_background_interpolation.cpp computes its scores by hand). Row 0 is
+// foreground in the obj_map. Invalid ground truth: disp_occ_0 at (1, 4) and (3, 4),
+// disp_occ_1 at (3, 4), flow_occ at (1, 2), (1, 3), (1, 4); flow predictions are (u, v) with
+// "valid" false where the value is {0, 0} in the tables below.
+struct SparseCase {
+  static constexpr int w = 5, h = 4;
+  data::ScalarMap gt_d0, gt_d1, pred_d0, pred_d1;
+  data::FlowMap gt_flow, pred_flow;
+  data::LabelMap obj_map;
+};
+inline SparseCase sparse_case() {
+  SparseCase c;
+  auto scalar = [](std::vector<float> v) { return data::ScalarMap{SparseCase::w, SparseCase::h, std::move(v)}; };
+  c.gt_d0 = scalar({20, 20, 20, 20, 30,  //
+                    2.5, 2.5, 10, 10, 0,  //
+                    10, 12, 40, 40, 40,  //
+                    10, 30, 40, 40, 0});
+  c.pred_d0 = scalar({0, 20, 0, 0, 30,  //
+                      0, 0, 0, 0, 0,     //
+                      10, 0, 40, 0, 0,   //
+                      0, 0, 0, 0, 0});
+  c.gt_d1 = scalar({8, 8, 8, 8, 8,  //
+                    8, 8, 8, 8, 8,  //
+                    50, 50, 20, 20, 20,  //
+                    50, 20, 20, 20, 0});
+  c.pred_d1 = scalar({0, 0, 0, 0, 0,  //
+                      0, 0, 8, 0, 0,  //
+                      50, 0, 0, 0, 20,  //
+                      50, 20, 20, 20, 20});
+  using UV = std::pair<float, float>;
+  auto flow = [](const std::vector<UV>& uv, const std::vector<uint8_t>& valid) {
+    data::FlowMap f{SparseCase::w, SparseCase::h, {}, {}, valid};
+    for (const auto& [u, v] : uv) {
+      f.u.push_back(u);
+      f.v.push_back(v);
+    }
+    return f;
+  };
+  c.gt_flow = flow({{5, 1}, {1, 1}, {1, 1}, {1, 5}, {1, 5},  //
+                    {2, 2}, {10, 0}, {0, 0}, {0, 0}, {0, 0},  //
+                    {-4, 2}, {-4, 2}, {-4, 2}, {-4, -3}, {6, -3},  //
+                    {-4, 2}, {-4, 2}, {-4, -3}, {-4, -3}, {6, -3}},
+                   {1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1});
+  c.pred_flow = flow({{5, 1}, {0, 0}, {0, 0}, {1, 5}, {0, 0},  //
+                      {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0},  //
+                      {0, 0}, {-4, 2}, {0, 0}, {0, 0}, {6, -3},  //
+                      {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}},
+                     {1, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 1, 0, 0, 0, 0, 0});
+  c.obj_map = {SparseCase::w, SparseCase::h, std::vector<uint16_t>(size_t(SparseCase::w) * SparseCase::h, 0)};
+  for (size_t i = 0; i < size_t(SparseCase::w); ++i) c.obj_map.labels[i] = 1;
+  return c;
+}
+// The sparse case as one KITTI 2015 frame: <root>/gt/training/..., <root>/pred/{disp,disp_next,flow}.
+inline void write_sparse_case(const fs::path& root) {
+  const SparseCase c = sparse_case();
+  const fs::path t = root / "gt" / "training", p = root / "pred";
+  for (const fs::path& d : {t / "disp_occ_0", t / "disp_occ_1", t / "flow_occ", t / "obj_map", p / "disp",
+                            p / "disp_next", p / "flow"})
+    fs::create_directories(d);
+  data::write_kitti_scalar_png(t / "disp_occ_0" / "000000_10.png", c.gt_d0);
+  data::write_kitti_scalar_png(t / "disp_occ_1" / "000000_10.png", c.gt_d1);
+  data::write_kitti_flow_png(t / "flow_occ" / "000000_10.png", c.gt_flow);
+  data::write_obj_map_png(t / "obj_map" / "000000_10.png", c.obj_map);
+  data::write_kitti_scalar_png(p / "disp" / "000000_10.png", c.pred_d0);
+  data::write_kitti_scalar_png(p / "disp_next" / "000000_10.png", c.pred_d1);
+  data::write_kitti_flow_png(p / "flow" / "000000_10.png", c.pred_flow);
 }
 
 }  // namespace epc::eval::test

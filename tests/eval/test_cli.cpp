@@ -74,6 +74,25 @@ TEST(EvalCli, SceneFlowSegAndPose) {
   EXPECT_NE(pose.output.find("ATE"), std::string::npos) << pose.output;
 }
 
+TEST(EvalCli, SceneFlowNamesTheInvalidPixelRuleInTableAndJson) {
+  TempDir dir;
+  write_sparse_case(dir.path);  // D1: 5 of 18 outliers filled, 12 stored (test_background_interpolation.cpp)
+  const std::string args = "sceneflow --gt " + (dir.path / "gt").string() + " --pred " + (dir.path / "pred").string() +
+                           " --json " + (dir.path / "sf.json").string();
+  for (const std::string flag : {"", " --interpolate-background", " --no-interpolate"}) {
+    const bool filled = flag != " --no-interpolate";
+    const CliRun r = run(args + flag);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find(filled ? "filled by background interpolation (KITTI devkit)" : "scored as stored (0)"),
+              std::string::npos)
+        << r.output;
+    std::ifstream in(dir.path / "sf.json");
+    const auto j = nlohmann::json::parse(in)["sceneflow"];
+    EXPECT_EQ(j["interpolate_background"], filled) << flag;
+    EXPECT_EQ(j["d1"]["all"]["outliers"], filled ? 5 : 12) << flag;
+  }
+}
+
 TEST(EvalCli, BadInputFailsNamingTheFile) {
   TempDir dir;
   write_kitti2015_gt(dir.path / "gt");
