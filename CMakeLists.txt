@@ -29,6 +29,15 @@ endif()
 # rest by the language rules; -Wmissing-field-initializers would flag every one of them.
 set(EPC_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Wno-missing-field-initializers)
 
+# AddressSanitizer + UndefinedBehaviorSanitizer on every target of the tree (scripts/test.sh
+# builds it into build-asan/; docs/reliability.md, "Sanitizers and CI"). A UBSan finding
+# aborts the process (no recovery), so it fails its test like an ASan one.
+option(EPC_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+if(EPC_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 include(cmake/EmbedShaders.cmake)
 epc_embed_shaders(epc_shaders ${CMAKE_CURRENT_SOURCE_DIR}/shaders)
 
