@@ -6,6 +6,7 @@ add_library(epc_engine STATIC
   context.cpp
   memory.cpp
   memory_plan.cpp
+  shape.cpp
   tensor.cpp
   kernel.cpp
   kernel_variant.cpp
@@ -14,6 +15,7 @@ add_library(epc_engine STATIC
   parameters.cpp
   optim.cpp
   checkpoint.cpp
+  safetensors_read.cpp
   settings.cpp
   ${EPC_OP_SOURCES}
 )

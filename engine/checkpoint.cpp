@@ -18,8 +18,6 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-constexpr uint64_t kMaxHeader = 100ull << 20;  // the safetensors reference limit
-
 std::string where(const fs::path& f) { return "checkpoint " + f.string(); }
 
 }  // namespace
@@ -68,74 +66,6 @@ void write_safetensors(const fs::path& file, const SafeTensors& st) {
     fs::remove(tmp, ec);
     throw Error(where(file) + ": cannot replace the file: " + ec.message());
   }
-}
-
-SafeTensors read_safetensors(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw Error(where(file) + ": cannot open");
-  std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (bytes.size() < 8) throw Error(where(file) + ": truncated (" + std::to_string(bytes.size()) + " bytes, no header length)");
-  uint64_t n = 0;
-  for (int i = 0; i < 8; ++i) n |= uint64_t(uint8_t(bytes[size_t(i)])) << (8 * i);
-  if (n > kMaxHeader) throw Error(where(file) + ": header length " + std::to_string(n) + " exceeds the 100 MiB limit");
-  if (n > bytes.size() - 8)
-    throw Error(where(file) + ": header length " + std::to_string(n) + " runs past the end of the file (" +
-                std::to_string(bytes.size()) + " bytes)");
-  json header;
-  try {
-    header = json::parse(bytes.begin() + 8, bytes.begin() + 8 + std::ptrdiff_t(n));
-  } catch (const json::exception& e) {
-    throw Error(where(file) + ": header is not valid JSON: " + e.what());
-  }
-  if (!header.is_object()) throw Error(where(file) + ": header is not a JSON object");
-  const uint64_t data_size = bytes.size() - 8 - n;
-  const char* data = bytes.data() + 8 + n;
-  SafeTensors st;
-  std::vector<std::pair<uint64_t, uint64_t>> ranges;
-  for (auto it = header.begin(); it != header.end(); ++it) {
-    const std::string& name = it.key();
-    const json& v = it.value();
-    if (name == "__metadata__") {
-      if (!v.is_object()) throw Error(where(file) + ": __metadata__ is not an object");
-      for (auto m = v.begin(); m != v.end(); ++m) {
-        if (!m.value().is_string()) throw Error(where(file) + ": metadata '" + m.key() + "' is not a string");
-        st.metadata[m.key()] = m.value().get<std::string>();
-      }
-      continue;
-    }
-    const std::string t = "tensor '" + name + "'";
-    if (!v.is_object() || !v.contains("dtype") || !v.contains("shape") || !v.contains("data_offsets"))
-      throw Error(where(file) + ": " + t + " lacks dtype, shape or data_offsets");
-    if (!v["dtype"].is_string() || v["dtype"].get<std::string>() != "F32")
-      throw Error(where(file) + ": " + t + " has dtype " + v["dtype"].dump() + "; only F32 is supported");
-    const json& shape = v["shape"];
-    const json& off = v["data_offsets"];
-    if (!shape.is_array() || shape.empty() || shape.size() > 4)
-      throw Error(where(file) + ": " + t + " has shape " + shape.dump() + " (rank 1..4 expected)");
-    std::vector<int64_t> dims;
-    for (const json& d : shape) {
-      if (!d.is_number_unsigned()) throw Error(where(file) + ": " + t + " has shape " + shape.dump());
-      dims.push_back(d.get<int64_t>());
-    }
-    if (!off.is_array() || off.size() != 2 || !off[0].is_number_unsigned() || !off[1].is_number_unsigned())
-      throw Error(where(file) + ": " + t + " has data_offsets " + off.dump());
-    const uint64_t b = off[0].get<uint64_t>(), e = off[1].get<uint64_t>();
-    Shape s(dims);
-    if (e < b || e > data_size)
-      throw Error(where(file) + ": " + t + " data_offsets [" + std::to_string(b) + ", " + std::to_string(e) +
-                  "] lie past the end of the data (" + std::to_string(data_size) + " bytes)");
-    if (e - b != uint64_t(s.numel()) * 4)
-      throw Error(where(file) + ": " + t + " data_offsets span " + std::to_string(e - b) + " bytes but shape " +
-                  s.str() + " needs " + std::to_string(s.numel() * 4));
-    ranges.emplace_back(b, e);
-    HostArray a{s, std::vector<float>(size_t(s.numel()))};
-    std::memcpy(a.data.data(), data + b, e - b);
-    st.tensors.emplace(name, std::move(a));
-  }
-  std::sort(ranges.begin(), ranges.end());
-  for (size_t i = 1; i < ranges.size(); ++i)
-    if (ranges[i].first < ranges[i - 1].second) throw Error(where(file) + ": tensor data ranges overlap");
-  return st;
 }
 
 namespace {
@@ -203,7 +133,7 @@ std::map<std::string, std::string> load_checkpoint(const fs::path& file, const s
       steps[i] = std::stoull(it->second, &used);
       if (used != it->second.size()) throw std::invalid_argument("trailing characters");
     } catch (const std::exception&) {
-      throw Error(where(file) + ": " + key + " '" + it->second + "' is not a number");
+      throw Error(where(file) + ": " + key + " '" + printable(it->second) + "' is not a number");
     }
     for (const Tensor& p : part.params->params()) {
       want(adam_key(part, "m." + p.name()), part.adam->moment(0, p));
@@ -215,7 +145,7 @@ std::map<std::string, std::string> load_checkpoint(const fs::path& file, const s
   for (const auto& entry : plan) used.insert(entry.second);
   for (const auto& [name, t] : st.tensors)
     if (!used.count(&t) && !(optimizer_skipped && name.rfind("adam.", 0) == 0))
-      throw Error(where(file) + ": tensor '" + name + "' does not belong to this network");
+      throw Error(where(file) + ": tensor '" + printable(name) + "' does not belong to this network");
   for (const auto& [target, host] : plan) target.upload(parts.front().params->ctx(), host->data);
   for (size_t i = 0; i < parts.size(); ++i)
     if (parts[i].adam) parts[i].adam->set_step(steps[i]);

@@ -1,6 +1,7 @@
 #pragma once
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
 #include <vulkan/vulkan.h>
 
@@ -21,6 +22,12 @@ class BindingRangeError : public Error {
  public:
   using Error::Error;
 };
+
+// `text` (bytes from a file: a key, a line, a value) as an error message may quote it: printable
+// UTF-8 is kept, every other byte (controls, DEL, bytes of invalid or overlong UTF-8, C1 controls)
+// becomes \xNN and a backslash \\, so a corrupt file cannot put raw bytes on a terminal and two
+// different texts never print the same. Longer than max_bytes, it is cut there and "..." added.
+std::string printable(std::string_view text, size_t max_bytes = 200);
 
 const char* vk_result_name(VkResult r);
 
