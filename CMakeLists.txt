@@ -29,6 +29,15 @@ endif()
 # rest by the language rules; -Wmissing-field-initializers would flag every one of them.
 set(EPC_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Wno-missing-field-initializers)
 
+# The fuzz build (fuzz/, scripts/fuzz.sh): libFuzzer targets over the file readers, built with
+# clang under ASan + UBSan in a build folder of its own. It builds only the host-side sources
+# the readers need, none of the device code, and nothing else of the project.
+option(EPC_FUZZ "Build the libFuzzer targets of fuzz/ (clang) instead of the project" OFF)
+if(EPC_FUZZ)
+  add_subdirectory(fuzz)
+  return()
+endif()
+
 include(cmake/EmbedShaders.cmake)
 epc_embed_shaders(epc_shaders ${CMAKE_CURRENT_SOURCE_DIR}/shaders)
 
