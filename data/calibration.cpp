@@ -98,12 +98,12 @@ CalibFile read_calib_file(const std::filesystem::path& file) {
     if (line.empty()) continue;
     const size_t colon = line.find(':');
     if (colon == std::string_view::npos)
-      throw Error(text::where(file, i) + ": malformed line (no 'key:'): '" + std::string(line) + "'");
+      throw Error(text::where(file, i) + ": malformed line (no 'key:'): '" + printable(line) + "'");
     const std::string key(text::trim(line.substr(0, colon)));
     if (key.empty() || text::split_ws(key).size() != 1)
-      throw Error(text::where(file, i) + ": malformed key '" + key + "'");
+      throw Error(text::where(file, i) + ": malformed key '" + printable(key) + "'");
     if (c.line_of.count(key))
-      throw Error(text::where(file, i) + ": key '" + key + "' repeated (first on line " +
+      throw Error(text::where(file, i) + ": key '" + printable(key) + "' repeated (first on line " +
                   std::to_string(c.line_of[key]) + ")");
     c.line_of[key] = int(i + 1);
     const std::string_view rest = text::trim(line.substr(colon + 1));
@@ -115,7 +115,7 @@ CalibFile read_calib_file(const std::filesystem::path& file) {
     for (const std::string_view tok : text::split_ws(rest)) {
       double v = 0;
       if (!text::parse_double(tok, v))
-        throw Error(text::where(file, i) + ": key '" + key + "': '" + std::string(tok) + "' is not a number");
+        throw Error(text::where(file, i) + ": key '" + printable(key) + "': '" + printable(tok) + "' is not a number");
       values.push_back(v);
     }
     c.numbers[key] = std::move(values);

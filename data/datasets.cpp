@@ -145,7 +145,7 @@ std::vector<KittiRawDataset::Item> read_kitti_split(const fs::path& file, bool s
       while (!drive.empty() && drive.back() == '/') drive.pop_back();
       const std::string side = toks.size() == 3 ? std::string(toks[2]) : "l";
       if (side != "l" && side != "r") {
-        bad(skip, lg, where + ": side '" + side + "' is not l or r");
+        bad(skip, lg, where + ": side '" + printable(side) + "' is not l or r");
         continue;
       }
       if (frame < 0) {
@@ -175,11 +175,11 @@ std::vector<KittiRawDataset::Item> read_kitti_split(const fs::path& file, bool s
       bool r0 = false, r1 = false;
       if (!parse_path(toks[0], d0, f0, r0) || !parse_path(toks[1], d1, f1, r1)) {
         bad(skip, lg, where + ": malformed split line (expected '<date>/<drive>_sync <frame> <l|r>' or two image paths '.../image_02/data/<frame>.png .../image_03/data/<frame>.png'): '" +
-                          std::string(line) + "'");
+                          printable(line) + "'");
         continue;
       }
       if (d0 != d1 || f0 != f1 || r0 == r1) {
-        bad(skip, lg, where + ": the two paths are not the two cameras of one frame: '" + std::string(line) + "'");
+        bad(skip, lg, where + ": the two paths are not the two cameras of one frame: '" + printable(line) + "'");
         continue;
       }
       it.drive = d0;
@@ -188,7 +188,7 @@ std::vector<KittiRawDataset::Item> read_kitti_split(const fs::path& file, bool s
     } else {
       bad(skip, lg,
           where + ": malformed split line (expected '<date>/<drive>_sync <frame> <l|r>' or two image paths): '" +
-              std::string(line) + "'");
+              printable(line) + "'");
       continue;
     }
     it.line = int(i + 1);
@@ -519,7 +519,7 @@ CityscapesCamera read_cityscapes_camera(const fs::path& file) {
   try {
     in >> j;
   } catch (const nlohmann::json::exception& e) {
-    throw Error(file.string() + ": malformed JSON: " + e.what());
+    throw Error(file.string() + ": malformed JSON: " + printable(e.what()));
   }
   auto num = [&](const char* group, const char* key) {
     if (!j.is_object() || !j.contains(group) || !j[group].is_object() || !j[group].contains(key) ||

@@ -18,7 +18,17 @@ struct ErrorMgr {
   jpeg_error_mgr pub;
   std::jmp_buf jump;
   char message[JMSG_LENGTH_MAX] = {0};
+  bool plain = false;  // the message says all (a limit, an unsupported coding), not "corrupt"
 };
+
+// Limits on what a header may declare, checked before anything is allocated for the pixels.
+constexpr unsigned kMaxSide = 1u << 15;          // as for PNG
+constexpr uint64_t kMaxBytes = uint64_t(1) << 31;  // decoded RGB
+// A Huffman-coded JPEG spends at least one bit on each 8x8 block of the component its first
+// scan codes, and no component has fewer blocks than pixels / (64 * 16) (sampling factors are
+// 1..4 each way): so a file of N bytes decodes to at most 8192 N pixels. (Arithmetic coding has
+// no such bound and is refused: a file's size must bound what it decodes to.)
+constexpr uint64_t kMaxPixelsPerByte = 8 * 64 * 16;
 
 void on_error_exit(j_common_ptr cinfo) {
   auto* err = reinterpret_cast<ErrorMgr*>(cinfo->err);
@@ -45,6 +55,24 @@ bool decode_impl(jpeg_decompress_struct& cinfo, ErrorMgr& err, const std::vector
   jpeg_create_decompress(&cinfo);
   jpeg_mem_src(&cinfo, bytes.data(), static_cast<unsigned long>(bytes.size()));
   jpeg_read_header(&cinfo, TRUE);
+  const uint64_t w = cinfo.image_width, h = cinfo.image_height;
+  err.plain = true;
+  if (w > kMaxSide || h > kMaxSide || w * h * 3 > kMaxBytes) {
+    std::snprintf(err.message, sizeof err.message, "JPEG declares a %llux%llu image, beyond the limit of %u pixels a side or %llu bytes",
+                  (unsigned long long)w, (unsigned long long)h, kMaxSide, (unsigned long long)kMaxBytes);
+    return false;
+  }
+  if (cinfo.arith_code) {
+    std::snprintf(err.message, sizeof err.message, "arithmetic-coded JPEG is not supported (only Huffman coding)");
+    return false;
+  }
+  if (w * h > kMaxPixelsPerByte * bytes.size()) {
+    std::snprintf(err.message, sizeof err.message,
+                  "JPEG declares a %llux%llu image, more than its %zu bytes can hold (at most %llu pixels a byte): corrupt",
+                  (unsigned long long)w, (unsigned long long)h, bytes.size(), (unsigned long long)kMaxPixelsPerByte);
+    return false;
+  }
+  err.plain = false;
   if (cinfo.jpeg_color_space == JCS_CMYK || cinfo.jpeg_color_space == JCS_YCCK) {
     std::snprintf(err.message, sizeof err.message, "CMYK JPEG where an RGB image was expected");
     return false;
@@ -101,7 +129,8 @@ ImageRGB read_jpeg_rgb(const std::filesystem::path& file) {
   ImageRGB out;
   const bool ok = decode_impl(cinfo, err, bytes, out);
   jpeg_destroy_decompress(&cinfo);
-  if (!ok) throw Error(file.string() + ": corrupt or truncated JPEG: " + err.message);
+  if (!ok)
+    throw Error(file.string() + (err.plain ? ": " : ": corrupt or truncated JPEG: ") + printable(err.message));
   return out;
 }
 

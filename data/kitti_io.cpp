@@ -202,7 +202,7 @@ std::vector<Eigen::Isometry3d> read_kitti_poses(const std::filesystem::path& fil
     Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
     for (size_t k = 0; k < 12; ++k)
       if (!text::parse_double(toks[k], p.matrix()(k / 4, k % 4)))
-        throw Error(text::where(file, i) + ": '" + std::string(toks[k]) + "' is not a number");
+        throw Error(text::where(file, i) + ": '" + printable(toks[k]) + "' is not a number");
     poses.push_back(p);
   }
   return poses;

@@ -23,6 +23,7 @@ struct ReadCtx {
   const uint8_t* data = nullptr;
   size_t size = 0, pos = 0;
   char error[256] = {0};
+  bool over_limit = false;  // the error is a size limit, not corruption
 };
 
 struct WriteCtx {
@@ -56,6 +57,34 @@ std::atomic<int> g_compression_level{6};
 
 constexpr uint32_t kMaxSide = 1u << 15;
 constexpr size_t kMaxBytes = size_t(1) << 31;
+// zlib's deflate packs at most 1032:1 (RFC 1951: a 258-byte match in 2 bits, at best), so a PNG
+// of N bytes holds at most ~1032 N bytes of filtered rows; a header declaring more is corrupt,
+// and rejecting it keeps a 100-byte file from allocating gigabytes before libpng notices.
+constexpr uint64_t kMaxDeflateRatio = 1032;
+
+// Fails (before any pixel storage is allocated) when the header declares more than the limits
+// or than the file can hold.
+void check_declared_size(png_structp png, ReadCtx& ctx, const PngHeader& h) {
+  const uint64_t w = uint32_t(h.width), hgt = uint32_t(h.height);
+  const int samples = h.palette ? 1 : h.channels;
+  const uint64_t row_bytes = (w * uint64_t(samples) * uint64_t(h.bit_depth) + 7) / 8;
+  const uint64_t filtered = hgt * (row_bytes + 1);  // a filter byte per row
+  ctx.over_limit = true;
+  if (w > kMaxSide || hgt > kMaxSide) {
+    std::snprintf(ctx.error, sizeof ctx.error, "PNG declares a %llux%llu image, beyond the limit of %u pixels a side",
+                  (unsigned long long)w, (unsigned long long)hgt, kMaxSide);
+    png_longjmp(png, 1);
+  }
+  if (filtered > kMaxDeflateRatio * ctx.size) {
+    std::snprintf(ctx.error, sizeof ctx.error,
+                  "PNG declares a %llux%llu image (%llu bytes of rows), more than its %zu bytes can hold "
+                  "(deflate packs at most %llu:1): corrupt",
+                  (unsigned long long)w, (unsigned long long)hgt, (unsigned long long)filtered, ctx.size,
+                  (unsigned long long)kMaxDeflateRatio);
+    png_longjmp(png, 1);
+  }
+  ctx.over_limit = false;
+}
 
 std::vector<uint8_t> read_whole_file(const std::filesystem::path& file) {
   std::error_code ec;
@@ -94,9 +123,10 @@ bool decode_impl(png_structp png, png_infop info, ReadCtx& ctx, PngPixels& out,
                  std::vector<png_bytep>& rows, bool header_only) {
   if (setjmp(png_jmpbuf(png))) return false;
   png_set_read_fn(png, &ctx, on_read);
-  png_set_user_limits(png, kMaxSide, kMaxSide);
+  png_set_user_limits(png, 0x7fffffff, 0x7fffffff);  // PNG's own maximum: check_declared_size says more
   png_read_info(png, info);
   fill_header(png, info, out.stored);
+  check_declared_size(png, ctx, out.stored);
   if (header_only) return true;
 
   if (out.stored.palette) png_set_palette_to_rgb(png);
@@ -114,7 +144,12 @@ bool decode_impl(png_structp png, png_infop info, ReadCtx& ctx, PngPixels& out,
   const size_t expected = size_t(out.width) * size_t(out.channels) * size_t(out.bit_depth / 8);
   if (rowbytes != expected || (out.bit_depth != 8 && out.bit_depth != 16))
     png_error(png, "unsupported sample layout after expansion");
-  if (rowbytes * size_t(out.height) > kMaxBytes) png_error(png, "image too large");
+  if (rowbytes * size_t(out.height) > kMaxBytes) {
+    ctx.over_limit = true;
+    std::snprintf(ctx.error, sizeof ctx.error, "PNG of %dx%d decodes to %zu bytes, beyond the limit of %zu",
+                  out.width, out.height, rowbytes * size_t(out.height), kMaxBytes);
+    png_longjmp(png, 1);
+  }
 
   rows.resize(size_t(out.height));
   if (out.bit_depth == 8) {
@@ -148,7 +183,7 @@ PngPixels decode_file(const std::filesystem::path& file, bool header_only) {
   std::vector<png_bytep> rows;
   const bool ok = decode_impl(png, info, ctx, out, rows, header_only);
   png_destroy_read_struct(&png, &info, nullptr);
-  if (!ok) throw Error(file.string() + ": corrupt or truncated PNG: " + ctx.error);
+  if (!ok) throw Error(file.string() + (ctx.over_limit ? ": " : ": corrupt or truncated PNG: ") + printable(ctx.error));
   return out;
 }
 

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cmath>
+#include <limits>
 #include <type_traits>
 #include <utility>
 
@@ -42,7 +44,11 @@ std::string set(const Ref& ref, const json& v) {
           *p = v.is_number_unsigned() ? T(v.get<uint64_t>()) : T(v.get<int64_t>());
         } else if constexpr (std::is_floating_point_v<T>) {
           if (!v.is_number()) return "must be a number";
-          *p = v.get<T>();  // a double rounded once to float, as every config before
+          const double d = v.get<double>();
+          // A finite double beyond the float's range has no float to round to (undefined in C++).
+          if (std::isfinite(d) && std::abs(d) > double(std::numeric_limits<T>::max()))
+            return "is out of the range of a 32-bit float (got " + number(d) + ")";
+          *p = T(d);  // a double rounded once to float, as every config before
         } else if constexpr (std::is_same_v<T, std::string>) {
           if (!v.is_string()) return "must be a string";
           *p = v.get<std::string>();
@@ -62,7 +68,7 @@ std::string range_problem(const Field& f) {
       [&](auto* p) -> std::string {
         using T = std::remove_pointer_t<decltype(p)>;
         if constexpr (std::is_same_v<T, std::string>) {
-          if (!f.range.contains(*p)) return "must be " + f.range.text() + " (got '" + *p + "')";
+          if (!f.range.contains(*p)) return "must be " + f.range.text() + " (got '" + printable(*p) + "')";
         } else if constexpr (std::is_arithmetic_v<T> && !std::is_same_v<T, bool>) {
           if (!f.range.contains(double(*p))) return "must be " + f.range.text() + " (got " + number(*p) + ")";
         }
@@ -101,7 +107,7 @@ bool is_section(const Fields& fields, const std::string& key) {
 void read_mapping(const json& j, const std::string& path, const Fields& fields, const Origin& origin) {
   for (const auto& [k, v] : j.items()) {
     const std::string key = path.empty() ? k : path + "." + k;
-    auto fail = [&](const std::string& what) { throw Error(origin.where(key) + ": '" + key + "' " + what); };
+    auto fail = [&](const std::string& what) { throw Error(origin.where(key) + ": '" + printable(key) + "' " + what); };
     // A dotted key in the document ("stages.flow: ...") is not the nested one: keys name one level.
     const bool plain = k.find('.') == std::string::npos;
     if (const Field* f = plain ? find(fields, key) : nullptr) {

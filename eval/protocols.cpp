@@ -602,10 +602,13 @@ SegReport evaluate_segmentation(const SegProtocolOptions& o) {
 
 namespace {
 
+// Frame numbers beyond 10^15 are no frames (and keep n + 1 and the sums below from overflowing).
 long long trailing_number(const std::string& key, const fs::path& file) {
   size_t end = key.size(), begin = end;
   while (begin > 0 && std::isdigit(static_cast<unsigned char>(key[begin - 1]))) --begin;
-  if (begin == end) throw Error(file.string() + ": frame key '" + key + "' does not end in a frame number");
+  if (begin == end) throw Error(file.string() + ": frame key '" + printable(key) + "' does not end in a frame number");
+  while (begin + 1 < end && key[begin] == '0') ++begin;
+  if (end - begin > 15) throw Error(file.string() + ": frame key '" + printable(key) + "' has a frame number beyond 10^15");
   return std::stoll(key.substr(begin));
 }
 
@@ -627,7 +630,7 @@ PoseReport evaluate_pose(const PoseProtocolOptions& o) {
     try {
       j = nlohmann::json::parse(in);
     } catch (const std::exception& e) {
-      throw Error(summary.string() + ": not valid JSON: " + e.what());
+      throw Error(summary.string() + ": not valid JSON: " + printable(e.what()));
     }
     if (!j.contains("frames") || !j["frames"].is_array())
       throw Error(summary.string() + ": no \"frames\" array");
