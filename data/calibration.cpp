@@ -135,6 +135,11 @@ std::array<int, 2> CamToCamCalib::S_rect(int cam) const {
   const double w = std::nearbyint(v[0]), h = std::nearbyint(v[1]);
   if (w <= 0 || h <= 0 || std::abs(w - v[0]) > 1e-6 || std::abs(h - v[1]) > 1e-6)
     throw Error(raw.file.string() + ": " + key + " is not a positive integer size");
+  // Depth maps are allocated at this size (velodyne_depth_map): the image readers' limit.
+  constexpr double kMaxSide = 32768;
+  if (w > kMaxSide || h > kMaxSide)
+    throw Error(raw.file.string() + ": " + key + " is " + text::format_double(v[0]) + "x" + text::format_double(v[1]) +
+                ", beyond the limit of 32768 pixels a side");
   return {int(w), int(h)};
 }
 

@@ -101,12 +101,12 @@ SafeTensors read_safetensors(const fs::path& file) {
       // Every partial product must fit Shape's int64_t, in Shape::numel's order.
       constexpr auto kMax = uint64_t(std::numeric_limits<int64_t>::max());
       const auto dim = d.get<uint64_t>();
-      if (__builtin_mul_overflow(numel, dim, &numel) || numel > kMax) too_large = true;
+      if (dim > kMax || __builtin_mul_overflow(numel, dim, &numel) || numel > kMax) too_large = true;
       dims.push_back(int64_t(std::min(dim, kMax)));
     }
     if (too_large || numel > data_size / 4)
       throw Error(where(file) + ": " + t + " has shape " + describe(shape) + ": " +
-                  (too_large ? std::string("2^63 elements or more") : std::to_string(numel) + " elements") +
+                  (too_large ? std::string("a size of 2^63 or more") : std::to_string(numel) + " elements") +
                   ", more than the " + std::to_string(data_size) + " data bytes of the file hold");
     if (!off.is_array() || off.size() != 2 || !off[0].is_number_unsigned() || !off[1].is_number_unsigned())
       throw Error(where(file) + ": " + t + " has data_offsets " + describe(off));

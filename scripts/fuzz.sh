@@ -62,7 +62,7 @@ if [ ! -f "$SYNTH/train_files.txt" ]; then
     echo "fuzz.sh: no $NB/apps/epc-synth (cmake --build $NB --target epc-synth): seeds without synthetic files"
   fi
 fi
-# link TARGET FILE...: the first few existing files into the target's seeds.
+# link TARGET FILE...: up to three of the files (those that exist) into the target's seeds.
 link() {
   local t=$1 n=0
   shift
@@ -71,26 +71,33 @@ link() {
     [ -f "$f" ] || continue
     ln -sf "$f" "$SEEDS/$t/$(echo "${f#"$ROOT"/}" | tr '/' '_')"
     n=$((n + 1))
-    [ $n -lt 4 ] || break
+    [ $n -lt 3 ] || break
   done
 }
 R=$SHARED/kitti_raw_tiny/2011_09_26
 K=$SHARED/kitti2015_tiny/training
 D=$R/2011_09_26_drive_0023_sync
 S=$SYNTH/kitti2015/training
-link kitti_scalar_png "$K"/disp_occ_0/*.png "$K"/disp_noc_1/*.png "$D"/proj_depth/velodyne_raw/image_02/*.png
-link kitti_scalar_png "$S"/disp_occ_0/*.png "$SYNTH"/*/*/proj_depth/groundtruth/image_02/*.png
-link kitti_flow_png "$S"/flow_occ/*.png "$S"/flow_noc/*.png
-link obj_map_png "$K"/obj_map/*.png "$S"/obj_map/*.png
-link png_image "$K"/image_2/*.png "$SYNTH"/*/*/image_02/data/*.png
-link jpeg_image
-link calib_cam_to_cam "$R"/calib_cam_to_cam.txt "$SHARED"/kitti2015_tiny/calib_cam_to_cam_2011_09_26.txt "$SYNTH"/*/calib_cam_to_cam.txt
+Y=$SYNTH/*/*_sync
+link kitti_scalar_png "$K"/disp_occ_0/*.png
+link kitti_scalar_png "$K"/disp_noc_1/*.png
+link kitti_scalar_png "$D"/proj_depth/velodyne_raw/image_02/*.png
+link kitti_scalar_png "$S"/disp_occ_0/*.png
+link kitti_scalar_png $Y/proj_depth/groundtruth/image_02/*.png
+link kitti_flow_png "$S"/flow_occ/*.png
+link kitti_flow_png "$S"/flow_noc/*.png
+link obj_map_png "$K"/obj_map/*.png
+link obj_map_png "$S"/obj_map/*.png
+link png_image "$K"/image_2/*.png
+link png_image $Y/image_02/data/*.png
+link calib_cam_to_cam "$R"/calib_cam_to_cam.txt "$SHARED"/kitti2015_tiny/calib_cam_to_cam_2011_09_26.txt
+link calib_cam_to_cam "$SYNTH"/*/calib_cam_to_cam.txt
 link calib_velo_to_cam "$R"/calib_velo_to_cam.txt "$R"/calib_imu_to_velo.txt
 link calib_object "$SHARED"/kitti_velodyne_sample/calib/*.txt
 link split_file "$SHARED"/kitti_raw_tiny/split_kitti_tiny.txt "$SYNTH"/train_files.txt
 link velodyne_bin "$SHARED"/kitti_velodyne_sample/velodyne/*.bin
-link eval_pose "$D"/image_02/poses.txt "$SYNTH"/*/*/image_02/poses.txt
-for t in yaml_config safetensors model_json; do link $t; done
+link eval_pose "$D"/image_02/poses.txt $Y/image_02/poses.txt
+for t in jpeg_image yaml_config safetensors model_json; do link $t; done
 
 # ---- run ----
 [ "$which" = all ] && run=("${TARGETS[@]}") || run=("$which")
@@ -104,8 +111,11 @@ for t in "${run[@]}"; do
   mkdir -p "$corpus" "$findings"
   before=$(find "$findings" -type f | wc -l)
   log=$ROOT/$FB/findings/$t.log
+  # Inputs of images and scans are cut at 20 kB (the whole samples are ~100x slower to decode;
+  # their headers and first chunks still seed the corpus).
+  case $t in *_png|png_image|jpeg_image|velodyne_bin) max_len=(-max_len=20000) ;; *) max_len=() ;; esac
   status=0
-  TMPDIR=$scratch "$FB/fuzz/fuzz_$t" -max_total_time="$seconds" -runs="$RUNS" -timeout="$TIMEOUT" \
+  TMPDIR=$scratch "$FB/fuzz/fuzz_$t" -max_total_time="$seconds" -runs="$RUNS" -timeout="$TIMEOUT" "${max_len[@]}" \
     -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$findings/" "$corpus" "$SEEDS/$t" >"$log" 2>&1 || status=$?
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | cut -d' ' -f2)

@@ -49,6 +49,8 @@ epc_test(test_engine LABELS "engine;fast" DISCRETE "*" SOURCES
   engine/test_recorder.cpp engine/test_graph.cpp engine/test_profiler.cpp engine/test_checkpoint.cpp
   engine/test_memory_plan.cpp engine/test_memory_reuse.cpp engine/test_settings.cpp)
 target_link_libraries(test_engine PRIVATE nlohmann_json::nlohmann_json)
+# The readers of untrusted bytes (docs/reliability.md): the inputs fuzzing found, kept as cases.
+target_sources(test_engine PRIVATE engine/test_printable.cpp engine/test_safetensors_read.cpp)
 file(GLOB EPC_OP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ops/test_*.cpp)
 epc_test(test_ops LABELS "ops" DISCRETE "*" SOURCES ${EPC_OP_TESTS})
 file(GLOB EPC_HMP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/hmp/test_*.cpp)
