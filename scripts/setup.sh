@@ -9,6 +9,7 @@ PACKAGES=(
   libgtest-dev libbenchmark-dev nlohmann-json3-dev
   libpng-dev libjpeg-dev libopencv-videoio-dev libcli11-dev libyaml-cpp-dev libeigen3-dev
   libopenmpi-dev openmpi-bin
+  clang libclang-rt-14-dev  # scripts/fuzz.sh (libFuzzer, ASan, UBSan runtimes)
 )
 
 missing=()
