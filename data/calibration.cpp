@@ -137,9 +137,9 @@ std::array<int, 2> CamToCamCalib::S_rect(int cam) const {
     throw Error(raw.file.string() + ": " + key + " is not a positive integer size");
   // Depth maps are allocated at this size (velodyne_depth_map): the image readers' limit.
   constexpr double kMaxSide = 32768;
+  const auto side = [](double x) { return x < 1e15 ? std::to_string((long long)x) : text::format_double(x); };
   if (w > kMaxSide || h > kMaxSide)
-    throw Error(raw.file.string() + ": " + key + " is " + text::format_double(v[0]) + "x" + text::format_double(v[1]) +
-                ", beyond the limit of 32768 pixels a side");
+    throw Error(raw.file.string() + ": " + key + " is " + side(w) + "x" + side(h) + ", beyond the limit of 32768 pixels a side");
   return {int(w), int(h)};
 }
 

@@ -49,8 +49,8 @@ TEST(HostileInputs, CalibrationValuesWithRawBytes) {
   const fs::path obj = dir / "000000.txt";
   write_text(obj, "P0: 0.0000000000\xcb\xcf" "e+00\n");
   expect_clean(error_of([&] { (void)read_object_calib(obj); }), obj, "'0.0000000000\\xcb\\xcfe+00'");
-  write_text(obj, "P\x1b[2J: 1\n");
-  expect_clean(error_of([&] { (void)read_object_calib(obj); }), obj, "key 'P\\x1b[2J'");
+  write_text(obj, "P\x1b[2J: 1\nP\x1b[2J: 2\n");
+  expect_clean(error_of([&] { (void)read_object_calib(obj); }), obj, "key 'P\\x1b[2J' repeated");
 }
 
 TEST(HostileInputs, CalibrationImageSizeBeyondTheImageLimit) {
