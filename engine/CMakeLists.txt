@@ -6,6 +6,7 @@ add_library(epc_engine STATIC
   context.cpp
   memory.cpp
   memory_plan.cpp
+  shape.cpp
   tensor.cpp
   kernel.cpp
   kernel_variant.cpp
@@ -16,6 +17,7 @@ add_library(epc_engine STATIC
   checkpoint.cpp
   atomic_file.cpp
   fault_injection.cpp
+  safetensors_read.cpp
   settings.cpp
   ${EPC_OP_SOURCES}
 )
