@@ -659,7 +659,11 @@ PoseReport evaluate_pose(const PoseProtocolOptions& o) {
   const auto first = static_cast<std::ptrdiff_t>(r.first_frame);
   const std::vector<Eigen::Isometry3d> gt_part(gt.begin() + first,
                                                gt.begin() + first + static_cast<std::ptrdiff_t>(pred.size()));
-  r.ate = trajectory_ate(gt_part, pred, o.snippet_length);
+  try {
+    r.ate = trajectory_ate(gt_part, pred, o.snippet_length);
+  } catch (const Error& e) {  // too few poses for one snippet: the predictions' fault
+    throw Error(pred_file.string() + ": " + e.what());
+  }
   return r;
 }
 

@@ -45,6 +45,28 @@ TEST(PoseInputs, FrameNumbersBeyondAnySequenceAreAnError) {
   EXPECT_NE(msg.find("are not all in"), std::string::npos) << msg;
 }
 
+TEST(PoseInputs, FewerPosesThanOneSnippetIsAnErrorNamingPosesTxt) {
+  // fuzz_eval_pose: one predicted pose, named frame 7 by summary.json, snippets of 5; the
+  // message named no file ("ATE: 1 poses, fewer than one snippet of 5").
+  TempDir dir;
+  std::vector<Eigen::Isometry3d> gt(12, Eigen::Isometry3d::Identity());
+  data::write_kitti_poses(dir.path / "gt.txt", gt);
+  write_text(dir.path / "pred" / "poses.txt", "1 0 0 0.03 0 1 0 0 0 0 1 2.40000005\n\n");
+  write_text(dir.path / "pred" / "summary.json", R"({"frames": [{"key": "2011_09_26_drive_00j3_sync_0000000007"}]})");
+  PoseProtocolOptions o;
+  o.gt_poses = dir.path / "gt.txt";
+  o.pred = dir.path / "pred";
+  o.snippet_length = 5;
+  try {
+    (void)evaluate_pose(o);
+    ADD_FAILURE() << "accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find((dir.path / "pred" / "poses.txt").string() + ": ATE: 1 poses, fewer than one snippet of 5"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(PoseInputs, RawBytesOfAKeyAreQuotedEscaped) {
   TempDir dir;
   const std::string msg = pose_error(dir, "{\"frames\":[{\"key\":\"\\u001b[31m\"},{\"key\":\"b\"}]}");
