@@ -565,8 +565,11 @@ SegReport evaluate_segmentation(const SegProtocolOptions& o) {
     sources.push_back({"rigid_error", "rigid photometric error " + rule_name(o.rigid_rule, o.rigid_threshold, "")});
   if (store.has_kind("residual"))
     sources.push_back({"residual", "residual 3D flow |M_d| " + rule_name(o.residual_rule, o.residual_threshold, " m")});
+  if (store.has_kind("residual_flow"))
+    sources.push_back({"residual_flow", "residual 2D flow |F - F_rigid| " +
+                                            rule_name(o.residual_flow_rule, o.residual_flow_threshold, " px")});
   if (sources.empty())
-    throw Error(store.root().string() + ": no mask/, rigid_error/ or residual/ predictions to evaluate");
+    throw Error(store.root().string() + ": no mask/, rigid_error/, residual/ or residual_flow/ predictions to evaluate");
 
   SegReport r;
   for (const auto& s : sources) r.rows.push_back({s.name, s.kind, {}, {}});
@@ -591,8 +594,11 @@ SegReport evaluate_segmentation(const SegProtocolOptions& o) {
       if (sources[k].kind == "mask") mask = threshold_mask(load_predicted_unit_map(file, to), o.mask_threshold);
       else if (sources[k].kind == "rigid_error")
         mask = baseline_mask(load_predicted_unit_map(file, to), o.rigid_rule, o.rigid_threshold, o.gmm_fit_samples);
-      else
+      else if (sources[k].kind == "residual")
         mask = baseline_mask(load_predicted_residual(file, to), o.residual_rule, o.residual_threshold, o.gmm_fit_samples);
+      else
+        mask = baseline_mask(load_predicted_residual(file, to), o.residual_flow_rule, o.residual_flow_threshold,
+                             o.gmm_fit_samples);
       r.rows[k].confusion.add(mask.data(), moving.data(), moving.size());
     }
   }

@@ -172,6 +172,8 @@ struct SegProtocolOptions {
   float rigid_threshold = 0.1f;         // rigid photometric error (in [0, 1]) above: moving
   MaskRule residual_rule = MaskRule::gmm;
   float residual_threshold = 0.5f;      // |M_d| (metres) above: moving
+  MaskRule residual_flow_rule = MaskRule::gmm;
+  float residual_flow_threshold = 1.0f; // |F - F_rigid| (pixels) above: moving
   size_t gmm_fit_samples = 20000;       // EM is fit on an evenly strided subset of the image
 };
 struct SegRow {

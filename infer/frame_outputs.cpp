@@ -40,6 +40,7 @@ std::vector<std::string> write_frame_outputs(const fs::path& out, const std::str
   write_rgb(path("motion3d"), data::colorize_motion(motion, options.motion_range));
   write_kitti_scalar(path("residual"), channel_norm(motion));
   write_grey16_unit(path("rigid_error"), resize_bilinear(p.rigid_error, W, H));
+  write_kitti_scalar(path("residual_flow"), residual_flow(depth, flow, p.transform, k));
   return written;
 }
 

@@ -118,6 +118,27 @@ data::Map channel_norm(const data::Map& map) {
   return out;
 }
 
+data::Map residual_flow(const data::Map& depth, const data::Map& flow, const Eigen::Isometry3d& T,
+                        const data::Intrinsics& k) {
+  if (depth.channels != 1 || flow.channels != 2 || depth.width != flow.width || depth.height != flow.height)
+    throw Error("residual_flow: depth " + std::to_string(depth.width) + "x" + std::to_string(depth.height) + "x" +
+                std::to_string(depth.channels) + " and flow " + std::to_string(flow.width) + "x" +
+                std::to_string(flow.height) + "x" + std::to_string(flow.channels) + " do not match");
+  data::Map out(depth.width, depth.height, 1);
+  const size_t n = depth.plane();
+  for (int y = 0; y < depth.height; ++y)
+    for (int x = 0; x < depth.width; ++x) {
+      const size_t i = size_t(y) * size_t(depth.width) + size_t(x);
+      const double d = depth.data[i];
+      if (!(d > 0) || !std::isfinite(d)) continue;
+      const Eigen::Vector3d X = T * Eigen::Vector3d(d * (x - k.cx) / k.fx, d * (y - k.cy) / k.fy, d);
+      if (!(X.z() > 0)) continue;
+      const double u = k.fx * X.x() / X.z() + k.cx - x, v = k.fy * X.y() / X.z() + k.cy - y;
+      out.data[i] = float(std::hypot(double(flow.data[i]) - u, double(flow.data[n + i]) - v));
+    }
+  return out;
+}
+
 size_t write_ply(const fs::path& file, const data::Map& depth, const data::ImageRGB& colour, const data::Intrinsics& k) {
   require_channels(file, depth, 1);
   if (colour.width != depth.width || colour.height != depth.height)

@@ -5,6 +5,8 @@
 #include <cstddef>
 #include <filesystem>
 
+#include <Eigen/Geometry>
+
 #include "data/calibration.hpp"
 #include "data/kitti_io.hpp"
 #include "data/maps.hpp"
@@ -29,6 +31,12 @@ void write_rgb(const std::filesystem::path& file, const data::ImageRGB& image);
 data::Map disparity_from_depth(const data::Map& depth, double fx, double baseline);
 // Per-pixel Euclidean length over the channels: [C,H,W] -> [1,H,W].
 data::Map channel_norm(const data::Map& map);
+// |F(p) - F_rigid(p)| [1,H,W] in pixels, F_rigid(p) = pi(K T phi(p | D)) - p: the part of the
+// flow F [2,H,W] that the camera motion T_t->t+1 with depth D [1,H,W] does not explain (the
+// residual flow of the paper's graph-cut baseline). 0 where D is not positive and finite or the
+// moved point is not in front of the camera.
+data::Map residual_flow(const data::Map& depth, const data::Map& flow, const Eigen::Isometry3d& T,
+                        const data::Intrinsics& k);
 
 // Binary little-endian PLY: one vertex (x, y, z float32 in the camera frame, metres; red,
 // green, blue uint8) per pixel with a positive finite depth, X = (x - cx) / fx * d,

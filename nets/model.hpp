@@ -33,6 +33,8 @@ struct ModelConfig {
   bool edges = true;                            // DepthNet's edge decoder
   bool mask = true;                             // MotionNet's mask decoder
   int max_displacement = 4;                     // PWC-Net cost volume
+  // MotionNet's translation output scale (metres per unit); a checkpoint without the key is 0.01.
+  float pose_translation_scale = 0.01f;
 
   DepthNetConfig depth() const;
   MotionNetConfig motion() const;

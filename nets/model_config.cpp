@@ -29,6 +29,7 @@ MotionNetConfig ModelConfig::motion() const {
   c.width_px = width;
   c.sources = sources;
   c.mask = mask;
+  c.translation_scale = pose_translation_scale;
   return c;
 }
 
@@ -53,7 +54,9 @@ settings::Fields fields(ModelConfig& c) {
           {"sources", &c.sources, Range::closed(1, 4), "MotionNet's sources (t-1, t+1)"},
           {"edges", &c.edges, Range::any(), "DepthNet's edge decoder"},
           {"mask", &c.mask, Range::any(), "MotionNet's mask decoder"},
-          {"max_displacement", &c.max_displacement, Range::closed(1, 8), "PWC-Net's cost volume reach (pixels)"}};
+          {"max_displacement", &c.max_displacement, Range::closed(1, 8), "PWC-Net's cost volume reach (pixels)"},
+          {"pose_translation_scale", &c.pose_translation_scale, Range::above(0),
+           "MotionNet's translation per unit of its pose outputs (metres; SfMLearner's 0.01 is too small to reach metric motion)"}};
 }
 
 void ModelConfig::validate() const {
@@ -72,6 +75,8 @@ json to_json(const ModelConfig& c) {
 ModelConfig model_config_from_json(const json& j) {
   ModelConfig c;
   settings::read(j, fields(c), {"model config"});
+  // Checkpoints from before the key: MotionNet scaled its translation by SfMLearner's 0.01.
+  if (j.is_object() && !j.contains("pose_translation_scale")) c.pose_translation_scale = 0.01f;
   c.validate();
   return c;
 }

@@ -10,7 +10,7 @@ namespace {
 
 constexpr std::array<int64_t, 7> kEncoder{16, 32, 64, 128, 256, 256, 256};
 constexpr std::array<int, 7> kKernel{7, 5, 3, 3, 3, 3, 3};
-constexpr float kPoseScale = 0.01f;
+constexpr float kRotationScale = 0.01f;  // SfMLearner's pose scale
 
 }  // namespace
 
@@ -64,9 +64,12 @@ MotionOutput MotionNet::forward(Graph& g, const Tensor& target, const std::vecto
   }
   MotionOutput out;
   const int64_t N = target.shape()[0];
-  Tensor pose = ops::scale(g, ops::mean_spatial(g, pose_(g, skips[6], mode, trace)), kPoseScale);
-  for (int s = 0; s < config_.sources; ++s)
-    out.pose.push_back(ops::reshape(g, ops::slice_channels(g, pose, 6 * s, 6), Shape{N, 6}));
+  const Tensor raw = ops::mean_spatial(g, pose_(g, skips[6], mode, trace));
+  for (int s = 0; s < config_.sources; ++s) {
+    const Tensor t = ops::scale(g, ops::slice_channels(g, raw, 6 * s, 3), config_.translation_scale);
+    const Tensor r = ops::scale(g, ops::slice_channels(g, raw, 6 * s + 3, 3), kRotationScale);
+    out.pose.push_back(ops::reshape(g, ops::concat_channels(g, {t, r}), Shape{N, 6}));
+  }
   if (!config_.mask) return out;
   std::vector<Tensor> masks;  // coarse to fine
   for (int level = 7, i = 0; level >= 1; --level, ++i) {

@@ -1,7 +1,9 @@
 #pragma once
 // MotionNet (EPC sec. 4.1): the PoseCNN of SfMLearner (Zhou et al. 2017): 7 stride-2 convs on
 // the target and source frames stacked along channels, a 1x1 conv to 6 numbers per source,
-// the spatial mean, scaled by 0.01 -> (tx, ty, tz, rx, ry, rz) per source. A mirror decoder
+// the spatial mean, the translation scaled by translation_scale and the rotation by 0.01 ->
+// (tx, ty, tz, rx, ry, rz) per source (SfMLearner scales both by 0.01; docs/nets.md says why
+// metric training needs a larger translation scale). A mirror decoder
 // of transposed convs with skip connections to the encoder predicts the moving-object mask
 // S (sigmoid, one channel per source) at 4 scales.
 #include <array>
@@ -17,6 +19,7 @@ struct MotionNetConfig {
   int64_t height = 256, width_px = 832;  // multiples of 32
   int sources = 2;                        // frames t-1 and t+1
   bool mask = true;                       // build the mask decoder
+  float translation_scale = 0.01f;        // metres per unit of the pose conv's translation outputs
   bool batch_norm = true;                 // false: biases instead, the inference form (nets/fold.hpp)
 };
 

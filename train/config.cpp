@@ -49,7 +49,10 @@ Fields fields(LossConfig& c) {
            "depths upsampled to the input size (monodepth2) instead of each scale at its own resolution"},
           {"flow_smoothness", &c.flow_smoothness, Range::any(), "flow stage: edge-aware first-order smoothness of F / 20"},
           {"explain_moving", &c.explain_moving, Range::any(),
-           "hmp stage: pixels S marks are explained by the flow in the temporal L_vs"}};
+           "hmp stage: pixels S marks are explained by the flow in the temporal L_vs"},
+          {"seg", &c.seg, Range::at_least(0), "hmp stage: lambda_seg, S learns the residual-flow label G (ours; 0: off)"},
+          {"seg_threshold", &c.seg_threshold, Range::above(0),
+           "hmp stage: G = 1 where the residual flow F - F_rigid(D_t, T) exceeds 1.5x this (0 below it; pixels at the input size)"}};
 }
 
 Fields fields(StepConfig& c) {

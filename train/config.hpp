@@ -37,6 +37,10 @@ struct LossConfig {
   // hmp stage: pixels the mask S marks as moving are explained by the flow instead of the rigid
   // motion in the temporal view synthesis (docs/training.md, "moving pixels").
   bool explain_moving = true;
+  // hmp stage: S learns the residual-flow pseudo-label G = [|F - F_rigid(D_t, T)| > seg_threshold
+  // px] by cross-entropy on the reliable pixels, weight seg (ours, docs/training.md "The mask S").
+  float seg = 0.0f;
+  float seg_threshold = 1.0f;
 };
 
 struct DataConfig {

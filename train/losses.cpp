@@ -110,8 +110,17 @@ FlowLoss flow_loss(Graph& g, const Views& v, const Tensor& flow_ts, const Tensor
   return out;
 }
 
+Tensor residual_flow_label(Graph& g, const Tensor& depth_t, const Tensor& transform, const Tensor& K,
+                           const Tensor& flow_ts, float threshold) {
+  const Tensor rigid = hmp::rigid_flow(g, stop_gradient(g, depth_t), stop_gradient(g, transform), K);
+  const Tensor d = sub(g, stop_gradient(g, flow_ts), rigid);
+  const Tensor r = sqrt(g, add(g, square(g, channel(g, d, 0)), square(g, channel(g, d, 1))));
+  return clamp(g, affine(g, r, 2.0f / threshold, -2.0f), 0.0f, 1.0f);
+}
+
 HmpLoss hmp_loss(Graph& g, const Tensor& depth_t, const Tensor& edges_t, const hmp::MotionParse& p,
-                 const Tensor& flow_ts, const Tensor& flow_st, const Tensor& S, const LossConfig& loss) {
+                 const Tensor& flow_ts, const Tensor& flow_st, const Tensor& S, const LossConfig& loss,
+                 const Tensor& transform, const Tensor& K) {
   const Tensor one_minus_S = affine(g, S, -1.0f, 1.0f);
   // In units of the mean target depth: in metres a depth network lowers the 3-D terms by
   // shrinking the whole scene (docs/hmp.md, "scale").
@@ -129,6 +138,13 @@ HmpLoss hmp_loss(Graph& g, const Tensor& depth_t, const Tensor& edges_t, const h
   const Tensor kappa = hmp::edge_affinity(g, edges_t, loss.edge_alpha);
   out.ms = mean(g, hmp::motion_smoothness(g, mul(g, p.object, unit), kappa, mul(g, reliable, S)));
   out.vis = mean(g, hmp::neg_log_one_minus(g, S));
+  if (loss.seg > 0) {
+    const Tensor G = residual_flow_label(g, depth_t, transform, K, flow_ts, loss.seg_threshold);
+    // -G log S - (1 - G) log(1 - S), -log S written as -log(1 - (1 - S)).
+    const Tensor bce = add(g, mul(g, G, hmp::neg_log_one_minus(g, one_minus_S)),
+                           mul(g, affine(g, G, -1.0f, 1.0f), hmp::neg_log_one_minus(g, S)));
+    out.seg = mean(g, mul(g, bce, stop_gradient(g, reliable)));
+  }
   return out;
 }
 

@@ -68,10 +68,19 @@ FlowLoss flow_loss(Graph& g, const Views& views, const Tensor& flow_ts, const Te
 // The HMP terms (eq. 3) in units of the mean target depth: L_st = mean of |M_b - M| weighted
 // by V (1 - S) where the flows agree, L_ms = the edge-aware smoothness of M_d weighted by V S
 // there, L_vis = mean of -log(1 - S). depth_t and edges_t [N,1,H,W], S [N,1,H,W].
+// With loss.seg > 0 also L_seg: the cross-entropy of S against the residual-flow label
+// G = ramp(|F_t->s - F_rigid(D_t, T_t->s)| - seg_threshold) (no gradient into G), on the same
+// reliable pixels; transform T_t->s [N,4,4] and K [N,4] then must be given.
 struct HmpLoss {
-  Tensor st, ms, vis;
+  Tensor st, ms, vis, seg;
 };
 HmpLoss hmp_loss(Graph& g, const Tensor& depth_t, const Tensor& edges_t, const hmp::MotionParse& parse,
-                 const Tensor& flow_ts, const Tensor& flow_st, const Tensor& mask, const LossConfig& loss);
+                 const Tensor& flow_ts, const Tensor& flow_st, const Tensor& mask, const LossConfig& loss,
+                 const Tensor& transform = {}, const Tensor& K = {});
+
+// G of L_seg in [0, 1], [N,1,H,W]: 0 below seg_threshold px of residual flow, 1 above 1.5x it,
+// linear between. No gradient.
+Tensor residual_flow_label(Graph& g, const Tensor& depth_t, const Tensor& transform, const Tensor& K,
+                           const Tensor& flow_ts, float threshold);
 
 }  // namespace epc::train

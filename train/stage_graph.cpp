@@ -169,10 +169,12 @@ void StageGraph::record_hmp() {
   // The frozen FlowNet (its parameters require no gradient here).
   const nets::PairOutputs p = nets::pair_forward(g_, model_.flow(), model_.motion(), pair, {.mode = nets::Mode::Train});
 
-  const HmpLoss h = hmp_loss(g_, pair.depth_t, dt.edges[0], p.parse, p.flow_ts, p.flow_st, p.mask, l);
+  const HmpLoss h =
+      hmp_loss(g_, pair.depth_t, dt.edges[0], p.parse, p.flow_ts, p.flow_st, p.mask, l, p.transform, pair.K);
   add_term("st", h.st, l.st);
   add_term("ms", h.ms, l.ms);
   add_term("vis", h.vis, l.vis);
+  if (h.seg.defined()) add_term("seg", h.seg, l.seg);
   const MovingPixels moving = l.explain_moving ? MovingPixels{p.mask, p.flow_ts} : MovingPixels{};
   add_term("vs", view_synthesis_loss(g_, in.loss, dt.depth, p.motion.pose, in.stereo, moving, l), l.vs);
   // D_t+1's terms are recorded first, as this step always has: the order fixes the rounding of

@@ -97,7 +97,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
 
   SegProtocolOptions seg;
-  std::string rigid_rule = "threshold", residual_rule = "gmm";
+  std::string rigid_rule = "threshold", residual_rule = "gmm", residual_flow_rule = "gmm";
   auto* seg_cmd = app.add_subcommand("seg", "moving-object segmentation vs obj_map (pixel acc, mean acc, mean IoU, f.w. IoU)");
   add_common(seg_cmd, seg_c, false, true);
   seg_cmd->add_option("--mask-threshold", seg.mask_threshold, "S above this is moving")->capture_default_str();
@@ -110,6 +110,12 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"threshold", "gmm"}))
       ->capture_default_str();
   seg_cmd->add_option("--residual-threshold", seg.residual_threshold, "|M_d| (metres) above this is moving")
+      ->capture_default_str();
+  seg_cmd->add_option("--residual-flow-rule", residual_flow_rule, "residual 2D flow baseline: gmm (per image) or threshold")
+      ->check(CLI::IsMember({"threshold", "gmm"}))
+      ->capture_default_str();
+  seg_cmd->add_option("--residual-flow-threshold", seg.residual_flow_threshold,
+                      "|F - F_rigid| (pixels) above this is moving")
       ->capture_default_str();
 
   PoseProtocolOptions pose;
@@ -155,6 +161,7 @@ int main(int argc, char** argv) {
       seg.allow_missing = seg_c.allow_missing;
       seg.rigid_rule = rigid_rule == "gmm" ? MaskRule::gmm : MaskRule::threshold;
       seg.residual_rule = residual_rule == "gmm" ? MaskRule::gmm : MaskRule::threshold;
+      seg.residual_flow_rule = residual_flow_rule == "gmm" ? MaskRule::gmm : MaskRule::threshold;
       const auto r = evaluate_segmentation(seg);
       std::cout << seg_table(r);
       write_json(seg_c, "seg", to_json(r));

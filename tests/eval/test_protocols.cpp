@@ -159,6 +159,7 @@ TEST(SegProtocol, BaselinesFromRigidErrorAndResidual) {
   const fs::path pred = dir.path / "pred";
   fs::create_directories(pred / "rigid_error");
   fs::create_directories(pred / "residual");
+  fs::create_directories(pred / "residual_flow");
   const auto obj = obj_map_fixture();
   for (const std::string key : {"000000_10", "000001_10"}) {
     std::vector<uint16_t> rigid(obj.labels.size());
@@ -169,20 +170,34 @@ TEST(SegProtocol, BaselinesFromRigidErrorAndResidual) {
     }
     data::png_encode(pred / "rigid_error" / (key + ".png"), kW, kH, 1, 16, nullptr, rigid.data());
     data::write_kitti_scalar_png(pred / "residual" / (key + ".png"), residual);
+    // The residual flow marks half of the car (1.5 px against 0.2 px): 6 of its 12 pixels.
+    data::ScalarMap residual_flow{kW, kH, std::vector<float>(obj.labels.size(), 0.2f)};
+    for (size_t i = 0; i < rigid.size(); ++i)
+      if (obj.labels[i] && i < 22) residual_flow.values[i] = 1.5f;
+    data::write_kitti_scalar_png(pred / "residual_flow" / (key + ".png"), residual_flow);
   }
   SegProtocolOptions o;
   o.gt = dir.path / "gt";
   o.pred = pred;
   const auto r = evaluate_segmentation(o);
-  ASSERT_EQ(r.rows.size(), 2u);
+  ASSERT_EQ(r.rows.size(), 3u);
   EXPECT_EQ(r.rows[0].source, "rigid_error");
   EXPECT_DOUBLE_EQ(r.rows[0].metrics.pixel_acc, 1.0);
   EXPECT_EQ(r.rows[1].source, "residual");
   EXPECT_DOUBLE_EQ(r.rows[1].metrics.pixel_acc, 1.0);  // the GMM finds the car
+  EXPECT_EQ(r.rows[2].source, "residual_flow");
+  EXPECT_EQ(r.rows[2].name, "residual 2D flow |F - F_rigid| GMM");
+  EXPECT_EQ(r.rows[2].confusion.count(1, 1), 2u * 6u);  // the marked half of the car in both frames
+  EXPECT_EQ(r.rows[2].confusion.count(1, 0), 2u * 6u);
+  EXPECT_EQ(r.rows[2].confusion.count(0, 1), 0u);
   o.residual_rule = MaskRule::threshold;
   o.residual_threshold = 2.0f;  // above every value: nothing moving
+  o.residual_flow_rule = MaskRule::threshold;
+  o.residual_flow_threshold = 0.1f;  // below every value: everything moving
   const auto t = evaluate_segmentation(o);
   EXPECT_EQ(t.rows[1].confusion.count(1, 0), 2u * 12u);
+  EXPECT_EQ(t.rows[2].name, "residual 2D flow |F - F_rigid| > 0.1 px");
+  EXPECT_EQ(t.rows[2].confusion.count(0, 1), 2u * (size_t(kW) * kH - 12u));
 }
 
 TEST(EigenProtocol, DenseAndVelodyneGroundTruthWithGargCrop) {

@@ -110,7 +110,8 @@ TEST_F(PipelineTest, EveryOutputDecodesAtTheOriginalSize) {
     EXPECT_EQ(data::read_kitti_scalar_png(out / ("residual/" + key + ".png")).height, kH);
     const data::ScalarMap err = data::read_kitti_scalar_png(out / ("rigid_error/" + key + ".png"));
     EXPECT_EQ(err.width, kW);
-    EXPECT_EQ(s.frames[size_t(i)].outputs.size(), 11u);
+    EXPECT_EQ(data::read_kitti_scalar_png(out / ("residual_flow/" + key + ".png")).width, kW);
+    EXPECT_EQ(s.frames[size_t(i)].outputs.size(), 12u);
   }
   // poses.txt: one line of 12 numbers per frame, the first the identity.
   const auto poses = read_pose_lines(out / "poses.txt");

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "data/kitti_io.hpp"
+#include "engine/error.hpp"
 #include "infer/frame_outputs.hpp"
 #include "data/maps.hpp"
 #include "infer/trajectory.hpp"
@@ -87,6 +88,38 @@ TEST(Writers, ConstantDepthGivesFxBaselineOverDepth) {
     ASSERT_FLOAT_EQ(d.values[i], 8.0f);
     ASSERT_NEAR(disp.values[i], 180.0 * 0.54 / 8.0, 1.0 / 512);
   }
+}
+
+// A static scene's flow is the rigid flow of its depth and camera motion: residual 0. A pixel
+// whose flow is moved by (3, -4) px has residual 5; no positive depth or a point moved behind
+// the camera gives 0.
+TEST(Writers, ResidualFlowIsWhatTheCameraMotionDoesNotExplain) {
+  const int W = 12, H = 8;
+  const data::Intrinsics k{20.0, 18.0, 5.5, 3.5};
+  const Eigen::Isometry3d T = Eigen::Translation3d(0.1, -0.05, -0.6) * Eigen::AngleAxisd(0.02, Eigen::Vector3d::UnitY());
+  data::Map depth(W, H, 1), flow(W, H, 2);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const size_t i = size_t(y) * W + size_t(x);
+      const double d = 4.0 + 0.25 * x + 0.1 * y;
+      depth.data[i] = float(d);
+      const Eigen::Vector3d X = T * Eigen::Vector3d(d * (x - k.cx) / k.fx, d * (y - k.cy) / k.fy, d);
+      flow.data[i] = float(k.fx * X.x() / X.z() + k.cx - x);
+      flow.data[flow.plane() + i] = float(k.fy * X.y() / X.z() + k.cy - y);
+    }
+  const size_t moved = 3 * W + 4, no_depth = 5 * W + 7, behind = 6 * W + 2;
+  flow.data[moved] += 3.0f;
+  flow.data[flow.plane() + moved] -= 4.0f;
+  depth.data[no_depth] = 0.0f;
+  depth.data[behind] = 0.3f;  // 0.3 m ahead, the camera moves 0.6 m forward
+  const data::Map r = residual_flow(depth, flow, T, k);
+  ASSERT_EQ(r.channels, 1);
+  for (size_t i = 0; i < r.data.size(); ++i) {
+    if (i == moved) EXPECT_NEAR(r.data[i], 5.0f, 1e-4f);
+    else if (i == behind) EXPECT_EQ(r.data[i], 0.0f);
+    else EXPECT_NEAR(r.data[i], 0.0f, 1e-4f) << "pixel " << i;
+  }
+  EXPECT_THROW(residual_flow(depth, depth, T, k), Error);
 }
 
 TEST(Writers, PlyHeaderAndVertexCount) {

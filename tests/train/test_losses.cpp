@@ -3,6 +3,7 @@
 // the mask S written out by hand.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "engine/ops/concat.hpp"
@@ -193,6 +194,63 @@ TEST(Losses, HmpGradientsMatchCentralDifferences) {
         return ops::add(g, ops::add(g, l.st, ops::scale(g, l.ms, 2.0f)), ops::scale(g, l.vis, 3.0f));
       },
       marks(kCount, {kDt, kDs, kPose, kEdges, kS}), h, 5e-2, 0.0, "hmp_loss");
+}
+
+// G = clamp(2 r / tau - 2, 0, 1), r = |F - F_rigid|. With a pure translation t and a constant
+// depth d the rigid flow is exactly (fx t_x / d, fy t_y / d); the flow below adds 0..2 tau.
+TEST(Losses, ResidualFlowLabelRampsFromThresholdToOneAndAHalf) {
+  constexpr float kTau = 0.8f, kDepth = 4.0f;
+  const HostTensor K = intrinsics(kH, kW);  // fx = fy = 8
+  HostTensor p{Shape{1, 6}, {0.2f, -0.1f, 0.0f, 0.0f, 0.0f, 0.0f}};
+  HostTensor depth{Shape{1, 1, kH, kW}, std::vector<float>(size_t(kH * kW), kDepth)};
+  HostTensor flow{Shape{1, 2, kH, kW}, {}};
+  const size_t n = size_t(kH * kW);
+  flow.data.resize(2 * n);
+  std::vector<double> expected(n);
+  for (size_t i = 0; i < n; ++i) {
+    const double r = 2.0 * kTau * double(i) / double(n - 1);  // the residual, along x
+    flow.data[i] = float(8.0 * 0.2 / kDepth + r);
+    flow.data[n + i] = float(8.0 * -0.1 / kDepth);
+    expected[i] = std::clamp(2.0 * r / kTau - 2.0, 0.0, 1.0);
+  }
+  const test::OpResult r = test::run_op({depth, p, K, flow}, [&](Graph& g, const std::vector<Tensor>& t) {
+    return residual_flow_label(g, t[0], hmp::pose_vec2mat(g, t[1]), t[2], t[3], kTau);
+  });
+  test::expect_close(r.output, expected, 2e-4, 0.0, "G");
+}
+
+// L_seg's gradient goes to S only: central differences for S, and none reaches the depth or the
+// pose through the label G.
+TEST(Losses, MaskLabelLossTrainsTheMaskOnly) {
+  enum { kDt, kDs, kFts, kFst, kPose, kK, kEdges, kS, kCount };
+  std::vector<HostTensor> in(kCount);
+  in[kDt] = filled(Shape{1, 1, kH, kW}, 3.0f, 4.0f, 41);
+  in[kDs] = filled(Shape{1, 1, kH, kW}, 3.0f, 4.0f, 42);
+  in[kFts] = filled(Shape{1, 2, kH, kW}, -1.2f, 1.2f, 43);
+  in[kFst] = in[kFts];
+  for (float& v : in[kFst].data) v = -v;
+  in[kPose] = pose(0.2f, 0.1f, 44);
+  in[kK] = intrinsics(kH, kW);
+  in[kEdges] = filled(Shape{1, 1, kH, kW}, 0.0f, 0.3f, 45);
+  in[kS] = filled(Shape{1, 1, kH, kW}, 0.2f, 0.8f, 46);
+  LossConfig l;
+  l.seg = 1.0f;
+  l.seg_threshold = 0.5f;
+  auto seg = [&](Graph& g, const std::vector<Tensor>& t) {
+    const Tensor T = hmp::pose_vec2mat(g, t[kPose]);
+    const hmp::MotionParse p = hmp::parse_motion(g, t[kDt], t[kDs], t[kFts], t[kFst], T, t[kK]);
+    return hmp_loss(g, t[kDt], t[kEdges], p, t[kFts], t[kFst], t[kS], l, T, t[kK]).seg;
+  };
+  std::vector<double> h(kCount, 1e-3);
+  test::expect_directional_gradients(in, seg, marks(kCount, {kS}), h, 2e-2, 0.0, "L_seg");
+  const std::vector<float> dy{1.0f};
+  const test::OpResult r = test::run_op(in, seg, &dy, marks(kCount, {kDt, kPose, kS}));
+  for (const int i : {int(kDt), int(kPose)})
+    for (const float v : r.grads[size_t(i)]) ASSERT_EQ(v, 0.0f);
+  double norm = 0;
+  for (const float v : r.grads[kS]) norm += std::abs(v);
+  EXPECT_GT(norm, 1e-3);
+  EXPECT_GT(r.output[0], 0.0f);
 }
 
 }  // namespace
