@@ -2,10 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
+#include <vector>
 
+#include "data/bitmap_font.hpp"
 #include "data/colormaps.hpp"
 #include "data/kitti_io.hpp"
 #include "data/maps.hpp"
+#include "engine/error.hpp"
 #include "engine/ops/concat.hpp"
 #include "engine/ops/elementwise.hpp"
 #include "nets/pair_forward.hpp"
@@ -14,8 +18,6 @@ namespace epc::train {
 namespace {
 
 using data::RGB8;
-
-uint8_t to_byte(double v) { return uint8_t(std::clamp(v, 0.0, 1.0) * 255.0 + 0.5); }
 
 // 99th percentile of finite values (robust normalisation of a panel).
 double robust_max(const std::vector<float>& v) {
@@ -28,25 +30,57 @@ double robust_max(const std::vector<float>& v) {
   return std::max(double(f[k]), 1e-6);
 }
 
+data::ImageRGB black_image(int w, int h) {
+  data::ImageRGB im;
+  im.width = w;
+  im.height = h;
+  im.rgb.assign(size_t(w) * size_t(h) * 3, 0);
+  return im;
+}
+
+// The obj_map at w x h on the colours of S: moving (> 0) magma(1), static magma(0). Nearest
+// neighbour (source pixel floor((x + 0.5) * sw / w)), so that an object's border stays sharp.
+data::ImageRGB obj_map_image(const data::LabelMap& obj, int w, int h) {
+  if (obj.width <= 0 || obj.height <= 0 || obj.labels.size() != size_t(obj.width) * size_t(obj.height))
+    throw Error("summary: the obj_map's labels do not match its size " + std::to_string(obj.width) + "x" +
+                std::to_string(obj.height));
+  const RGB8 moving = data::magma(1.0f), still = data::magma(0.0f);
+  data::ImageRGB im = black_image(w, h);
+  for (int y = 0; y < h; ++y) {
+    const size_t sy = std::min(size_t(obj.height) - 1, size_t((2 * y + 1) * obj.height) / size_t(2 * h));
+    for (int x = 0; x < w; ++x) {
+      const size_t sx = std::min(size_t(obj.width) - 1, size_t((2 * x + 1) * obj.width) / size_t(2 * w));
+      const RGB8& c = obj.labels[sy * size_t(obj.width) + sx] > 0 ? moving : still;
+      std::copy(c.begin(), c.end(), &im.rgb[(size_t(y) * size_t(w) + size_t(x)) * 3]);
+    }
+  }
+  return im;
+}
+
 }  // namespace
+
+int summary_caption_scale(int panel_width) { return std::max(1, panel_width / 384); }
 
 struct SummaryWriter::Impl {
   Graph g;
   int w = 0, h = 0;
   Tensor depth, edges, flow, vis, mask, motion, error;
   data::PlanarImage target;
+  std::optional<data::ImageRGB> obj_map;  // at w x h, coloured
   explicit Impl(Context& ctx) : g(ctx) {}
 };
 
 SummaryWriter::SummaryWriter(Context& ctx, nets::Model& model, const data::PlanarImage& prev,
                              const data::PlanarImage& target, const data::PlanarImage& next,
-                             const std::array<float, 4>& K)
+                             const std::array<float, 4>& K,
+                             const std::optional<data::LabelMap>& obj_map)
     : impl_(std::make_unique<Impl>(ctx)) {
   Impl& m = *impl_;
   Graph& g = m.g;
   m.w = target.width;
   m.h = target.height;
   m.target = target;
+  if (obj_map) m.obj_map = obj_map_image(*obj_map, m.w, m.h);
   const Shape img{1, 3, m.h, m.w}, pair{2, 3, m.h, m.w};
   nets::PairInputs in;
   in.pair_ts = g.input(pair, "summary_target_next");
@@ -84,42 +118,52 @@ void SummaryWriter::write(const std::filesystem::path& png) {
   Impl& m = *impl_;
   m.g.run();
   const int w = m.w, h = m.h;
-  const size_t hw = size_t(w) * size_t(h);
-  data::ImageRGB out;
-  out.width = 2 * w;
-  out.height = 4 * h;
-  out.rgb.assign(size_t(out.width) * size_t(out.height) * 3, 0);
-  auto put = [&](int col, int row, size_t i, RGB8 c) {
-    const size_t x = size_t(col * w) + i % size_t(w), y = size_t(row * h) + i / size_t(w);
-    uint8_t* px = &out.rgb[(y * size_t(out.width) + x) * 3];
-    px[0] = c[0];
-    px[1] = c[1];
-    px[2] = c[2];
+  struct Panel {
+    int col, row;
+    std::string caption;
+    data::ImageRGB image;
   };
-  auto paste = [&](int col, int row, const data::ImageRGB& im) {
-    for (size_t i = 0; i < hw; ++i) put(col, row, i, {im.rgb[3 * i], im.rgb[3 * i + 1], im.rgb[3 * i + 2]});
-  };
+  std::vector<Panel> panels;
   auto map = [&](const Tensor& t, int channels) {
     data::Map r(w, h, channels);
     r.data = m.g.read(t);
     return r;
   };
   // Values in [0, 1] (unit) or normalised by their 99th percentile, on magma.
-  auto scalar_panel = [&](int col, int row, const Tensor& t, bool unit) {
-    if (!t.defined()) return;
+  auto scalar_image = [&](const Tensor& t, bool unit) {
     const std::vector<float> v = m.g.read(t);
     const double top = unit ? 1.0 : robust_max(v);
-    for (size_t i = 0; i < hw; ++i) put(col, row, i, data::magma(std::isfinite(v[i]) ? float(v[i] / top) : 0.0f));
+    data::ImageRGB im = black_image(w, h);
+    for (size_t i = 0; i < v.size(); ++i) {
+      const RGB8 c = data::magma(std::isfinite(v[i]) ? float(v[i] / top) : 0.0f);
+      std::copy(c.begin(), c.end(), &im.rgb[3 * i]);
+    }
+    return im;
   };
-  for (size_t i = 0; i < hw; ++i)
-    put(0, 0, i, {to_byte(m.target.data[i]), to_byte(m.target.data[hw + i]), to_byte(m.target.data[2 * hw + i])});
-  paste(1, 0, data::colorize_depth(map(m.depth, 1)));
-  scalar_panel(0, 1, m.edges, true);
-  paste(1, 1, data::colorize_flow(map(m.flow, 2)));
-  scalar_panel(0, 2, m.vis, true);
-  scalar_panel(1, 2, m.mask, true);
-  paste(0, 3, data::colorize_motion(map(m.motion, 3), 1.0f));
-  scalar_panel(1, 3, m.error, false);
+  auto scalar_panel = [&](int col, int row, const std::string& caption, const Tensor& t, bool unit) {
+    if (t.defined())
+      panels.push_back({col, row, caption, scalar_image(t, unit)});
+    else
+      panels.push_back({col, row, caption + " (not in model)", black_image(w, h)});
+  };
+  panels.push_back({0, 0, "input I_t", data::to_rgb8(m.target)});
+  panels.push_back({1, 0, "depth D_t", data::colorize_depth(map(m.depth, 1))});
+  scalar_panel(0, 1, "edges E_t", m.edges, true);
+  panels.push_back({1, 1, "flow F t->t+1", data::colorize_flow(map(m.flow, 2))});
+  scalar_panel(0, 2, "visibility V", m.vis, true);
+  scalar_panel(1, 2, "mask S", m.mask, true);
+  panels.push_back({0, 3, "3-D motion V S M_d", data::colorize_motion(map(m.motion, 3), 1.0f)});
+  scalar_panel(1, 3, "rigid photometric error", m.error, false);
+  if (m.obj_map) panels.push_back({1, 4, "obj_map (ground truth)", *m.obj_map});
+
+  const int scale = summary_caption_scale(w);
+  data::ImageRGB out = black_image(2 * w, (m.obj_map ? 5 : 4) * h);
+  for (Panel& p : panels) {
+    data::draw_caption(p.image, 0, 0, p.caption, scale);  // in the panel, so that it clips at the panel's border
+    for (int y = 0; y < h; ++y)
+      std::copy_n(&p.image.rgb[size_t(y) * size_t(w) * 3], size_t(w) * 3,
+                  &out.rgb[(size_t(p.row * h + y) * size_t(out.width) + size_t(p.col * w)) * 3]);
+  }
   data::write_png_rgb(png, out);
 }
 

@@ -1,6 +1,8 @@
 #include "train/validation.hpp"
 
 #include <algorithm>
+#include <cstdio>
+#include <optional>
 #include <set>
 
 #include "data/image_ops.hpp"
@@ -24,6 +26,14 @@ json metrics_json(const eval::DepthMetrics& m) {
 fs::path gt_depth_path(const data::KittiRawDataset& ds, const fs::path& root, size_t index) {
   const auto& item = ds.item(index);
   return data::kitti_raw_depth_path(root, item.drive, item.frame, item.right, data::KittiRawDepth::groundtruth);
+}
+
+// The ground-truth moving objects of a raw frame that epc-synth --raw-motion-gt writes (left camera
+// only, docs/synth.md): <root>/<drive>/synth_gt/obj_map/<frame:010>.png.
+fs::path synth_obj_map_path(const fs::path& root, const std::string& drive, long long frame) {
+  char name[32];
+  std::snprintf(name, sizeof name, "%010lld.png", frame);
+  return root / drive / "synth_gt" / "obj_map" / name;
 }
 
 }  // namespace
@@ -90,21 +100,28 @@ Validator::Validator(Context& ctx, nets::Model& model, const TrainConfig& c, con
     baseline_ = metrics_json(acc.result());
     baseline_["mean_depth"] = mean_depth.mean_depth();
   }
-  // The summary's consecutive frames: the middle sample of the held-out drives.
+  // The summary's consecutive frames: the middle sample of the held-out drives, and the target's
+  // obj_map where the synthetic data has one.
   data::KittiRawOptions o;
   o.root = data.root;
   o.drives = c.data.val_drives;
   o.stereo = false;
   const data::KittiRawDataset triples(o);
   if (triples.size() > 0 && c.schedule.summary_png) {
-    const data::Sample s = triples.load(triples.size() / 2);
+    const size_t index = triples.size() / 2;
+    const data::Sample s = triples.load(index);
     const int w = int(c.model.width), h = int(c.model.height);
     auto planar = [&](const data::ImageRGB& im) { return data::resize_to_planar(im, w, h); };
+    std::optional<data::LabelMap> obj_map;
+    const auto& item = triples.item(index);
+    const fs::path obj_map_file = synth_obj_map_path(data.root, item.drive, item.frame);
+    if (!item.right && fs::exists(obj_map_file)) obj_map = data::read_obj_map_png(obj_map_file);
     if (s.intrinsics) {
       const data::Intrinsics kk = data::scale_intrinsics(*s.intrinsics, s.target.width, s.target.height, w, h);
       summary_ = std::make_unique<SummaryWriter>(ctx, model, planar(s.sources.at(0)), planar(s.target),
                                                  planar(s.sources.at(1)),
-                                                 std::array<float, 4>{float(kk.fx), float(kk.fy), float(kk.cx), float(kk.cy)});
+                                                 std::array<float, 4>{float(kk.fx), float(kk.fy), float(kk.cx), float(kk.cy)},
+                                                 obj_map);
     }
   }
   graph_ = std::make_unique<Graph>(ctx);

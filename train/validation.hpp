@@ -2,7 +2,8 @@
 // Validation during training: depth on held-out frames (DepthNet in inference mode, one frame
 // per replay of one recorded graph, the prediction resized to the ground truth, the standard
 // metrics; median scaling for models trained without stereo), the train-mean baseline on the
-// same frames, and the visual summary of one held-out sample (train/summary.hpp).
+// same frames, and the visual summary of one held-out sample (train/summary.hpp; with its
+// ground-truth obj_map where epc-synth --raw-motion-gt wrote one).
 #include <filesystem>
 #include <memory>
 

@@ -17,6 +17,7 @@
 #include "engine/error.hpp"
 #include "tests/support/test_env.hpp"
 #include "data/datasets.hpp"
+#include "data/kitti_io.hpp"
 #include "data/loader.hpp"
 #include "engine/optim.hpp"
 #include "nets/model.hpp"
@@ -99,7 +100,10 @@ TEST(Train, ShortRunOfEveryStageLowersItsLoss) {
     EXPECT_LT(losses.at(stage).second, losses.at(stage).first);
   }
   EXPECT_TRUE(fs::exists(o.out_dir / "model.safetensors"));
-  EXPECT_TRUE(fs::exists(o.out_dir / "summary_00000040.png"));
+  ASSERT_TRUE(fs::exists(o.out_dir / "summary_00000040.png"));
+  // 2 x 4 panels: the synthetic set has no obj_map (tests/train/test_summary.cpp: with one).
+  EXPECT_EQ(data::read_png_size(o.out_dir / "summary_00000040.png"),
+            (std::array<int, 2>{2 * int(c.model.width), 4 * int(c.model.height)}));
   // A validation line with the depth metrics, and the baseline.
   std::ifstream in(o.out_dir / "metrics.jsonl");
   std::string line;
