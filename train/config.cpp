@@ -48,6 +48,8 @@ Fields fields(LossConfig& c) {
           {"upsample_scales", &c.upsample_scales, Range::any(),
            "depths upsampled to the input size (monodepth2) instead of each scale at its own resolution"},
           {"flow_smoothness", &c.flow_smoothness, Range::any(), "flow stage: edge-aware first-order smoothness of F / 20"},
+          {"flow_levels", &c.flow_levels, Range::closed(0, 5),
+           "flow stage: PWC-Net's levels 2 .. flow_levels + 1 also scored photometrically at their own resolution"},
           {"explain_moving", &c.explain_moving, Range::any(),
            "hmp stage: pixels S marks are explained by the flow in the temporal L_vs"},
           {"seg", &c.seg, Range::at_least(0), "hmp stage: lambda_seg, S learns the residual-flow label G (ours; 0: off)"},

@@ -34,6 +34,9 @@ struct LossConfig {
   // monodepth); true: depths upsampled to the input size (monodepth2; ~3x the loss cost).
   bool upsample_scales = false;
   float flow_smoothness = 0.05f;      // flow stage: edge-aware 1st-order smoothness of F / 20
+  // flow stage: PWC-Net's levels 2 .. flow_levels + 1 get the photometric term too, each at its
+  // own resolution (0: the full-resolution flow alone).
+  int flow_levels = 0;
   // hmp stage: pixels the mask S marks as moving are explained by the flow instead of the rigid
   // motion in the temporal view synthesis (docs/training.md, "moving pixels").
   bool explain_moving = true;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "engine/error.hpp"
 #include "engine/ops/concat.hpp"
 #include "engine/ops/elementwise.hpp"
 #include "engine/ops/reduce.hpp"
@@ -96,14 +97,35 @@ Tensor disparity_smoothness_loss(Graph& g, const Tensor& depth, const Tensor& im
   return hmp::smoothness(g, mean_normalised(g, reciprocal(g, depth)), image, 1);
 }
 
-FlowLoss flow_loss(Graph& g, const Views& v, const Tensor& flow_ts, const Tensor& flow_st, const LossConfig& loss) {
+FlowLoss flow_loss(Graph& g, const Views& v, const Tensor& flow_ts, const Tensor& flow_st, const LossConfig& loss,
+                   const FlowLevels& levels) {
   const float beta = loss.beta;
-  // Visibility of view t's pixels in s from the range map of F_s->t (Wang et al. 2018).
-  const Tensor v_t = hmp::visibility(g, flow_st), v_s = hmp::visibility(g, flow_ts);
-  const Tensor l_t = hmp::masked_mean(g, hmp::photometric_map(g, v.target, flow_warp(g, v.next, flow_ts), beta), v_t);
-  const Tensor l_s = hmp::masked_mean(g, hmp::photometric_map(g, v.next, flow_warp(g, v.target, flow_st), beta), v_s);
+  // Both directions at one resolution; visibility of view t's pixels in s from the range map of
+  // F_s->t (Wang et al. 2018).
+  auto photometric = [&](const Tensor& a, const Tensor& b, const Tensor& f_ab, const Tensor& f_ba, Tensor* v_a) {
+    const Tensor vis_a = hmp::visibility(g, f_ba), vis_b = hmp::visibility(g, f_ab);
+    if (v_a) *v_a = vis_a;
+    const Tensor l_a = hmp::masked_mean(g, hmp::photometric_map(g, a, flow_warp(g, b, f_ab), beta), vis_a);
+    const Tensor l_b = hmp::masked_mean(g, hmp::photometric_map(g, b, flow_warp(g, a, f_ba), beta), vis_b);
+    return add(g, l_a, l_b);
+  };
   FlowLoss out;
-  out.photometric = add(g, l_t, l_s);
+  Tensor v_t;
+  out.photometric = photometric(v.target, v.next, flow_ts, flow_st, &v_t);
+  if (levels.ts.size() != levels.st.size()) throw Error("flow_loss: levels of both directions differ in number");
+  if (!levels.ts.empty()) {
+    // Halving is an exact 2x2 box filter with bilinear sampling at pixel centres.
+    Tensor a = v.target, b = v.next, sum = out.photometric;
+    for (size_t l = 0; l < levels.ts.size(); ++l) {
+      const int64_t hl = levels.ts[l].shape()[2];
+      while (a.shape()[2] > hl) {
+        a = resize_bilinear(g, a, a.shape()[2] / 2, a.shape()[3] / 2);
+        b = resize_bilinear(g, b, b.shape()[2] / 2, b.shape()[3] / 2);
+      }
+      sum = add(g, sum, photometric(a, b, levels.ts[l], levels.st[l], nullptr));
+    }
+    out.photometric = scale(g, sum, 1.0f / float(levels.ts.size() + 1));
+  }
   out.smoothness = add(g, hmp::smoothness(g, scale(g, flow_ts, 1.0f / 20.0f), v.target, 1),
                        hmp::smoothness(g, scale(g, flow_st, 1.0f / 20.0f), v.next, 1));
   out.occluded = affine(g, mean(g, v_t), -1.0f, 1.0f);

@@ -60,10 +60,17 @@ Tensor disparity_smoothness_loss(Graph& g, const Tensor& depth, const Tensor& im
 // The flow stage's losses of both directions: the photometric error on visible pixels (V of
 // each view from the range map of the opposite flow), the edge-aware smoothness of F / 20,
 // and the occluded fraction of the target (logged, not trained).
+// With levels (PWC-Net's level 2, 3, ... flows of both directions, in pixels of their level),
+// each level is scored the same way against the images halved down to its size, and the
+// photometric term is the mean over the full-resolution flow and the levels.
 struct FlowLoss {
   Tensor photometric, smoothness, occluded;
 };
-FlowLoss flow_loss(Graph& g, const Views& views, const Tensor& flow_ts, const Tensor& flow_st, const LossConfig& loss);
+struct FlowLevels {
+  std::vector<Tensor> ts, st;  // index 0 = level 2 (1/4 of the input), then 1/8, ...
+};
+FlowLoss flow_loss(Graph& g, const Views& views, const Tensor& flow_ts, const Tensor& flow_st, const LossConfig& loss,
+                   const FlowLevels& levels = {});
 
 // The HMP terms (eq. 3) in units of the mean target depth: L_st = mean of |M_b - M| weighted
 // by V (1 - S) where the flows agree, L_ms = the edge-aware smoothness of M_d weighted by V S

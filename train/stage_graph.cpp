@@ -135,8 +135,16 @@ void StageGraph::record_depth_motion() {
 
 void StageGraph::record_flow() {
   const Inputs& in = *in_;
-  const auto [f_ts, f_st] = nets::flows_both_ways(g_, model_.flow(), in.pair_ts, in.pair_st);
-  const FlowLoss f = flow_loss(g_, in.loss[0].images, f_ts, f_st, config_.loss);
+  // Both directions as one batch of 2N: [F_t->t+1; F_t+1->t] at every level.
+  const int64_t n = batch_;
+  const nets::FlowOutput both = model_.flow().forward(g_, in.pair_ts, in.pair_st);
+  const Tensor f_ts = slice_batch(g_, both.full, 0, n), f_st = slice_batch(g_, both.full, n, n);
+  FlowLevels levels;
+  for (int l = 0; l < std::min<int>(config_.loss.flow_levels, int(both.levels.size())); ++l) {
+    levels.ts.push_back(slice_batch(g_, both.levels[size_t(l)], 0, n));
+    levels.st.push_back(slice_batch(g_, both.levels[size_t(l)], n, n));
+  }
+  const FlowLoss f = flow_loss(g_, in.loss[0].images, f_ts, f_st, config_.loss, levels);
   add_term("flow_photo", f.photometric, 1.0f);
   add_term("flow_smooth", f.smoothness, config_.loss.flow_smoothness);
   log_term("occluded", f.occluded);

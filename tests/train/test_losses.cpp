@@ -8,6 +8,7 @@
 
 #include "engine/ops/concat.hpp"
 #include "engine/ops/elementwise.hpp"
+#include "engine/ops/resize.hpp"
 #include "engine/ops/warp.hpp"
 #include "hmp/geometry.hpp"
 #include "hmp/motion_parser.hpp"
@@ -167,6 +168,36 @@ TEST(Losses, FlowLossGradientsMatchCentralDifferences) {
         return ops::add(g, f.photometric, ops::scale(g, f.smoothness, 0.5f));
       },
       {true, true, false, false}, {1e-3, 1e-3, 0.0, 0.0}, 5e-2, 0.0, "flow_loss");
+}
+
+// With PWC-Net's levels, the photometric term is the mean of the full-resolution one and each
+// level's, the images halved to the level's size; the gradients for the images follow.
+TEST(Losses, FlowLossAveragesTheLevelsAtTheirOwnResolution) {
+  const std::vector<HostTensor> in = {smooth_image(kH, kW, 0.0f), smooth_image(kH, kW, 0.4f),
+                                      filled(Shape{1, 2, kH, kW}, -0.8f, 0.8f, 21), filled(Shape{1, 2, kH, kW}, -0.8f, 0.8f, 22),
+                                      filled(Shape{1, 2, kH / 2, kW / 2}, -0.4f, 0.4f, 23), filled(Shape{1, 2, kH / 2, kW / 2}, -0.4f, 0.4f, 24),
+                                      filled(Shape{1, 2, kH / 4, kW / 4}, -0.2f, 0.2f, 25), filled(Shape{1, 2, kH / 4, kW / 4}, -0.2f, 0.2f, 26)};
+  auto with_levels = [](Graph& g, const std::vector<Tensor>& t) {
+    return flow_loss(g, Views{t[0], Tensor(), t[1], Tensor()}, t[2], t[3], LossConfig{}, {{t[4], t[6]}, {t[5], t[7]}})
+        .photometric;
+  };
+  const test::OpResult r = test::run_op(in, with_levels);
+  const test::OpResult parts = test::run_op(in, [](Graph& g, const std::vector<Tensor>& t) {
+    Tensor a = t[0], b = t[1];
+    std::vector<Tensor> terms{flow_loss(g, Views{a, Tensor(), b, Tensor()}, t[2], t[3], LossConfig{}).photometric};
+    for (int l = 0; l < 2; ++l) {
+      a = ops::resize_bilinear(g, a, a.shape()[2] / 2, a.shape()[3] / 2);
+      b = ops::resize_bilinear(g, b, b.shape()[2] / 2, b.shape()[3] / 2);
+      terms.push_back(flow_loss(g, Views{a, Tensor(), b, Tensor()}, t[size_t(4 + 2 * l)], t[size_t(5 + 2 * l)], LossConfig{}).photometric);
+    }
+    return ops::concat_channels(g, {ops::reshape(g, terms[0], Shape{1, 1, 1, 1}), ops::reshape(g, terms[1], Shape{1, 1, 1, 1}),
+                                    ops::reshape(g, terms[2], Shape{1, 1, 1, 1})});
+  });
+  const double expected = (double(parts.output[0]) + double(parts.output[1]) + double(parts.output[2])) / 3.0;
+  EXPECT_GT(std::abs(double(parts.output[1]) - double(parts.output[0])), 1e-4);  // the levels do differ
+  test::expect_close(r.output, {expected}, 1e-6, 1e-5, "photometric over levels");
+  test::expect_directional_gradients(in, with_levels, {true, true, false, false, false, false, false, false},
+                                     std::vector<double>(8, 1e-3), 5e-2, 0.0, "flow_loss levels");
 }
 
 // Every HMP term through the motion parse, weighted 1 / 2 / 3 so that a wrong sign or a lost
