@@ -22,7 +22,8 @@ mkdir -p "$RUN"
 step() { printf '\n== %s ==\n' "$*"; }
 
 step "1/4 synthetic data"
-"$APPS/epc-synth" --out "$RUN/data" --width 256 --height 128 --sequences 5 --frames 60 --kitti2015-pairs 20 --seed 1
+"$APPS/epc-synth" --out "$RUN/data" --width 256 --height 128 --sequences 5 --frames 60 --kitti2015-pairs 20 --seed 1 \
+  --raw-motion-gt  # the ground truth of every raw frame too: the training summaries show the obj_map beside S
 
 step "2/4 training ($CONFIG)"
 "$APPS/epc-train" --config "$CONFIG" --data "$RUN/data" --out "$RUN/train"

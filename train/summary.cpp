@@ -1,5 +1,7 @@
 #include "train/summary.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -164,7 +166,11 @@ void SummaryWriter::write(const std::filesystem::path& png) {
       std::copy_n(&p.image.rgb[size_t(y) * size_t(w) * 3], size_t(w) * 3,
                   &out.rgb[(size_t(p.row * h + y) * size_t(out.width) + size_t(p.col * w)) * 3]);
   }
-  data::write_png_rgb(png, out);
+  // Written beside and renamed over the file, so that a killed run never leaves half an image
+  // (a leftover NAME.tmp.PID is removed when the run resumes, as the checkpoints' are).
+  const std::filesystem::path tmp = png.string() + ".tmp." + std::to_string(::getpid());
+  data::write_png_rgb(tmp, out);
+  std::filesystem::rename(tmp, png);
 }
 
 }  // namespace epc::train

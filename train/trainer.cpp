@@ -66,22 +66,22 @@ void truncate_metrics(const fs::path& file, int64_t global_step) {
 }
 
 void write_profile(const StageGraph& graph, const std::string& memory, const fs::path& file) {
-  std::ofstream out(file);
-  out << memory << "\n";
+  std::string text = memory + "\n";
   const auto rows = graph.profile();
   double total = 0;
   for (const auto& r : rows) total += r.ms;
   char buf[200];
   std::snprintf(buf, sizeof buf, "%-40s %7s %10s %6s %9s %8s\n", "op", "calls", "ms", "%", "GFLOP/s", "GB/s");
-  out << buf;
+  text += buf;
   for (const auto& r : rows) {
     std::snprintf(buf, sizeof buf, "%-40s %7zu %10.3f %6.1f %9.2f %8.2f\n", r.op.c_str(), r.calls, r.ms,
                   100.0 * r.ms / std::max(total, 1e-9), r.ms > 0 ? r.flops / (r.ms * 1e6) : 0.0,
                   r.ms > 0 ? r.bytes / (r.ms * 1e6) : 0.0);
-    out << buf;
+    text += buf;
   }
   std::snprintf(buf, sizeof buf, "%-40s %7s %10.3f\n", "total (device time of one step)", "", total);
-  out << buf;
+  text += buf;
+  write_file_atomically(file, {{text.data(), text.size()}});
 }
 
 }  // namespace
