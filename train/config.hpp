@@ -33,7 +33,8 @@ struct LossConfig {
   // false: each scale's loss at its own resolution (images resized, intrinsics scaled: SfMLearner,
   // monodepth); true: depths upsampled to the input size (monodepth2; ~3x the loss cost).
   bool upsample_scales = false;
-  float flow_smoothness = 0.05f;      // flow stage: edge-aware 1st-order smoothness of F / 20
+  float flow_smoothness = 0.05f;      // flow stage: edge-aware smoothness of F / 20
+  int flow_smoothness_order = 1;      // its order: 1 (first differences) or 2 (second differences)
   // flow stage: PWC-Net's levels 2 .. flow_levels + 1 get the photometric term too, each at its
   // own resolution (0: the full-resolution flow alone).
   int flow_levels = 0;

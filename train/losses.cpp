@@ -126,8 +126,9 @@ FlowLoss flow_loss(Graph& g, const Views& v, const Tensor& flow_ts, const Tensor
     }
     out.photometric = scale(g, sum, 1.0f / float(levels.ts.size() + 1));
   }
-  out.smoothness = add(g, hmp::smoothness(g, scale(g, flow_ts, 1.0f / 20.0f), v.target, 1),
-                       hmp::smoothness(g, scale(g, flow_st, 1.0f / 20.0f), v.next, 1));
+  const int order = loss.flow_smoothness_order;
+  out.smoothness = add(g, hmp::smoothness(g, scale(g, flow_ts, 1.0f / 20.0f), v.target, order),
+                       hmp::smoothness(g, scale(g, flow_st, 1.0f / 20.0f), v.next, order));
   out.occluded = affine(g, mean(g, v_t), -1.0f, 1.0f);
   return out;
 }
