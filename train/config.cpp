@@ -50,6 +50,8 @@ Fields fields(LossConfig& c) {
           {"flow_smoothness", &c.flow_smoothness, Range::any(), "flow stage: edge-aware smoothness of F / 20"},
           {"flow_smoothness_order", &c.flow_smoothness_order, Range::closed(1, 2),
            "its order: 1 (first differences) or 2 (second differences, which a planar road's flow keeps small)"},
+          {"flow_rigid", &c.flow_rigid, Range::at_least(0),
+           "flow stage: weight of the frozen depth and camera motion's rigid flow as the flow's target where it explains I_t as well (ours; 0: off)"},
           {"flow_levels", &c.flow_levels, Range::closed(0, 5),
            "flow stage: PWC-Net's levels 2 .. flow_levels + 1 also scored photometrically at their own resolution"},
           {"explain_moving", &c.explain_moving, Range::any(),

@@ -35,6 +35,9 @@ struct LossConfig {
   bool upsample_scales = false;
   float flow_smoothness = 0.05f;      // flow stage: edge-aware smoothness of F / 20
   int flow_smoothness_order = 1;      // its order: 1 (first differences) or 2 (second differences)
+  // flow stage: weight of the rigid flow of the (frozen) DepthNet and MotionNet as a target of
+  // F_t->t+1 where it explains I_t at least as well as the flow (0: off; docs/training.md).
+  float flow_rigid = 0.0f;
   // flow stage: PWC-Net's levels 2 .. flow_levels + 1 get the photometric term too, each at its
   // own resolution (0: the full-resolution flow alone).
   int flow_levels = 0;

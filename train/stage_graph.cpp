@@ -8,6 +8,7 @@
 #include "engine/ops/elementwise.hpp"
 #include "engine/ops/reduce.hpp"
 #include "engine/ops/resize.hpp"
+#include "hmp/geometry.hpp"
 #include "nets/pair_forward.hpp"
 #include "train/losses.hpp"
 
@@ -41,7 +42,9 @@ StageGraph::StageGraph(Context& ctx, nets::Model& model, const TrainConfig& conf
                        StageGraphOptions options)
     : model_(model), config_(config), spec_(spec), g_(ctx, GraphOptions{options.profile}),
       update_(ctx, GraphOptions{options.profile}), in_(std::make_unique<Inputs>()) {
-  if (spec.temporal_prev && model.config().sources != 2)
+  // The flow stage's rigid-flow target needs MotionNet, and so I_t-1.
+  reads_prev_ = spec.temporal_prev || (spec.stage == Stage::Flow && config.loss.flow_rigid > 0);
+  if (reads_prev_ && model.config().sources != 2)
     throw Error(std::string("stage ") + spec.name + ": training needs MotionNet with two sources (t-1, t+1); the model has " +
                 std::to_string(model.config().sources));
   batch_ = (config.*spec.schedule).batch;
@@ -80,7 +83,7 @@ void StageGraph::record_inputs() {
     net.target = g_.input(img, "target");
     net.next = g_.input(img, "next");
   }
-  if (spec_.temporal_prev) net.prev = g_.input(img, "prev");
+  if (reads_prev_) net.prev = g_.input(img, "prev");
   if (stereo_) net.stereo = g_.input(img, "stereo");
   const bool plain = config_.data.augment;
   Views scale0;
@@ -147,6 +150,16 @@ void StageGraph::record_flow() {
   const FlowLoss f = flow_loss(g_, in.loss[0].images, f_ts, f_st, config_.loss, levels);
   add_term("flow_photo", f.photometric, 1.0f);
   add_term("flow_smooth", f.smoothness, config_.loss.flow_smoothness);
+  if (config_.loss.flow_rigid > 0) {
+    // The geometry set is a constant here: its rigid flow of t -> t+1 from the jittered images
+    // the networks see, scored on the plain ones.
+    const Tensor d_t = channel(g_, model_.depth().forward(g_, in.net.target, nets::Mode::Infer).depth[0], 0);
+    const nets::MotionOutput m = model_.motion().forward(g_, in.net.target, {in.net.prev, in.net.next}, nets::Mode::Infer);
+    const Tensor T = hmp::pose_vec2mat(g_, m.pose[nets::next_source(model_.motion().config())]);
+    const Views& v = in.loss[0].images;
+    add_term("flow_rigid", rigid_flow_distillation(g_, v.target, v.next, d_t, T, in.loss[0].K, f_ts, config_.loss),
+             config_.loss.flow_rigid);
+  }
   log_term("occluded", f.occluded);
 }
 

@@ -74,6 +74,7 @@ class StageGraph {
   Graph g_, update_;
   int batch_ = 0;
   bool stereo_ = false;
+  bool reads_prev_ = false;  // I_t-1 is an input (MotionNet runs in this stage)
   std::unique_ptr<Inputs> in_;
   std::vector<std::pair<std::string, Tensor>> terms_;
   Tensor total_;

@@ -250,6 +250,33 @@ TEST(Losses, ResidualFlowLabelRampsFromThresholdToOneAndAHalf) {
   test::expect_close(r.output, expected, 2e-4, 0.0, "G");
 }
 
+// The distillation is the weighted mean of |F - R| / 20, so a constant offset c from the rigid
+// flow R gives (|c_x| + |c_y|) / 40 whatever the weights; its gradient reaches the flow only.
+TEST(Losses, RigidFlowDistillationPullsTheFlowToTheRigidFlow) {
+  constexpr float kDepth = 4.0f, kCx = 0.3f, kCy = -0.2f;
+  const HostTensor K = intrinsics(kH, kW);  // fx = fy = 8
+  HostTensor p{Shape{1, 6}, {0.2f, -0.1f, 0.0f, 0.0f, 0.0f, 0.0f}};
+  HostTensor depth{Shape{1, 1, kH, kW}, std::vector<float>(size_t(kH * kW), kDepth)};
+  const size_t n = size_t(kH * kW);
+  HostTensor flow{Shape{1, 2, kH, kW}, std::vector<float>(2 * n)};
+  for (size_t i = 0; i < n; ++i) {
+    flow.data[i] = 8.0f * 0.2f / kDepth + kCx;
+    flow.data[n + i] = 8.0f * -0.1f / kDepth + kCy;
+  }
+  const std::vector<HostTensor> in = {smooth_image(kH, kW, 0.0f), smooth_image(kH, kW, 0.3f), depth, p, K, flow};
+  auto loss = [](Graph& g, const std::vector<Tensor>& t) {
+    return rigid_flow_distillation(g, t[0], t[1], t[2], hmp::pose_vec2mat(g, t[3]), t[4], t[5], LossConfig{});
+  };
+  const std::vector<float> dy{1.0f};
+  const test::OpResult r = test::run_op(in, loss, &dy, marks(6, {2, 3, 5}));
+  test::expect_close(r.output, {(std::abs(kCx) + std::abs(kCy)) / 40.0}, 1e-6, 1e-4, "distillation of an offset");
+  for (const int i : {2, 3})
+    for (const float v : r.grads[size_t(i)]) ASSERT_EQ(v, 0.0f);
+  double norm = 0;
+  for (const float v : r.grads[5]) norm += std::abs(v);
+  EXPECT_GT(norm, 1e-3);
+}
+
 // L_seg's gradient goes to S only: central differences for S, and none reaches the depth or the
 // pose through the label G.
 TEST(Losses, MaskLabelLossTrainsTheMaskOnly) {
