@@ -38,6 +38,7 @@ struct LossConfig {
   // flow stage: weight of the rigid flow of the (frozen) DepthNet and MotionNet as a target of
   // F_t->t+1 where it explains I_t at least as well as the flow (0: off; docs/training.md).
   float flow_rigid = 0.0f;
+  float flow_rigid_margin = 0.02f;  // its weight: 0 from e_R = e_F + margin on, 1 below e_R = e_F + margin - 0.02
   // flow stage: PWC-Net's levels 2 .. flow_levels + 1 get the photometric term too, each at its
   // own resolution (0: the full-resolution flow alone).
   int flow_levels = 0;

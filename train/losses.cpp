@@ -134,14 +134,15 @@ FlowLoss flow_loss(Graph& g, const Views& v, const Tensor& flow_ts, const Tensor
 }
 
 Tensor rigid_flow_distillation(Graph& g, const Tensor& target, const Tensor& next, const Tensor& depth_t,
-                               const Tensor& transform, const Tensor& K, const Tensor& flow_ts, const LossConfig& loss,
-                               float margin) {
+                               const Tensor& transform, const Tensor& K, const Tensor& flow_ts, const LossConfig& loss) {
   const Tensor D = stop_gradient(g, depth_t), T = stop_gradient(g, transform);
   const Tensor rigid = hmp::rigid_flow(g, D, T, K);
   Tensor valid;
   const Tensor e_rigid = hmp::photometric_map(g, target, hmp::inverse_warp(g, next, D, T, K, &valid), loss.beta);
   const Tensor e_flow = hmp::photometric_map(g, target, flow_warp(g, next, stop_gradient(g, flow_ts)), loss.beta);
-  const Tensor w = mul(g, clamp(g, affine(g, sub(g, e_flow, e_rigid), 1.0f / margin, 1.0f), 0.0f, 1.0f), valid);
+  constexpr float kRamp = 0.02f;
+  const Tensor w = mul(
+      g, clamp(g, affine(g, sub(g, e_flow, e_rigid), 1.0f / kRamp, loss.flow_rigid_margin / kRamp), 0.0f, 1.0f), valid);
   return hmp::masked_mean(g, abs(g, scale(g, sub(g, flow_ts, rigid), 1.0f / 20.0f)), stop_gradient(g, w));
 }
 

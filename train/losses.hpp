@@ -73,14 +73,14 @@ FlowLoss flow_loss(Graph& g, const Views& views, const Tensor& flow_ts, const Te
                    const FlowLevels& levels = {});
 
 // The rigid flow R = F_rigid(D_t, T_t->t+1) as a target of the flow F_t->t+1 (ours): the masked
-// mean of |F - R| / 20 with weight w = clamp((e_F - e_R) / margin + 1, 0, 1) (no gradient), e_R
-// and e_F the eq. 4 errors of I_t+1 warped by R and by F: 1 where the rigid motion explains I_t
-// at least as well as the flow (the textureless road, where the photometric term cannot find
-// the flow), 0 where the flow explains it better by margin (a moving car), and 0 where R leaves
-// the image. depth_t [N,1,H,W], T [N,4,4], K [N,4]; R, D_t and T get no gradient.
+// mean of |F - R| / 20 with weight w = clamp((e_F + m - e_R) / 0.02, 0, 1) (no gradient),
+// m = loss.flow_rigid_margin, e_R and e_F the eq. 4 errors of I_t+1 warped by R and by F. With
+// m = 0.02: 1 where the rigid motion explains I_t at least as well as the flow (the textureless
+// road, where the photometric term cannot find the flow), 0 where the flow explains it better
+// by 0.02 (a moving car); m < 0 asks the rigid motion to be better by -m. 0 where R leaves the
+// image. depth_t [N,1,H,W], T [N,4,4], K [N,4]; R, D_t and T get no gradient.
 Tensor rigid_flow_distillation(Graph& g, const Tensor& target, const Tensor& next, const Tensor& depth_t,
-                               const Tensor& transform, const Tensor& K, const Tensor& flow_ts, const LossConfig& loss,
-                               float margin = 0.02f);
+                               const Tensor& transform, const Tensor& K, const Tensor& flow_ts, const LossConfig& loss);
 
 // The HMP terms (eq. 3) in units of the mean target depth: L_st = mean of |M_b - M| weighted
 // by V (1 - S) where the flows agree, L_ms = the edge-aware smoothness of M_d weighted by V S
