@@ -15,6 +15,10 @@ struct ImageRGB {
   int width = 0, height = 0;
   std::vector<uint8_t> rgb;
 };
+// An all-black width x height image.
+inline ImageRGB black_image(int width, int height) {
+  return {width, height, std::vector<uint8_t>(size_t(width) * size_t(height) * 3, 0)};
+}
 ImageRGB read_png_rgb(const std::filesystem::path& file);  // grey or RGBA PNGs are converted
 void write_png_rgb(const std::filesystem::path& file, const ImageRGB& image);
 

@@ -28,14 +28,6 @@ constexpr std::array<LogColourBin, 10> kLogColours{{{0, 0.0625, 49, 54, 149},
 
 double normalised_error(double err, double magnitude) { return std::min(err / 3.0, 20.0 * err / magnitude); }
 
-data::ImageRGB blank(int width, int height) {
-  data::ImageRGB im;
-  im.width = width;
-  im.height = height;
-  im.rgb.assign(size_t(width) * size_t(height) * 3, 0);
-  return im;
-}
-
 void paint(data::ImageRGB& im, size_t i, double n, bool dim) {
   auto c = log_error_colour(n);
   for (size_t k = 0; k < 3; ++k) im.rgb[3 * i + k] = dim ? uint8_t(c[k] / 2) : c[k];
@@ -61,7 +53,7 @@ data::ImageRGB disparity_error_image(const data::ScalarMap& pred, const data::Sc
                                      const data::ScalarMap* gt_noc) {
   check_same_size(pred, gt_occ, "disparity");
   if (gt_noc) check_same_size(*gt_noc, gt_occ, "disparity (noc)");
-  auto im = blank(gt_occ.width, gt_occ.height);
+  auto im = data::black_image(gt_occ.width, gt_occ.height);
   for (size_t i = 0; i < gt_occ.values.size(); ++i) {
     const double g = gt_occ.values[i];
     if (!(g > 0)) continue;
@@ -74,7 +66,7 @@ data::ImageRGB disparity_error_image(const data::ScalarMap& pred, const data::Sc
 data::ImageRGB flow_error_image(const data::FlowMap& pred, const data::FlowMap& gt_occ, const data::FlowMap* gt_noc) {
   check_same_size(pred, gt_occ, "flow");
   if (gt_noc) check_same_size(*gt_noc, gt_occ, "flow (noc)");
-  auto im = blank(gt_occ.width, gt_occ.height);
+  auto im = data::black_image(gt_occ.width, gt_occ.height);
   for (size_t i = 0; i < gt_occ.valid.size(); ++i) {
     if (!gt_occ.valid[i]) continue;
     const double gu = gt_occ.u[i], gv = gt_occ.v[i];
@@ -86,7 +78,7 @@ data::ImageRGB flow_error_image(const data::FlowMap& pred, const data::FlowMap& 
 
 data::ImageRGB depth_error_image(const float* pred, const float* gt, int width, int height, float min_depth,
                                  float max_depth) {
-  auto im = blank(width, height);
+  auto im = data::black_image(width, height);
   for (size_t i = 0; i < size_t(width) * size_t(height); ++i) {
     const double g = gt[i];
     if (!(std::isfinite(g) && g > min_depth && g < max_depth)) continue;

@@ -32,14 +32,6 @@ double robust_max(const std::vector<float>& v) {
   return std::max(double(f[k]), 1e-6);
 }
 
-data::ImageRGB black_image(int w, int h) {
-  data::ImageRGB im;
-  im.width = w;
-  im.height = h;
-  im.rgb.assign(size_t(w) * size_t(h) * 3, 0);
-  return im;
-}
-
 // The obj_map at w x h on the colours of S: moving (> 0) magma(1), static magma(0). Nearest
 // neighbour (source pixel floor((x + 0.5) * sw / w)), so that an object's border stays sharp.
 data::ImageRGB obj_map_image(const data::LabelMap& obj, int w, int h) {
@@ -47,7 +39,7 @@ data::ImageRGB obj_map_image(const data::LabelMap& obj, int w, int h) {
     throw Error("summary: the obj_map's labels do not match its size " + std::to_string(obj.width) + "x" +
                 std::to_string(obj.height));
   const RGB8 moving = data::magma(1.0f), still = data::magma(0.0f);
-  data::ImageRGB im = black_image(w, h);
+  data::ImageRGB im = data::black_image(w, h);
   for (int y = 0; y < h; ++y) {
     const size_t sy = std::min(size_t(obj.height) - 1, size_t((2 * y + 1) * obj.height) / size_t(2 * h));
     for (int x = 0; x < w; ++x) {
@@ -135,7 +127,7 @@ void SummaryWriter::write(const std::filesystem::path& png) {
   auto scalar_image = [&](const Tensor& t, bool unit) {
     const std::vector<float> v = m.g.read(t);
     const double top = unit ? 1.0 : robust_max(v);
-    data::ImageRGB im = black_image(w, h);
+    data::ImageRGB im = data::black_image(w, h);
     for (size_t i = 0; i < v.size(); ++i) {
       const RGB8 c = data::magma(std::isfinite(v[i]) ? float(v[i] / top) : 0.0f);
       std::copy(c.begin(), c.end(), &im.rgb[3 * i]);
@@ -146,7 +138,7 @@ void SummaryWriter::write(const std::filesystem::path& png) {
     if (t.defined())
       panels.push_back({col, row, caption, scalar_image(t, unit)});
     else
-      panels.push_back({col, row, caption + " (not in model)", black_image(w, h)});
+      panels.push_back({col, row, caption + " (not in model)", data::black_image(w, h)});
   };
   panels.push_back({0, 0, "input I_t", data::to_rgb8(m.target)});
   panels.push_back({1, 0, "depth D_t", data::colorize_depth(map(m.depth, 1))});
@@ -159,7 +151,7 @@ void SummaryWriter::write(const std::filesystem::path& png) {
   if (m.obj_map) panels.push_back({1, 4, "obj_map (ground truth)", *m.obj_map});
 
   const int scale = summary_caption_scale(w);
-  data::ImageRGB out = black_image(2 * w, (m.obj_map ? 5 : 4) * h);
+  data::ImageRGB out = data::black_image(2 * w, (m.obj_map ? 5 : 4) * h);
   for (Panel& p : panels) {
     data::draw_caption(p.image, 0, 0, p.caption, scale);  // in the panel, so that it clips at the panel's border
     for (int y = 0; y < h; ++y)
