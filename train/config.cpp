@@ -54,6 +54,8 @@ Fields fields(LossConfig& c) {
            "flow stage: weight of the frozen depth and camera motion's rigid flow as the flow's target where it explains I_t as well (ours; 0: off)"},
           {"flow_rigid_margin", &c.flow_rigid_margin, Range::closed(-1, 1),
            "its per-pixel weight ramps from 0 at e_R = e_F + margin to 1 at e_R = e_F + margin - 0.02 (eq. 4 errors of the rigid and the flow warp)"},
+          {"flow_rigid_texture", &c.flow_rigid_texture, Range::at_least(0),
+           "> 0: that weight is also scaled by 1 - t / this, t = |I_t - its 2x blur| (mean over RGB): the target acts where the photometric term sees no texture"},
           {"flow_levels", &c.flow_levels, Range::closed(0, 5),
            "flow stage: PWC-Net's levels 2 .. flow_levels + 1 also scored photometrically at their own resolution"},
           {"explain_moving", &c.explain_moving, Range::any(),

@@ -39,6 +39,7 @@ struct LossConfig {
   // F_t->t+1 where it explains I_t at least as well as the flow (0: off; docs/training.md).
   float flow_rigid = 0.0f;
   float flow_rigid_margin = 0.02f;  // its weight: 0 from e_R = e_F + margin on, 1 below e_R = e_F + margin - 0.02
+  float flow_rigid_texture = 0.0f;  // > 0: the weight also falls from 1 on flat image areas to 0 at this much texture
   // flow stage: PWC-Net's levels 2 .. flow_levels + 1 get the photometric term too, each at its
   // own resolution (0: the full-resolution flow alone).
   int flow_levels = 0;

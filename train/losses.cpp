@@ -143,7 +143,15 @@ Tensor rigid_flow_distillation(Graph& g, const Tensor& target, const Tensor& nex
   constexpr float kRamp = 0.02f;
   const Tensor w = mul(
       g, clamp(g, affine(g, sub(g, e_flow, e_rigid), 1.0f / kRamp, loss.flow_rigid_margin / kRamp), 0.0f, 1.0f), valid);
-  return hmp::masked_mean(g, abs(g, scale(g, sub(g, flow_ts, rigid), 1.0f / 20.0f)), stop_gradient(g, w));
+  Tensor weight = w;
+  if (loss.flow_rigid_texture > 0) {
+    // Texture t: |I_t - I_t halved and upsampled again|, the mean over RGB.
+    const int64_t h = target.shape()[2], wd = target.shape()[3];
+    const Tensor d = abs(g, sub(g, target, resize_bilinear(g, resize_bilinear(g, target, h / 2, wd / 2), h, wd)));
+    const Tensor t = scale(g, add(g, add(g, channel(g, d, 0), channel(g, d, 1)), channel(g, d, 2)), 1.0f / 3.0f);
+    weight = mul(g, weight, clamp(g, affine(g, t, -1.0f / loss.flow_rigid_texture, 1.0f), 0.0f, 1.0f));
+  }
+  return hmp::masked_mean(g, abs(g, scale(g, sub(g, flow_ts, rigid), 1.0f / 20.0f)), stop_gradient(g, weight));
 }
 
 Tensor residual_flow_label(Graph& g, const Tensor& depth_t, const Tensor& transform, const Tensor& K,

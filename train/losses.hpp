@@ -78,7 +78,8 @@ FlowLoss flow_loss(Graph& g, const Views& views, const Tensor& flow_ts, const Te
 // m = 0.02: 1 where the rigid motion explains I_t at least as well as the flow (the textureless
 // road, where the photometric term cannot find the flow), 0 where the flow explains it better
 // by 0.02 (a moving car); m < 0 asks the rigid motion to be better by -m. 0 where R leaves the
-// image. depth_t [N,1,H,W], T [N,4,4], K [N,4]; R, D_t and T get no gradient.
+// image. With loss.flow_rigid_texture = tau > 0, w is also scaled by clamp(1 - t / tau, 0, 1),
+// t the mean over RGB of |I_t - I_t halved and upsampled|: the target acts on flat areas. depth_t [N,1,H,W], T [N,4,4], K [N,4]; R, D_t and T get no gradient.
 Tensor rigid_flow_distillation(Graph& g, const Tensor& target, const Tensor& next, const Tensor& depth_t,
                                const Tensor& transform, const Tensor& K, const Tensor& flow_ts, const LossConfig& loss);
 

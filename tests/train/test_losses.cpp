@@ -270,6 +270,13 @@ TEST(Losses, RigidFlowDistillationPullsTheFlowToTheRigidFlow) {
   const std::vector<float> dy{1.0f};
   const test::OpResult r = test::run_op(in, loss, &dy, marks(6, {2, 3, 5}));
   test::expect_close(r.output, {(std::abs(kCx) + std::abs(kCy)) / 40.0}, 1e-6, 1e-4, "distillation of an offset");
+  // The texture gate changes the weights only (the smooth images keep some weight everywhere).
+  const test::OpResult gated = test::run_op(in, [](Graph& g, const std::vector<Tensor>& t) {
+    LossConfig l;
+    l.flow_rigid_texture = 0.03f;
+    return rigid_flow_distillation(g, t[0], t[1], t[2], hmp::pose_vec2mat(g, t[3]), t[4], t[5], l);
+  });
+  test::expect_close(gated.output, {(std::abs(kCx) + std::abs(kCy)) / 40.0}, 1e-6, 1e-4, "gated distillation");
   for (const int i : {2, 3})
     for (const float v : r.grads[size_t(i)]) ASSERT_EQ(v, 0.0f);
   double norm = 0;
