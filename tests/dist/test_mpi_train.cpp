@@ -22,6 +22,7 @@
 #include "engine/context.hpp"
 #include "engine/graph.hpp"
 #include "nets/model.hpp"
+#include "tests/train/train_fixtures.hpp"
 #include "train/checkpoints.hpp"
 #include "train/config.hpp"
 #include "train/trainer.hpp"
@@ -38,23 +39,11 @@ fs::path g_base;  // shared by the ranks of this job (one node: the same parent,
 dist::Communicator& comm() { return *g_comm; }
 Context& ctx() { return *g_ctx; }
 
+// The training tests' micro configuration, every stage off (each test switches its own on).
 TrainConfig micro_config() {
-  TrainConfig c;
-  c.model.height = 64;
-  c.model.width = 128;
-  c.model.depth_width = c.model.motion_width = c.model.flow_width = 0.25;
-  c.model.min_depth = 0.5f;
-  c.data.val_drives = {"2000_01_01/2000_01_01_drive_0003_sync"};
-  c.data.val_frames = 2;
-  c.data.threads = 1;
-  for (StageConfig* s : {&c.depth_motion, &c.flow, &c.hmp_stage}) {
-    s->batch = 2;  // per rank (batch norm needs two values per channel at the deepest level)
-    s->steps = 0;
-  }
+  TrainConfig c = test_fixtures::micro_config();  // batch 2 per rank: batch norm needs two values
+  for (StageConfig* s : {&c.depth_motion, &c.flow, &c.hmp_stage}) s->steps = 0;
   c.schedule.log_every = 2;
-  c.schedule.validate_every = 1000;
-  c.schedule.checkpoint_every = 1000;
-  c.schedule.summary_png = false;
   return c;
 }
 
