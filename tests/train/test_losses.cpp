@@ -277,6 +277,13 @@ TEST(Losses, RigidFlowDistillationPullsTheFlowToTheRigidFlow) {
     return rigid_flow_distillation(g, t[0], t[1], t[2], hmp::pose_vec2mat(g, t[3]), t[4], t[5], l);
   });
   test::expect_close(gated.output, {(std::abs(kCx) + std::abs(kCy)) / 40.0}, 1e-6, 1e-4, "gated distillation");
+  // A gate below every pixel's texture switches the target off everywhere.
+  const test::OpResult closed = test::run_op(in, [](Graph& g, const std::vector<Tensor>& t) {
+    LossConfig l;
+    l.flow_rigid_texture = 1e-7f;
+    return rigid_flow_distillation(g, t[0], t[1], t[2], hmp::pose_vec2mat(g, t[3]), t[4], t[5], l);
+  });
+  EXPECT_EQ(closed.output.at(0), 0.0f);
   for (const int i : {2, 3})
     for (const float v : r.grads[size_t(i)]) ASSERT_EQ(v, 0.0f);
   double norm = 0;
