@@ -34,6 +34,7 @@ std::map<std::string, std::string> Model::load(const std::filesystem::path& file
   ModelConfig stored = read_model_config(file);
   stored.height = config_.height;  // the weights do not depend on the input size
   stored.width = config_.width;
+  stored.pose_scale_search = config_.pose_scale_search;  // nor on how the pose's length is chosen
   if (!(stored == config_))
     throw Error("checkpoint " + file.string() + ": its model " + to_json(stored).dump() +
                 " does not match the configured model " + to_json(config_).dump() + " (input size aside)");

@@ -35,6 +35,9 @@ struct ModelConfig {
   int max_displacement = 4;                     // PWC-Net cost volume
   // MotionNet's translation output scale (metres per unit); a checkpoint without the key is 0.01.
   float pose_translation_scale = 0.01f;
+  // Candidate translation lengths the rigid warp's error chooses from (hmp/translation_search.hpp;
+  // 0: MotionNet's own). A checkpoint without the key is 0.
+  int pose_scale_search = 0;
 
   DepthNetConfig depth() const;
   MotionNetConfig motion() const;

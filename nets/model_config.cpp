@@ -30,6 +30,7 @@ MotionNetConfig ModelConfig::motion() const {
   c.sources = sources;
   c.mask = mask;
   c.translation_scale = pose_translation_scale;
+  c.translation_search = pose_scale_search;
   return c;
 }
 
@@ -56,7 +57,10 @@ settings::Fields fields(ModelConfig& c) {
           {"mask", &c.mask, Range::any(), "MotionNet's mask decoder"},
           {"max_displacement", &c.max_displacement, Range::closed(1, 8), "PWC-Net's cost volume reach (pixels)"},
           {"pose_translation_scale", &c.pose_translation_scale, Range::above(0),
-           "MotionNet's translation per unit of its pose outputs (metres; SfMLearner's 0.01 is too small to reach metric motion)"}};
+           "MotionNet's translation per unit of its pose outputs (metres; SfMLearner's 0.01 is too small to reach metric motion)"},
+          {"pose_scale_search", &c.pose_scale_search, Range::closed(0, 64),
+           "> 1: the pair's translation length is the one of this many candidates over [1/2, 2] x MotionNet's whose rigid warp "
+           "matches I_t best (ours; 0: MotionNet's own)"}};
 }
 
 void ModelConfig::validate() const {
@@ -77,6 +81,8 @@ ModelConfig model_config_from_json(const json& j) {
   settings::read(j, fields(c), {"model config"});
   // Checkpoints from before the key: MotionNet scaled its translation by SfMLearner's 0.01.
   if (j.is_object() && !j.contains("pose_translation_scale")) c.pose_translation_scale = 0.01f;
+  // And from before this one: MotionNet's translation as it came.
+  if (j.is_object() && !j.contains("pose_scale_search")) c.pose_scale_search = 0;
   c.validate();
   return c;
 }

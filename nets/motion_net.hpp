@@ -20,6 +20,7 @@ struct MotionNetConfig {
   int sources = 2;                        // frames t-1 and t+1
   bool mask = true;                       // build the mask decoder
   float translation_scale = 0.01f;        // metres per unit of the pose conv's translation outputs
+  int translation_search = 0;             // pair_forward's translation-length candidates (0: off)
   bool batch_norm = true;                 // false: biases instead, the inference form (nets/fold.hpp)
 };
 

@@ -6,6 +6,7 @@
 #include "engine/ops/concat.hpp"
 #include "hmp/geometry.hpp"
 #include "hmp/photometric.hpp"
+#include "hmp/translation_search.hpp"
 
 namespace epc::nets {
 
@@ -29,7 +30,9 @@ PairOutputs pair_forward(Graph& g, const FlowNet& flow, const MotionNet& motion,
     out.flow_ts = flow.forward(g, in.target, in.next).full;
   }
   const size_t next = next_source(mc);
-  out.transform = hmp::pose_vec2mat(g, out.motion.pose[next]);
+  const Tensor pose = hmp::search_translation_scale(g, in.target, in.next, in.depth_t, out.motion.pose[next], in.K,
+                                                    mc.translation_search);
+  out.transform = hmp::pose_vec2mat(g, pose);
   out.parse = hmp::parse_motion(g, in.depth_t, in.depth_next, out.flow_ts, out.flow_st, out.transform, in.K);
   if (mc.mask) out.mask = source_mask(g, out.motion, next);
   if (options.rigid_error)

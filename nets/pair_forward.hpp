@@ -31,7 +31,7 @@ struct PairOptions {
 struct PairOutputs {
   Tensor flow_ts, flow_st;  // F_t->t+1, F_t+1->t [N,2,H,W] (flow_st undefined without pair_st)
   MotionOutput motion;      // every source's pose and every scale of the mask
-  Tensor transform;         // T_t->t+1 [N,4,4]
+  Tensor transform;         // T_t->t+1 [N,4,4] (its length searched with MotionNetConfig::translation_search)
   Tensor mask;              // S of source t+1 at the input size [N,1,H,W]; undefined without a mask decoder
   hmp::MotionParse parse;   // V is undefined without F_t+1->t
   // Mean over channels of |I_t - I_t+1 warped by (D_t, T_t->t+1)| [N,1,H,W] (options.rigid_error).

@@ -50,6 +50,10 @@ struct LossConfig {
   // px] by cross-entropy on the reliable pixels, weight seg (ours, docs/training.md "The mask S").
   float seg = 0.0f;
   float seg_threshold = 1.0f;
+  // Its label: "residual_flow" (above) or "rigid_error": G = [3x3 mean of the rigid warp's L1
+  // error e(D_t, T) > seg_error_threshold], the evidence that needs no flow.
+  std::string seg_label = "residual_flow";
+  float seg_error_threshold = 0.03f;
 };
 
 struct DataConfig {

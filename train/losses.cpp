@@ -5,6 +5,7 @@
 #include "engine/error.hpp"
 #include "engine/ops/concat.hpp"
 #include "engine/ops/elementwise.hpp"
+#include "engine/ops/pool.hpp"
 #include "engine/ops/reduce.hpp"
 #include "engine/ops/resize.hpp"
 #include "engine/ops/warp.hpp"
@@ -162,9 +163,17 @@ Tensor residual_flow_label(Graph& g, const Tensor& depth_t, const Tensor& transf
   return clamp(g, affine(g, r, 2.0f / threshold, -2.0f), 0.0f, 1.0f);
 }
 
+Tensor rigid_error_label(Graph& g, const Tensor& target, const Tensor& source, const Tensor& depth_t,
+                         const Tensor& transform, const Tensor& K, float threshold) {
+  const Tensor warped = hmp::inverse_warp(g, stop_gradient(g, source), stop_gradient(g, depth_t),
+                                          stop_gradient(g, transform), K);
+  const Tensor e = avg_pool2d(g, hmp::photometric_map(g, stop_gradient(g, target), warped, 0.0f), 3, 1, 1);
+  return clamp(g, affine(g, e, 2.0f / threshold, -2.0f), 0.0f, 1.0f);
+}
+
 HmpLoss hmp_loss(Graph& g, const Tensor& depth_t, const Tensor& edges_t, const hmp::MotionParse& p,
                  const Tensor& flow_ts, const Tensor& flow_st, const Tensor& S, const LossConfig& loss,
-                 const Tensor& transform, const Tensor& K) {
+                 const Tensor& transform, const Tensor& K, const Tensor& target, const Tensor& source) {
   const Tensor one_minus_S = affine(g, S, -1.0f, 1.0f);
   // In units of the mean target depth: in metres a depth network lowers the 3-D terms by
   // shrinking the whole scene (docs/hmp.md, "scale").
@@ -183,7 +192,9 @@ HmpLoss hmp_loss(Graph& g, const Tensor& depth_t, const Tensor& edges_t, const h
   out.ms = mean(g, hmp::motion_smoothness(g, mul(g, p.object, unit), kappa, mul(g, reliable, S)));
   out.vis = mean(g, hmp::neg_log_one_minus(g, S));
   if (loss.seg > 0) {
-    const Tensor G = residual_flow_label(g, depth_t, transform, K, flow_ts, loss.seg_threshold);
+    const Tensor G = loss.seg_label == "rigid_error"
+                         ? rigid_error_label(g, target, source, depth_t, transform, K, loss.seg_error_threshold)
+                         : residual_flow_label(g, depth_t, transform, K, flow_ts, loss.seg_threshold);
     // -G log S - (1 - G) log(1 - S), -log S written as -log(1 - (1 - S)).
     const Tensor bce = add(g, mul(g, G, hmp::neg_log_one_minus(g, one_minus_S)),
                            mul(g, affine(g, G, -1.0f, 1.0f), hmp::neg_log_one_minus(g, S)));

@@ -92,13 +92,22 @@ Tensor rigid_flow_distillation(Graph& g, const Tensor& target, const Tensor& nex
 struct HmpLoss {
   Tensor st, ms, vis, seg;
 };
+// With seg_label rigid_error, target and source (I_t, I_s [N,3,H,W]) must be given too.
 HmpLoss hmp_loss(Graph& g, const Tensor& depth_t, const Tensor& edges_t, const hmp::MotionParse& parse,
                  const Tensor& flow_ts, const Tensor& flow_st, const Tensor& mask, const LossConfig& loss,
-                 const Tensor& transform = {}, const Tensor& K = {});
+                 const Tensor& transform = {}, const Tensor& K = {}, const Tensor& target = {},
+                 const Tensor& source = {});
 
 // G of L_seg in [0, 1], [N,1,H,W]: 0 below seg_threshold px of residual flow, 1 above 1.5x it,
 // linear between. No gradient.
 Tensor residual_flow_label(Graph& g, const Tensor& depth_t, const Tensor& transform, const Tensor& K,
                            const Tensor& flow_ts, float threshold);
+
+// G of L_seg from the rigid warp alone, [N,1,H,W] in [0, 1]: e = the 3x3 mean of the L1 error
+// of I_t against I_s warped by (D_t, T_t->s); 0 below threshold, 1 above 1.5x it, linear
+// between. With the camera's length searched (model.pose_scale_search) this is where the
+// static-scene explanation fails. No gradient.
+Tensor rigid_error_label(Graph& g, const Tensor& target, const Tensor& source, const Tensor& depth_t,
+                         const Tensor& transform, const Tensor& K, float threshold);
 
 }  // namespace epc::train

@@ -191,7 +191,8 @@ void StageGraph::record_hmp() {
   const nets::PairOutputs p = nets::pair_forward(g_, model_.flow(), model_.motion(), pair, {.mode = nets::Mode::Train});
 
   const HmpLoss h =
-      hmp_loss(g_, pair.depth_t, dt.edges[0], p.parse, p.flow_ts, p.flow_st, p.mask, l, p.transform, pair.K);
+      hmp_loss(g_, pair.depth_t, dt.edges[0], p.parse, p.flow_ts, p.flow_st, p.mask, l, p.transform, pair.K,
+               pair.target, pair.next);
   add_term("st", h.st, l.st);
   add_term("ms", h.ms, l.ms);
   add_term("vis", h.vis, l.vis);

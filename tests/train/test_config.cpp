@@ -233,13 +233,20 @@ TEST(ModelConfig, CheckpointJsonRoundTripsAndIsStrict) {
   m.min_depth = 0.5f;
   m.mask = false;
   EXPECT_EQ(nets::model_config_from_json(nets::to_json(m)), m);
-  EXPECT_EQ(nets::to_json(m).size(), 12u);  // every field, sources, edges and mask too
+  EXPECT_EQ(nets::to_json(m).size(), 13u);  // every field, sources, edges and mask too
   // A checkpoint written before the key existed had SfMLearner's translation scale.
   json legacy = nets::to_json(m);
   legacy.erase("pose_translation_scale");
   m.pose_translation_scale = 0.25f;
   EXPECT_EQ(nets::model_config_from_json(nets::to_json(m)).pose_translation_scale, 0.25f);
   EXPECT_EQ(nets::model_config_from_json(legacy).pose_translation_scale, 0.01f);
+  // And before the length search: MotionNet's own translation.
+  json before_search = nets::to_json(m);
+  before_search.erase("pose_scale_search");
+  m.pose_scale_search = 25;
+  EXPECT_EQ(nets::model_config_from_json(nets::to_json(m)).pose_scale_search, 25);
+  EXPECT_EQ(nets::model_config_from_json(before_search).pose_scale_search, 0);
+  m.pose_scale_search = 0;
   // The training config's model section is the same list, less what the trainer fixes.
   TrainConfig c;
   c.model = m;

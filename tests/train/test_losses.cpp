@@ -250,6 +250,34 @@ TEST(Losses, ResidualFlowLabelRampsFromThresholdToOneAndAHalf) {
   test::expect_close(r.output, expected, 2e-4, 0.0, "G");
 }
 
+// G = clamp(2 e / tau - 2, 0, 1), e the 3x3 mean of the rigid warp's L1 error. With no motion
+// the warp is I_s itself, so a source brighter than the target by c(x) = 0..2 tau along x
+// (linear, so its 3x3 mean is itself away from the border) gives e = c.
+TEST(Losses, RigidErrorLabelRampsFromThresholdToOneAndAHalf) {
+  constexpr float kTau = 0.04f;
+  const HostTensor K = intrinsics(kH, kW);
+  const HostTensor p{Shape{1, 6}, std::vector<float>(6, 0.0f)};
+  const HostTensor depth{Shape{1, 1, kH, kW}, std::vector<float>(size_t(kH * kW), 4.0f)};
+  const HostTensor target = smooth_image(kH, kW, 0.0f);
+  HostTensor source = target;
+  auto offset = [&](int64_t x) { return 2.0 * kTau * double(x) / double(kW - 1); };
+  for (int64_t c = 0; c < 3; ++c)
+    for (int64_t y = 0; y < kH; ++y)
+      for (int64_t x = 0; x < kW; ++x) source.data[size_t((c * kH + y) * kW + x)] += float(offset(x));
+  const test::OpResult r = test::run_op({target, source, depth, p, K}, [&](Graph& g, const std::vector<Tensor>& t) {
+    return rigid_error_label(g, t[0], t[1], t[2], hmp::pose_vec2mat(g, t[3]), t[4], kTau);
+  });
+  ASSERT_EQ(r.shape, (Shape{1, 1, kH, kW}));
+  std::vector<float> inner;
+  std::vector<double> expected;
+  for (int64_t y = 1; y + 1 < kH; ++y)
+    for (int64_t x = 1; x + 1 < kW; ++x) {
+      inner.push_back(r.output[size_t(y * kW + x)]);
+      expected.push_back(std::clamp(2.0 * offset(x) / kTau - 2.0, 0.0, 1.0));
+    }
+  test::expect_close(inner, expected, 2e-4, 0.0, "G");
+}
+
 // The distillation is the weighted mean of |F - R| / 20, so a constant offset c from the rigid
 // flow R gives (|c_x| + |c_y|) / 40 whatever the weights; its gradient reaches the flow only.
 TEST(Losses, RigidFlowDistillationPullsTheFlowToTheRigidFlow) {
@@ -291,10 +319,10 @@ TEST(Losses, RigidFlowDistillationPullsTheFlowToTheRigidFlow) {
   EXPECT_GT(norm, 1e-3);
 }
 
-// L_seg's gradient goes to S only: central differences for S, and none reaches the depth or the
+// L_seg's gradient goes to S only, with either label: central differences for S, and none reaches the depth or the
 // pose through the label G.
 TEST(Losses, MaskLabelLossTrainsTheMaskOnly) {
-  enum { kDt, kDs, kFts, kFst, kPose, kK, kEdges, kS, kCount };
+  enum { kDt, kDs, kFts, kFst, kPose, kK, kEdges, kS, kI, kJ, kCount };
   std::vector<HostTensor> in(kCount);
   in[kDt] = filled(Shape{1, 1, kH, kW}, 3.0f, 4.0f, 41);
   in[kDs] = filled(Shape{1, 1, kH, kW}, 3.0f, 4.0f, 42);
@@ -305,24 +333,31 @@ TEST(Losses, MaskLabelLossTrainsTheMaskOnly) {
   in[kK] = intrinsics(kH, kW);
   in[kEdges] = filled(Shape{1, 1, kH, kW}, 0.0f, 0.3f, 45);
   in[kS] = filled(Shape{1, 1, kH, kW}, 0.2f, 0.8f, 46);
+  in[kI] = smooth_image(kH, kW, 0.0f);
+  in[kJ] = smooth_image(kH, kW, 0.4f);
   LossConfig l;
   l.seg = 1.0f;
   l.seg_threshold = 0.5f;
-  auto seg = [&](Graph& g, const std::vector<Tensor>& t) {
-    const Tensor T = hmp::pose_vec2mat(g, t[kPose]);
-    const hmp::MotionParse p = hmp::parse_motion(g, t[kDt], t[kDs], t[kFts], t[kFst], T, t[kK]);
-    return hmp_loss(g, t[kDt], t[kEdges], p, t[kFts], t[kFst], t[kS], l, T, t[kK]).seg;
-  };
-  std::vector<double> h(kCount, 1e-3);
-  test::expect_directional_gradients(in, seg, marks(kCount, {kS}), h, 2e-2, 0.0, "L_seg");
-  const std::vector<float> dy{1.0f};
-  const test::OpResult r = test::run_op(in, seg, &dy, marks(kCount, {kDt, kPose, kS}));
-  for (const int i : {int(kDt), int(kPose)})
-    for (const float v : r.grads[size_t(i)]) ASSERT_EQ(v, 0.0f);
-  double norm = 0;
-  for (const float v : r.grads[kS]) norm += std::abs(v);
-  EXPECT_GT(norm, 1e-3);
-  EXPECT_GT(r.output[0], 0.0f);
+  l.seg_error_threshold = 0.02f;
+  for (const char* label : {"residual_flow", "rigid_error"}) {
+    SCOPED_TRACE(label);
+    l.seg_label = label;
+    auto seg = [&](Graph& g, const std::vector<Tensor>& t) {
+      const Tensor T = hmp::pose_vec2mat(g, t[kPose]);
+      const hmp::MotionParse p = hmp::parse_motion(g, t[kDt], t[kDs], t[kFts], t[kFst], T, t[kK]);
+      return hmp_loss(g, t[kDt], t[kEdges], p, t[kFts], t[kFst], t[kS], l, T, t[kK], t[kI], t[kJ]).seg;
+    };
+    std::vector<double> h(kCount, 1e-3);
+    test::expect_directional_gradients(in, seg, marks(kCount, {kS}), h, 2e-2, 0.0, "L_seg");
+    const std::vector<float> dy{1.0f};
+    const test::OpResult r = test::run_op(in, seg, &dy, marks(kCount, {kDt, kPose, kS}));
+    for (const int i : {int(kDt), int(kPose)})
+      for (const float v : r.grads[size_t(i)]) ASSERT_EQ(v, 0.0f);
+    double norm = 0;
+    for (const float v : r.grads[kS]) norm += std::abs(v);
+    EXPECT_GT(norm, 1e-3);
+    EXPECT_GT(r.output[0], 0.0f);
+  }
 }
 
 }  // namespace

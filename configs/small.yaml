@@ -1,0 +1,31 @@
+# tiny.yaml's networks and resolution with about 6x its steps, for the moving-object mask S
+# (docs/experiments.md, "The mask S: what it needs"): the whole schedule runs in about 80
+# minutes on 2 CPU cores. Train it on more synthetic drives than the demo's, e.g.
+#   epc-synth --out DATA --width 256 --height 128 --sequences 16 --frames 100 \
+#             --kitti2015-pairs 20 --seed 1 --raw-motion-gt
+# (the same 20 held-out KITTI 2015 pairs as the demo's data; drive 5 is the validation drive).
+base: tiny.yaml
+name: small
+model:
+  # Metric translations within reach of Adam from the start (docs/nets.md).
+  pose_translation_scale: 0.1
+stages:
+  depth_motion:
+    steps: 2000
+    lr_decay: 0.25
+  flow:
+    steps: 3000
+    lr_decay: 0.25
+  hmp:
+    steps: 800
+loss:
+  # The flow options that measured best at 256x128 (docs/experiments.md).
+  flow_levels: 3
+  flow_smoothness_order: 2
+  # S also learns the residual-flow label G (docs/training.md, "The mask S").
+  seg: 2.0
+  seg_threshold: 1.0
+schedule:
+  checkpoint_every: 500
+  keep_checkpoints: 20
+  validate_every: 500
