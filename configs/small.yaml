@@ -1,6 +1,6 @@
 # tiny.yaml's networks and resolution with about 6x its steps, for the moving-object mask S
-# (docs/experiments.md, "The mask S: what it needs"): the whole schedule runs in about 80
-# minutes on 2 CPU cores. Train it on more synthetic drives than the demo's, e.g.
+# (docs/experiments.md, "Third round"): the whole schedule ran in about 70 minutes on 2 CPU
+# cores. Train it on more synthetic drives than the demo's, e.g.
 #   epc-synth --out DATA --width 256 --height 128 --sequences 16 --frames 100 \
 #             --kitti2015-pairs 20 --seed 1 --raw-motion-gt
 # (the same 20 held-out KITTI 2015 pairs as the demo's data; drive 5 is the validation drive).
@@ -9,6 +9,8 @@ name: small
 model:
   # Metric translations within reach of Adam from the start (docs/nets.md).
   pose_translation_scale: 0.1
+  # The translation's length chosen by the rigid warp's error (hmp/translation_search.hpp).
+  pose_scale_search: 25
 stages:
   depth_motion:
     steps: 2000
@@ -17,7 +19,7 @@ stages:
     steps: 3000
     lr_decay: 0.25
   hmp:
-    steps: 800
+    steps: 400
 loss:
   # The flow options that measured best at 256x128 (docs/experiments.md).
   flow_levels: 3
