@@ -63,10 +63,11 @@ Fields fields(LossConfig& c) {
           {"seg", &c.seg, Range::at_least(0), "hmp stage: lambda_seg, S learns the residual-flow label G (ours; 0: off)"},
           {"seg_threshold", &c.seg_threshold, Range::above(0),
            "hmp stage: G = 1 where the residual flow F - F_rigid(D_t, T) exceeds 1.5x this (0 below it; pixels at the input size)"},
-          {"seg_label", &c.seg_label, Range::strings({"residual_flow", "rigid_error"}),
-           "hmp stage: G from the residual flow, or from the rigid warp's error (its 3x3 mean over seg_error_threshold)"},
+          {"seg_label", &c.seg_label, Range::strings({"residual_flow", "rigid_error", "rigid_minus_flow"}),
+           "hmp stage: G from the residual flow, the rigid warp's error e_R, or e_R minus the flow warp's e_F (their seg_pool box means over seg_error_threshold)"},
           {"seg_error_threshold", &c.seg_error_threshold, Range::above(0),
-           "hmp stage, seg_label rigid_error: G = 1 where that error exceeds 1.5x this (0 below it; mean L1 over RGB, 0..1)"}};
+           "hmp stage, seg_label rigid_error or rigid_minus_flow: G = 1 where that error exceeds 1.5x this (0 below it; mean L1 over RGB, 0..1)"},
+          {"seg_pool", &c.seg_pool, Range::closed(1, 31), "hmp stage: the box (pixels, odd) those errors are averaged over"}};
 }
 
 Fields fields(StepConfig& c) {

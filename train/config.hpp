@@ -50,10 +50,13 @@ struct LossConfig {
   // px] by cross-entropy on the reliable pixels, weight seg (ours, docs/training.md "The mask S").
   float seg = 0.0f;
   float seg_threshold = 1.0f;
-  // Its label: "residual_flow" (above) or "rigid_error": G = [3x3 mean of the rigid warp's L1
-  // error e(D_t, T) > seg_error_threshold], the evidence that needs no flow.
+  // Its label: "residual_flow" (above), "rigid_error": G = [seg_pool x seg_pool mean of the
+  // rigid warp's L1 error e_R(D_t, T) > seg_error_threshold], the evidence that needs no flow, or
+  // "rigid_minus_flow": the same of e_R - e_F, e_F the flow warp's (where the flow explains
+  // I_t and the rigid motion does not).
   std::string seg_label = "residual_flow";
   float seg_error_threshold = 0.03f;
+  int seg_pool = 3;
 };
 
 struct DataConfig {

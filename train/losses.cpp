@@ -164,10 +164,18 @@ Tensor residual_flow_label(Graph& g, const Tensor& depth_t, const Tensor& transf
 }
 
 Tensor rigid_error_label(Graph& g, const Tensor& target, const Tensor& source, const Tensor& depth_t,
-                         const Tensor& transform, const Tensor& K, float threshold) {
-  const Tensor warped = hmp::inverse_warp(g, stop_gradient(g, source), stop_gradient(g, depth_t),
-                                          stop_gradient(g, transform), K);
-  const Tensor e = avg_pool2d(g, hmp::photometric_map(g, stop_gradient(g, target), warped, 0.0f), 3, 1, 1);
+                         const Tensor& transform, const Tensor& K, float threshold, int pool, const Tensor& flow_ts) {
+  if (pool < 1 || pool % 2 == 0) throw Error("rigid_error_label: the pool size must be odd, not " + std::to_string(pool));
+  const Tensor it = stop_gradient(g, target), is = stop_gradient(g, source);
+  Tensor valid;
+  const Tensor rigid = hmp::inverse_warp(g, is, stop_gradient(g, depth_t), stop_gradient(g, transform), K, &valid);
+  Tensor e = hmp::photometric_map(g, it, rigid, 0.0f);
+  if (flow_ts.defined()) {
+    Tensor flow_valid;
+    const Tensor flowed = flow_warp(g, is, stop_gradient(g, flow_ts), &flow_valid);
+    e = mul(g, sub(g, e, hmp::photometric_map(g, it, flowed, 0.0f)), mul(g, valid, flow_valid));
+  }
+  if (pool > 1) e = avg_pool2d(g, e, pool, 1, pool / 2);
   return clamp(g, affine(g, e, 2.0f / threshold, -2.0f), 0.0f, 1.0f);
 }
 
@@ -192,9 +200,11 @@ HmpLoss hmp_loss(Graph& g, const Tensor& depth_t, const Tensor& edges_t, const h
   out.ms = mean(g, hmp::motion_smoothness(g, mul(g, p.object, unit), kappa, mul(g, reliable, S)));
   out.vis = mean(g, hmp::neg_log_one_minus(g, S));
   if (loss.seg > 0) {
-    const Tensor G = loss.seg_label == "rigid_error"
-                         ? rigid_error_label(g, target, source, depth_t, transform, K, loss.seg_error_threshold)
-                         : residual_flow_label(g, depth_t, transform, K, flow_ts, loss.seg_threshold);
+    const Tensor G =
+        loss.seg_label == "residual_flow"
+            ? residual_flow_label(g, depth_t, transform, K, flow_ts, loss.seg_threshold)
+            : rigid_error_label(g, target, source, depth_t, transform, K, loss.seg_error_threshold, loss.seg_pool,
+                                loss.seg_label == "rigid_minus_flow" ? flow_ts : Tensor{});
     // -G log S - (1 - G) log(1 - S), -log S written as -log(1 - (1 - S)).
     const Tensor bce = add(g, mul(g, G, hmp::neg_log_one_minus(g, one_minus_S)),
                            mul(g, affine(g, G, -1.0f, 1.0f), hmp::neg_log_one_minus(g, S)));

@@ -103,11 +103,14 @@ HmpLoss hmp_loss(Graph& g, const Tensor& depth_t, const Tensor& edges_t, const h
 Tensor residual_flow_label(Graph& g, const Tensor& depth_t, const Tensor& transform, const Tensor& K,
                            const Tensor& flow_ts, float threshold);
 
-// G of L_seg from the rigid warp alone, [N,1,H,W] in [0, 1]: e = the 3x3 mean of the L1 error
-// of I_t against I_s warped by (D_t, T_t->s); 0 below threshold, 1 above 1.5x it, linear
-// between. With the camera's length searched (model.pose_scale_search) this is where the
-// static-scene explanation fails. No gradient.
+// G of L_seg from the warps, [N,1,H,W] in [0, 1]: e = the pool x pool box mean (over the pixels
+// inside the image) of
+// the L1 error e_R of I_t against I_s warped by (D_t, T_t->s), or with flow_ts given of
+// e_R - e_F, e_F that of I_s warped by the flow (both 0 where either warp leaves I_s); 0 below
+// threshold, 1 above 1.5x it, linear between. With the camera's length searched
+// (model.pose_scale_search) this is where the static-scene explanation fails. No gradient.
 Tensor rigid_error_label(Graph& g, const Tensor& target, const Tensor& source, const Tensor& depth_t,
-                         const Tensor& transform, const Tensor& K, float threshold);
+                         const Tensor& transform, const Tensor& K, float threshold, int pool = 3,
+                         const Tensor& flow_ts = {});
 
 }  // namespace epc::train

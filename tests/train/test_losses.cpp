@@ -278,6 +278,48 @@ TEST(Losses, RigidErrorLabelRampsFromThresholdToOneAndAHalf) {
   test::expect_close(inner, expected, 2e-4, 0.0, "G");
 }
 
+// rigid_minus_flow: e = e_R - e_F. A source that is the target shifted right by one pixel, the
+// flow (1, 0) that explains it and no camera motion: e_F = 0 and e_R = the image's slope a per
+// pixel (linear along x), so G = clamp(2 a / tau - 2, 0, 1) where the 3x3 box stays off the
+// last column (there the flow leaves the image and e counts 0); a constant brightness offset
+// that neither warp explains gives e_R = e_F and G = 0.
+TEST(Losses, RigidMinusFlowLabelSeesWhatOnlyTheFlowExplains) {
+  constexpr float kTau = 0.03f, kSlope = 0.04f;
+  const HostTensor K = intrinsics(kH, kW);
+  const HostTensor p{Shape{1, 6}, std::vector<float>(6, 0.0f)};
+  const HostTensor depth{Shape{1, 1, kH, kW}, std::vector<float>(size_t(kH * kW), 4.0f)};
+  HostTensor target{Shape{1, 3, kH, kW}, {}}, shifted = target, brighter = target;
+  for (int64_t c = 0; c < 3; ++c)
+    for (int64_t y = 0; y < kH; ++y)
+      for (int64_t x = 0; x < kW; ++x) {
+        const float v = 0.2f + 0.01f * float(c) + kSlope * float(x);
+        target.data.push_back(v);
+        shifted.data.push_back(v - kSlope);  // I_s(x) = I_t(x - 1)
+        brighter.data.push_back(v + 0.1f);
+      }
+  HostTensor flow{Shape{1, 2, kH, kW}, std::vector<float>(size_t(2 * kH * kW), 0.0f)};
+  for (int64_t i = 0; i < kH * kW; ++i) flow.data[size_t(i)] = 1.0f;
+  auto label = [&](Graph& g, const std::vector<Tensor>& t) {
+    return rigid_error_label(g, t[0], t[1], t[2], hmp::pose_vec2mat(g, t[3]), t[4], kTau, 3, t[5]);
+  };
+  const test::OpResult r = test::run_op({target, shifted, depth, p, K, flow}, label);
+  std::vector<float> inner;
+  std::vector<double> expected;
+  for (int64_t y = 1; y + 1 < kH; ++y)
+    for (int64_t x = 1; x + 2 < kW; ++x) {
+      inner.push_back(r.output[size_t(y * kW + x)]);
+      expected.push_back(std::clamp(2.0 * kSlope / kTau - 2.0, 0.0, 1.0));
+    }
+  test::expect_close(inner, expected, 2e-3, 0.0, "G where the flow explains");
+  for (float& v : flow.data) v = 0.0f;
+  const test::OpResult none = test::run_op({target, brighter, depth, p, K, flow}, label);
+  for (const float v : none.output) ASSERT_EQ(v, 0.0f);
+  test::expect_error([&] { test::run_op({target, shifted, depth, p, K, flow}, [&](Graph& g, const std::vector<Tensor>& t) {
+                 return rigid_error_label(g, t[0], t[1], t[2], hmp::pose_vec2mat(g, t[3]), t[4], kTau, 4, t[5]);
+               }); },
+               {"pool size must be odd", "4"});
+}
+
 // The distillation is the weighted mean of |F - R| / 20, so a constant offset c from the rigid
 // flow R gives (|c_x| + |c_y|) / 40 whatever the weights; its gradient reaches the flow only.
 TEST(Losses, RigidFlowDistillationPullsTheFlowToTheRigidFlow) {
@@ -339,7 +381,7 @@ TEST(Losses, MaskLabelLossTrainsTheMaskOnly) {
   l.seg = 1.0f;
   l.seg_threshold = 0.5f;
   l.seg_error_threshold = 0.02f;
-  for (const char* label : {"residual_flow", "rigid_error"}) {
+  for (const char* label : {"residual_flow", "rigid_error", "rigid_minus_flow"}) {
     SCOPED_TRACE(label);
     l.seg_label = label;
     auto seg = [&](Graph& g, const std::vector<Tensor>& t) {
