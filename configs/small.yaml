@@ -20,13 +20,17 @@ stages:
     lr_decay: 0.25
   hmp:
     steps: 400
+    lr: 1.0e-3  # the mask decoder trains in this stage alone
 loss:
   # The flow options that measured best at 256x128 (docs/experiments.md).
   flow_levels: 3
   flow_smoothness_order: 2
-  # S also learns the residual-flow label G (docs/training.md, "The mask S").
-  seg: 2.0
-  seg_threshold: 1.0
+  # S also learns where the flow explains I_t and the rigid motion does not, pooled over a
+  # 13x13 box (docs/training.md, "The mask S").
+  seg: 8.0
+  seg_label: rigid_minus_flow
+  seg_error_threshold: 0.015
+  seg_pool: 13
 schedule:
   checkpoint_every: 500
   keep_checkpoints: 20
