@@ -170,11 +170,11 @@ Tensor rigid_error_label(Graph& g, const Tensor& target, const Tensor& source, c
   Tensor valid;
   const Tensor rigid = hmp::inverse_warp(g, is, stop_gradient(g, depth_t), stop_gradient(g, transform), K, &valid);
   Tensor e = hmp::photometric_map(g, it, rigid, 0.0f);
-  if (flow_ts.defined()) {
-    Tensor flow_valid;
-    const Tensor flowed = flow_warp(g, is, stop_gradient(g, flow_ts), &flow_valid);
-    e = mul(g, sub(g, e, hmp::photometric_map(g, it, flowed, 0.0f)), mul(g, valid, flow_valid));
-  }
+  // Where the flow leaves I_s its warp reads zeros, so e_R - e_F < 0 there and adds no evidence.
+  // (flow_warp's own validity output is not used: with it sync validation reports a read-after-
+  // write hazard in this graph, docs/engine.md.)
+  if (flow_ts.defined())
+    e = mul(g, sub(g, e, hmp::photometric_map(g, it, flow_warp(g, is, stop_gradient(g, flow_ts)), 0.0f)), valid);
   if (pool > 1) e = avg_pool2d(g, e, pool, 1, pool / 2);
   return clamp(g, affine(g, e, 2.0f / threshold, -2.0f), 0.0f, 1.0f);
 }

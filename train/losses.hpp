@@ -106,7 +106,7 @@ Tensor residual_flow_label(Graph& g, const Tensor& depth_t, const Tensor& transf
 // G of L_seg from the warps, [N,1,H,W] in [0, 1]: e = the pool x pool box mean (over the pixels
 // inside the image) of
 // the L1 error e_R of I_t against I_s warped by (D_t, T_t->s), or with flow_ts given of
-// e_R - e_F, e_F that of I_s warped by the flow (both 0 where either warp leaves I_s); 0 below
+// e_R - e_F, e_F that of I_s warped by the flow (0 where the rigid warp leaves I_s); 0 below
 // threshold, 1 above 1.5x it, linear between. With the camera's length searched
 // (model.pose_scale_search) this is where the static-scene explanation fails. No gradient.
 Tensor rigid_error_label(Graph& g, const Tensor& target, const Tensor& source, const Tensor& depth_t,

@@ -281,7 +281,7 @@ TEST(Losses, RigidErrorLabelRampsFromThresholdToOneAndAHalf) {
 // rigid_minus_flow: e = e_R - e_F. A source that is the target shifted right by one pixel, the
 // flow (1, 0) that explains it and no camera motion: e_F = 0 and e_R = the image's slope a per
 // pixel (linear along x), so G = clamp(2 a / tau - 2, 0, 1) where the 3x3 box stays off the
-// last column (there the flow leaves the image and e counts 0); a constant brightness offset
+// last column (there the flow leaves the image, its warp reads 0 and e < 0); a constant brightness offset
 // that neither warp explains gives e_R = e_F and G = 0.
 TEST(Losses, RigidMinusFlowLabelSeesWhatOnlyTheFlowExplains) {
   constexpr float kTau = 0.03f, kSlope = 0.04f;
