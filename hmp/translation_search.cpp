@@ -27,7 +27,8 @@ Tensor search_translation_scale(Graph& g, const Tensor& image_t, const Tensor& i
   std::vector<Tensor> errors;
   Tensor inside;
   for (int k = 0; k < candidates; ++k) {
-    const Tensor T = pose_vec2mat(g, reshape(g, concat_channels(g, {scale(g, t0, translation_candidate(k, candidates)), r0}), Shape{N, 6}));
+    const Tensor tk = scale(g, t0, translation_candidate(k, candidates));
+    const Tensor T = pose_vec2mat(g, reshape(g, concat_channels(g, {tk, r0}), Shape{N, 6}));
     Tensor valid;
     errors.push_back(photometric_map(g, it, inverse_warp(g, is, d0, T, intrinsics, &valid), 0.0f));
     inside = k == 0 ? valid : mul(g, inside, valid);

@@ -200,6 +200,9 @@ HmpLoss hmp_loss(Graph& g, const Tensor& depth_t, const Tensor& edges_t, const h
   out.ms = mean(g, hmp::motion_smoothness(g, mul(g, p.object, unit), kappa, mul(g, reliable, S)));
   out.vis = mean(g, hmp::neg_log_one_minus(g, S));
   if (loss.seg > 0) {
+    if (!transform.defined() || !K.defined() || (loss.seg_label != "residual_flow" && !(target.defined() && source.defined())))
+      throw Error("hmp_loss: loss.seg with label " + loss.seg_label + " needs T, K" +
+                  (loss.seg_label == "residual_flow" ? "" : " and the images I_t, I_s"));
     const Tensor G =
         loss.seg_label == "residual_flow"
             ? residual_flow_label(g, depth_t, transform, K, flow_ts, loss.seg_threshold)

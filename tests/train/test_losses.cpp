@@ -400,6 +400,14 @@ TEST(Losses, MaskLabelLossTrainsTheMaskOnly) {
     EXPECT_GT(norm, 1e-3);
     EXPECT_GT(r.output[0], 0.0f);
   }
+  // A photometric label without the images is refused by name.
+  test::expect_error([&] {
+    test::run_op(in, [&](Graph& g, const std::vector<Tensor>& t) {
+      const Tensor T = hmp::pose_vec2mat(g, t[kPose]);
+      const hmp::MotionParse p = hmp::parse_motion(g, t[kDt], t[kDs], t[kFts], t[kFst], T, t[kK]);
+      return hmp_loss(g, t[kDt], t[kEdges], p, t[kFts], t[kFst], t[kS], l, T, t[kK]).seg;
+    });
+  }, {"hmp_loss", "rigid_minus_flow", "I_t, I_s"});
 }
 
 }  // namespace
