@@ -208,10 +208,19 @@ HmpLoss hmp_loss(Graph& g, const Tensor& depth_t, const Tensor& edges_t, const h
             ? residual_flow_label(g, depth_t, transform, K, flow_ts, loss.seg_threshold)
             : rigid_error_label(g, target, source, depth_t, transform, K, loss.seg_error_threshold, loss.seg_pool,
                                 loss.seg_label == "rigid_minus_flow" ? flow_ts : Tensor{});
+    const Tensor weight = stop_gradient(g, reliable);
+    Tensor pos = G, neg = affine(g, G, -1.0f, 1.0f);
+    if (loss.seg_balance) {
+      // HED's balance: with p the mean label, positives 2 (1 - p), negatives 2 p, so both classes
+      // weigh the same and a balanced batch (p = 1/2) keeps the plain cross-entropy.
+      const Tensor p_mean = reshape(g, hmp::masked_mean(g, G, weight), Shape{1, 1, 1, 1});
+      pos = mul(g, pos, affine(g, p_mean, -2.0f, 2.0f));
+      neg = mul(g, neg, scale(g, p_mean, 2.0f));
+    }
     // -G log S - (1 - G) log(1 - S), -log S written as -log(1 - (1 - S)).
-    const Tensor bce = add(g, mul(g, G, hmp::neg_log_one_minus(g, one_minus_S)),
-                           mul(g, affine(g, G, -1.0f, 1.0f), hmp::neg_log_one_minus(g, S)));
-    out.seg = mean(g, mul(g, bce, stop_gradient(g, reliable)));
+    const Tensor bce =
+        add(g, mul(g, pos, hmp::neg_log_one_minus(g, one_minus_S)), mul(g, neg, hmp::neg_log_one_minus(g, S)));
+    out.seg = mean(g, mul(g, bce, weight));
   }
   return out;
 }

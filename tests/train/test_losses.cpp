@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include "engine/ops/concat.hpp"
 #include "engine/ops/elementwise.hpp"
@@ -13,6 +14,7 @@
 #include "hmp/geometry.hpp"
 #include "hmp/motion_parser.hpp"
 #include "hmp/photometric.hpp"
+#include "hmp/visibility.hpp"
 #include "tests/support/op_harness.hpp"
 #include "train/losses.hpp"
 
@@ -381,9 +383,14 @@ TEST(Losses, MaskLabelLossTrainsTheMaskOnly) {
   l.seg = 1.0f;
   l.seg_threshold = 0.5f;
   l.seg_error_threshold = 0.02f;
-  for (const char* label : {"residual_flow", "rigid_error", "rigid_minus_flow"}) {
-    SCOPED_TRACE(label);
+  for (const char* label : {"residual_flow", "rigid_error", "rigid_minus_flow"})
+  for (const bool balance : {false, true}) {
+    // rigid_error's G is 1 everywhere here (I_s is a phase-shifted I_t): one class, whose
+    // balanced weight 2 (1 - p) is 0 by design.
+    if (balance && std::string(label) == "rigid_error") continue;
+    SCOPED_TRACE(std::string(label) + (balance ? ", balanced" : ""));
     l.seg_label = label;
+    l.seg_balance = balance;
     auto seg = [&](Graph& g, const std::vector<Tensor>& t) {
       const Tensor T = hmp::pose_vec2mat(g, t[kPose]);
       const hmp::MotionParse p = hmp::parse_motion(g, t[kDt], t[kDs], t[kFts], t[kFst], T, t[kK]);
@@ -408,6 +415,51 @@ TEST(Losses, MaskLabelLossTrainsTheMaskOnly) {
       return hmp_loss(g, t[kDt], t[kEdges], p, t[kFts], t[kFst], t[kS], l, T, t[kK]).seg;
     });
   }, {"hmp_loss", "rigid_minus_flow", "I_t, I_s"});
+}
+
+// The balanced L_seg against the host formula from the device's own G and reliable pixels R:
+// p = sum(G R) / sum(R), L = mean of R (2 (1 - p) G (-log S) + 2 p (1 - G) (-log(1 - S))).
+TEST(Losses, BalancedMaskLabelWeighsBothClassesAlike) {
+  enum { kDt, kDs, kFts, kFst, kPose, kK, kEdges, kS, kCount };
+  std::vector<HostTensor> in(kCount);
+  in[kDt] = filled(Shape{1, 1, kH, kW}, 3.0f, 4.0f, 51);
+  in[kDs] = filled(Shape{1, 1, kH, kW}, 3.0f, 4.0f, 52);
+  in[kFts] = filled(Shape{1, 2, kH, kW}, -1.2f, 1.2f, 53);
+  in[kFst] = in[kFts];
+  for (float& v : in[kFst].data) v = -0.9f * v;
+  in[kPose] = pose(0.2f, 0.1f, 54);
+  in[kK] = intrinsics(kH, kW);
+  in[kEdges] = filled(Shape{1, 1, kH, kW}, 0.0f, 0.3f, 55);
+  in[kS] = filled(Shape{1, 1, kH, kW}, 0.05f, 0.95f, 56);
+  LossConfig l;
+  l.seg = 1.0f;
+  l.seg_threshold = 0.8f;
+  auto parse = [&](Graph& g, const std::vector<Tensor>& t) {
+    return hmp::parse_motion(g, t[kDt], t[kDs], t[kFts], t[kFst], hmp::pose_vec2mat(g, t[kPose]), t[kK]);
+  };
+  const std::vector<float> G = test::run_op(in, [&](Graph& g, const std::vector<Tensor>& t) {
+    return residual_flow_label(g, t[kDt], hmp::pose_vec2mat(g, t[kPose]), t[kK], t[kFts], l.seg_threshold);
+  }).output;
+  const std::vector<float> R = test::run_op(in, [&](Graph& g, const std::vector<Tensor>& t) {
+    return ops::mul(g, parse(g, t).visibility, hmp::flow_consistency(g, t[kFts], t[kFst]));
+  }).output;
+  double gr = 0, r = 0;
+  for (size_t i = 0; i < G.size(); ++i) gr += double(G[i]) * R[i], r += R[i];
+  const double p = gr / r;
+  ASSERT_GT(p, 0.05);  // both classes present
+  ASSERT_LT(p, 0.6);
+  double expected = 0;
+  for (size_t i = 0; i < G.size(); ++i) {
+    const double s = in[kS].data[i];
+    expected += R[i] * (2 * (1 - p) * G[i] * -std::log(s) + 2 * p * (1 - G[i]) * -std::log(1 - s));
+  }
+  expected /= double(G.size());
+  l.seg_balance = true;
+  const float got = test::run_op(in, [&](Graph& g, const std::vector<Tensor>& t) {
+    const Tensor T = hmp::pose_vec2mat(g, t[kPose]);
+    return hmp_loss(g, t[kDt], t[kEdges], parse(g, t), t[kFts], t[kFst], t[kS], l, T, t[kK]).seg;
+  }).output[0];
+  EXPECT_NEAR(got, expected, 1e-4 * expected);
 }
 
 }  // namespace
