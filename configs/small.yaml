@@ -31,6 +31,8 @@ loss:
   seg_label: rigid_minus_flow
   seg_error_threshold: 0.015
   seg_pool: 13
+  # Class-balanced, so that S passes 0.5 where the rare label is well above its mean.
+  seg_balance: true
 schedule:
   checkpoint_every: 500
   keep_checkpoints: 20
