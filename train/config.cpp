@@ -69,7 +69,7 @@ Fields fields(LossConfig& c) {
            "hmp stage, seg_label rigid_error or rigid_minus_flow: G = 1 where that error exceeds 1.5x this (0 below it; mean L1 over RGB, 0..1)"},
           {"seg_pool", &c.seg_pool, Range::closed(1, 31), "hmp stage: the box (pixels, odd) those errors are averaged over"},
           {"seg_balance", &c.seg_balance, Range::any(),
-           "hmp stage: class-balanced L_seg, G weighted 2 (1 - p) and 1 - G 2 p, p = the batch's mean G on the reliable pixels"}};
+           "hmp stage: class-balanced L_seg, G weighted 2 (1 - p) and 1 - G 2 p, p = the micro-batch's mean G on the reliable pixels"}};
 }
 
 Fields fields(StepConfig& c) {

@@ -58,7 +58,7 @@ struct LossConfig {
   float seg_error_threshold = 0.03f;
   int seg_pool = 3;
   // Class-balanced cross-entropy (HED's): positives weighted 2 (1 - p), negatives 2 p, p the
-  // batch's mean label on the reliable pixels, so a rare label can lift S past 0.5.
+  // micro-batch's mean label on the reliable pixels, so a rare label can lift S past 0.5.
   bool seg_balance = false;
 };
 
