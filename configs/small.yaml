@@ -1,6 +1,6 @@
 # tiny.yaml's networks and resolution with about 6x its steps, for the moving-object mask S
-# (docs/experiments.md, "Third round", "Fourth round"): the whole schedule ran in about 70 minutes on 2 CPU
-# cores. Train it on more synthetic drives than the demo's, e.g.
+# (docs/experiments.md, "Third round", "Fourth round"): the whole schedule ran in about 70
+# minutes on 2 CPU cores. Train it on more synthetic drives than the demo's, e.g.
 #   epc-synth --out DATA --width 256 --height 128 --sequences 16 --frames 100 \
 #             --kitti2015-pairs 20 --seed 1 --raw-motion-gt
 # (the same 20 held-out KITTI 2015 pairs as the demo's data; drive 5 is the validation drive).
