@@ -383,29 +383,37 @@ TEST(Losses, MaskLabelLossTrainsTheMaskOnly) {
   l.seg = 1.0f;
   l.seg_threshold = 0.5f;
   l.seg_error_threshold = 0.02f;
-  for (const char* label : {"residual_flow", "rigid_error", "rigid_minus_flow"})
-  for (const bool balance : {false, true}) {
-    // rigid_error's G is 1 everywhere here (I_s is a phase-shifted I_t): one class, whose
-    // balanced weight 2 (1 - p) is 0 by design.
-    if (balance && std::string(label) == "rigid_error") continue;
-    SCOPED_TRACE(std::string(label) + (balance ? ", balanced" : ""));
-    l.seg_label = label;
-    l.seg_balance = balance;
-    auto seg = [&](Graph& g, const std::vector<Tensor>& t) {
-      const Tensor T = hmp::pose_vec2mat(g, t[kPose]);
-      const hmp::MotionParse p = hmp::parse_motion(g, t[kDt], t[kDs], t[kFts], t[kFst], T, t[kK]);
-      return hmp_loss(g, t[kDt], t[kEdges], p, t[kFts], t[kFst], t[kS], l, T, t[kK], t[kI], t[kJ]).seg;
-    };
-    std::vector<double> h(kCount, 1e-3);
-    test::expect_directional_gradients(in, seg, marks(kCount, {kS}), h, 2e-2, 0.0, "L_seg");
-    const std::vector<float> dy{1.0f};
-    const test::OpResult r = test::run_op(in, seg, &dy, marks(kCount, {kDt, kPose, kS}));
-    for (const int i : {int(kDt), int(kPose)})
-      for (const float v : r.grads[size_t(i)]) ASSERT_EQ(v, 0.0f);
-    double norm = 0;
-    for (const float v : r.grads[kS]) norm += std::abs(v);
-    EXPECT_GT(norm, 1e-3);
-    EXPECT_GT(r.output[0], 0.0f);
+  auto seg = [&](Graph& g, const std::vector<Tensor>& t) {
+    const Tensor T = hmp::pose_vec2mat(g, t[kPose]);
+    const hmp::MotionParse p = hmp::parse_motion(g, t[kDt], t[kDs], t[kFts], t[kFst], T, t[kK]);
+    return hmp_loss(g, t[kDt], t[kEdges], p, t[kFts], t[kFst], t[kS], l, T, t[kK], t[kI], t[kJ]).seg;
+  };
+  // rigid_error's G is 1 everywhere here (I_s is a phase-shifted I_t): a batch of one class,
+  // which the balanced form gives no L_seg (its weight 2 (1 - p) is 0).
+  l.seg_label = "rigid_error";
+  const std::vector<float> G = test::run_op(in, [&](Graph& g, const std::vector<Tensor>& t) {
+    return rigid_error_label(g, t[kI], t[kJ], t[kDt], hmp::pose_vec2mat(g, t[kPose]), t[kK], l.seg_error_threshold);
+  }).output;
+  for (const float v : G) ASSERT_EQ(v, 1.0f);
+  l.seg_balance = true;
+  EXPECT_EQ(test::run_op(in, seg).output[0], 0.0f);
+  for (const char* label : {"residual_flow", "rigid_error", "rigid_minus_flow"}) {
+    for (const bool balance : {false, true}) {
+      if (balance && std::string(label) == "rigid_error") continue;  // one class: above
+      SCOPED_TRACE(std::string(label) + (balance ? ", balanced" : ""));
+      l.seg_label = label;
+      l.seg_balance = balance;
+      std::vector<double> h(kCount, 1e-3);
+      test::expect_directional_gradients(in, seg, marks(kCount, {kS}), h, 2e-2, 0.0, "L_seg");
+      const std::vector<float> dy{1.0f};
+      const test::OpResult r = test::run_op(in, seg, &dy, marks(kCount, {kDt, kPose, kS}));
+      for (const int i : {int(kDt), int(kPose)})
+        for (const float v : r.grads[size_t(i)]) ASSERT_EQ(v, 0.0f);
+      double norm = 0;
+      for (const float v : r.grads[kS]) norm += std::abs(v);
+      EXPECT_GT(norm, 1e-3);
+      EXPECT_GT(r.output[0], 0.0f);
+    }
   }
   // A photometric label without the images is refused by name.
   test::expect_error([&] {
@@ -454,6 +462,13 @@ TEST(Losses, BalancedMaskLabelWeighsBothClassesAlike) {
     expected += R[i] * (2 * (1 - p) * G[i] * -std::log(s) + 2 * p * (1 - G[i]) * -std::log(1 - s));
   }
   expected /= double(G.size());
+  double plain = 0;
+  for (size_t i = 0; i < G.size(); ++i) {
+    const double s = in[kS].data[i];
+    plain += R[i] * (G[i] * -std::log(s) + (1 - G[i]) * -std::log(1 - s));
+  }
+  plain /= double(G.size());
+  ASSERT_GT(std::abs(expected - plain), 0.05 * expected);  // the balance is visible in the value
   l.seg_balance = true;
   const float got = test::run_op(in, [&](Graph& g, const std::vector<Tensor>& t) {
     const Tensor T = hmp::pose_vec2mat(g, t[kPose]);
