@@ -5,6 +5,9 @@
 #include <unistd.h>
 #include <cstring>
 #include <fstream>
+#include <map>
+#include <set>
+#include <span>
 #include <sstream>
 
 #include "engine/context.hpp"
@@ -31,18 +34,70 @@ std::string hex_uuid(const uint8_t* u) {
   return s;
 }
 
-// 1 + the highest SpecId decoration of a SPIR-V module (0 without specialization constants).
-uint32_t spec_constant_count(std::span<const uint32_t> words) {
-  constexpr uint32_t kOpDecorate = 71, kDecorationSpecId = 1;
-  uint32_t count = 0;
+// What pipeline creation and the recorder need from a SPIR-V module: 1 + the highest SpecId
+// (0 without specialization constants), and which bindings of set 0 the shader can write.
+// Writable is what synchronization validation assumes: a storage buffer or storage texel buffer
+// not declared readonly (NonWritable on the variable or on every member of its block),
+// whether or not a specialization constant removes the store.
+struct ShaderInterface {
+  uint32_t spec_constants = 0;
+  uint32_t writable_bindings = 0;  // bit i: binding i
+};
+ShaderInterface shader_interface(std::span<const uint32_t> words) {
+  enum : uint32_t { kOpTypeImage = 25, kOpTypeStruct = 30, kOpTypePointer = 32, kOpVariable = 59 };
+  enum : uint32_t { kOpDecorate = 71, kOpMemberDecorate = 72 };
+  enum : uint32_t { kSpecId = 1, kBufferBlock = 3, kNonWritable = 24, kBinding = 33, kDescriptorSet = 34 };
+  enum : uint32_t { kStorageUniform = 2, kStorageBuffer = 12 };
+  ShaderInterface out;
+  std::map<uint32_t, uint32_t> binding, set, struct_members, pointee, storage_image;
+  std::map<uint32_t, std::set<uint32_t>> nonwritable_members;
+  std::set<uint32_t> nonwritable, buffer_block;
+  struct Variable {
+    uint32_t id, pointer_type, storage;
+  };
+  std::vector<Variable> variables;
   for (size_t i = 5; i < words.size();) {  // 5 header words, then instructions
     const uint32_t length = words[i] >> 16, opcode = words[i] & 0xffffu;
-    if (length == 0) break;
-    if (opcode == kOpDecorate && length >= 4 && i + 3 < words.size() && words[i + 2] == kDecorationSpecId)
-      count = std::max(count, words[i + 3] + 1);
+    if (length == 0 || i + length > words.size()) break;
+    const uint32_t* w = &words[i];
+    if (opcode == kOpDecorate && length >= 3) {
+      const uint32_t id = w[1], d = w[2];
+      if (d == kSpecId && length >= 4) out.spec_constants = std::max(out.spec_constants, w[3] + 1);
+      if (d == kBinding && length >= 4) binding[id] = w[3];
+      if (d == kDescriptorSet && length >= 4) set[id] = w[3];
+      if (d == kNonWritable) nonwritable.insert(id);
+      if (d == kBufferBlock) buffer_block.insert(id);
+    } else if (opcode == kOpMemberDecorate && length >= 4 && w[3] == kNonWritable) {
+      nonwritable_members[w[1]].insert(w[2]);
+    } else if (opcode == kOpTypeStruct && length >= 2) {
+      struct_members[w[1]] = length - 2;
+    } else if (opcode == kOpTypeImage && length >= 9) {
+      if (w[7] == 2) storage_image[w[1]] = 1;  // Sampled = 2: a storage image (imageBuffer)
+    } else if (opcode == kOpTypePointer && length >= 4) {
+      pointee[w[1]] = w[3];
+    } else if (opcode == kOpVariable && length >= 4) {
+      variables.push_back({w[2], w[1], w[3]});
+    }
     i += length;
   }
-  return count;
+  for (const auto& [id, type, storage] : variables) {
+    const auto b = binding.find(id);
+    if (b == binding.end() || b->second >= 32 || (set.count(id) && set[id] != 0)) continue;
+    const auto p = pointee.find(type);
+    if (p == pointee.end()) continue;
+    const uint32_t t = p->second;
+    bool writable = false;
+    if (const auto m = struct_members.find(t); m != struct_members.end()) {
+      // A block in StorageBuffer, or in Uniform with BufferBlock (SPIR-V 1.0's storage buffer);
+      // a plain uniform block (not used here) is read-only either way.
+      const bool buffer = storage == kStorageBuffer || (storage == kStorageUniform && buffer_block.count(t));
+      writable = buffer && !nonwritable.count(id) && nonwritable_members[t].size() < m->second;
+    } else if (storage_image.count(t)) {
+      writable = !nonwritable.count(id);
+    }
+    if (writable) out.writable_bindings |= 1u << b->second;
+  }
+  return out;
 }
 
 }  // namespace
@@ -188,7 +243,8 @@ const Kernel& KernelCache::get(const std::string& shader, uint32_t bindings, con
     ci.pCode = found->words.data();
     VkResult r = vkCreateShaderModule(ctx_.device(), &ci, nullptr, &module);
     if (r != VK_SUCCESS) throw Error("shader '" + shader + "': vkCreateShaderModule failed: " + vk_result_name(r));
-    modules_[shader] = {module, spec_constant_count(found->words)};
+    const ShaderInterface in = shader_interface(found->words);
+    modules_[shader] = {module, in.spec_constants, in.writable_bindings};
   }
   // A spec struct (docs/kernels.md) lists every constant of its shader: a list of another
   // length belongs to another shader, or misses a constant_id.
@@ -211,6 +267,7 @@ const Kernel& KernelCache::get(const std::string& shader, uint32_t bindings, con
   k->bindings = bindings;
   k->texel_bindings = texel_bindings;
   k->image_bindings = image_bindings;
+  k->writable_bindings = modules_[shader].writable_bindings;
   k->layout = ci.layout;
   k->set_layout = set_layout(bindings, types);
   {

@@ -34,6 +34,9 @@ struct Kernel {
   uint32_t bindings = 0;
   uint32_t texel_bindings = 0;  // bit i: binding i is a uniform texel buffer
   uint32_t image_bindings = 0;  // bit i: binding i is a storage texel buffer
+  // bit i: the shader can write binding i (not readonly), even where a specialization constant
+  // removes the store: synchronization validation counts such a binding as written.
+  uint32_t writable_bindings = 0;
   VkPipeline pipeline = VK_NULL_HANDLE;
   VkPipelineLayout layout = VK_NULL_HANDLE;
   VkDescriptorSetLayout set_layout = VK_NULL_HANDLE;
@@ -127,7 +130,8 @@ class KernelCache {
   std::map<std::tuple<std::string, std::vector<uint32_t>, uint64_t>, std::unique_ptr<Kernel>> kernels_;
   struct Module {
     VkShaderModule module = VK_NULL_HANDLE;
-    uint32_t spec_constants = 0;  // 1 + the highest constant_id
+    uint32_t spec_constants = 0;     // 1 + the highest constant_id
+    uint32_t writable_bindings = 0;  // bit i: the shader can write binding i
   };
   std::map<std::string, Module> modules_;
   std::map<std::string, size_t> requests_;

@@ -221,6 +221,18 @@ void Recorder::dispatch(const std::string& op, const Kernel& kernel, const std::
     if (!t.defined()) throw Error(op + ": binding " + std::to_string(i) + " is an undefined tensor");
     if (!t.impl()->storage) throw Error(op + ": tensor '" + t.name() + "' has no storage");
     require_unshared(op, t);
+    // The barriers follow the declared accesses, synchronization validation the shader's: a
+    // writable binding declared Read would lose the barrier before the next reader of the tensor
+    // (unless another binding of this dispatch declares the same tensor written).
+    auto written_elsewhere = [&] {
+      for (const Binding& o : bindings)
+        if (o.access != Access::Read && o.tensor.impl() == t.impl()) return true;
+      return false;
+    };
+    if (bindings[i].access == Access::Read && ((kernel.writable_bindings >> i) & 1u) && !written_elsewhere())
+      throw Error(op + ": binding " + std::to_string(i) + " ('" + t.name() + "') of kernel '" + kernel.shader +
+                  "' is declared Read, but the shader can write it (not readonly); declare it Write or ReadWrite, "
+                  "or bind a tensor the op writes anyway");
     const VkDeviceSize off = t.offset_in_storage();
     const bool uniform_texel = (kernel.texel_bindings >> i) & 1u, storage_texel = (kernel.image_bindings >> i) & 1u;
     const TexelFormat tf = bindings[i].texel;

@@ -89,15 +89,16 @@ void projection_backward(Graph& gg, const std::string& op, const char* shader, c
   const Kernel& k = gg.ctx().kernels().get(shader, 6, ProjectBwdSpec{.want_src = want_src, .want_t = want_t});
   const bool acc = want_src && ds->accumulate;
   PixelBwdPush push{pp.n, pp.w, pp.hw, pp.chunks, uint32_t(acc)};
-  // An unwanted output is bound to a read-only stand-in (dy) that the shader never writes.
+  // An unwanted output's binding, which the shader never writes but could (validation counts it
+  // as written), holds the wanted output: a tensor this dispatch writes anyway.
   const double pixels = double(pp.n) * pp.hw;
   gg.rec().dispatch(op + "_bwd", k,
                     {{src, Access::Read},
                      {transform, Access::Read},
                      {intrinsics, Access::Read},
                      {dy, Access::Read},
-                     want_src ? Binding{ds->grad, out_access(*ds)} : Binding{dy, Access::Read},
-                     want_t ? Binding{part, Access::Write} : Binding{dy, Access::Read}},
+                     want_src ? Binding{ds->grad, out_access(*ds)} : Binding{part, Access::Read},
+                     want_t ? Binding{part, Access::Write} : Binding{ds->grad, Access::Read}},
                     push, pixel_grid(pp),
                     {pixels * 60, 4.0 * pixels * (double(src_channels) * (want_src ? 2 + acc : 1) + 2)});
   if (want_t) reduce_transform_grad(gg, op, part, pp.n, pp.chunks, *dT);
@@ -305,9 +306,11 @@ Tensor scene_flow_3d(Graph& g, const Tensor& depth_t, const Tensor& flow, const 
       const PixelBwdPush push{pp.n, pp.w, pp.hw, pp.chunks, accumulate};
       const Kernel& bk = gg.ctx().kernels().get(
           "scene_flow_bwd", 7, SceneFlowBwdSpec{.want_dt = want_dt, .want_f = want_f, .want_ds = want_ds});
-      // Unwanted outputs are bound to a read-only stand-in (dy) that the shader never writes.
+      // An unwanted output's binding, which the shader never writes but could (validation counts
+      // it as written), holds a wanted output: a tensor this dispatch writes anyway.
+      const Tensor written = want_dt ? gdt.grad : want_f ? gf.grad : gds.grad;
       auto out = [&](bool want, const GradTarget& t) {
-        return want ? Binding{t.grad, out_access(t)} : Binding{dy, Access::Read};
+        return want ? Binding{t.grad, out_access(t)} : Binding{written, Access::Read};
       };
       gg.rec().dispatch("scene_flow_3d_bwd", bk,
                         {{flow, Access::Read},

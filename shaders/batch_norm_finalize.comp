@@ -3,11 +3,10 @@
 // Pass 2: merge the chunk partials of each channel in a fixed order (Chan et al.'s pairwise
 // update), write (mean, 1/sqrt(var + eps)) with the biased variance used for normalising,
 // and update the running averages with the unbiased variance (PyTorch's convention).
-// TRAINING == false: the statistics come from the running averages instead.
+// (Inference reads the running averages: batch_norm_running.comp.)
 #include "epc.glsl"
 #include "batch_norm.glsl"
 layout(local_size_x = EPC_LOCAL) in;
-layout(constant_id = 0) const bool TRAINING = true;
 layout(std430, binding = 0) readonly buffer Part { float part[]; };
 layout(std430, binding = 1) buffer RunMean { float run_mean[]; };
 layout(std430, binding = 2) buffer RunVar { float run_var[]; };
@@ -15,11 +14,6 @@ layout(std430, binding = 3) writeonly buffer Stats { float stats[]; };  // [C][2
 void main() {
   uint c = flat_invocation(EPC_LOCAL);
   if (c >= pc.C) return;
-  if (!TRAINING) {
-    stats[2u * c] = run_mean[c];
-    stats[2u * c + 1u] = inversesqrt(run_var[c] + pc.eps);
-    return;
-  }
   float cnt = 0.0, mean = 0.0, m2 = 0.0;
   uint first = c * pc.N * pc.Q;
   for (uint k = 0u; k < pc.N * pc.Q; ++k) {

@@ -2,7 +2,7 @@
 #extension GL_GOOGLE_include_directive : require
 #extension GL_EXT_control_flow_attributes : require
 // Gradients of scene_flow.comp, one pass for whichever of the three inputs want one
-// (specialization constants; an unwanted output binding is a read-only stand-in, never written):
+// (specialization constants; an unwanted output's binding holds a wanted one, never written through it):
 //   d depth_t = -dot(dM, K^-1 h(p)),  d depth_s_warped = dot(dM, K^-1 h(p + F)),
 //   d flow = (dM_x ds / fx, dM_y ds / fy).
 // Each output is written, or added to when its accumulate bit is set. Zero where the

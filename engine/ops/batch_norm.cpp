@@ -21,10 +21,6 @@ static_assert(sizeof(BnPush) == 32);
 // Bits of BnPush::flags: accumulate into dx, dgamma, dbeta.
 constexpr uint32_t kAccDx = 1, kAccGamma = 2, kAccBeta = 4;
 
-struct BnFinalizeSpec {  // shaders/batch_norm_finalize.comp
-  bool training = true;  // TRAINING: batch statistics (and the running update), else the running ones
-  std::vector<uint32_t> constants() const { return spec_words(training); }
-};
 struct BnApplySpec {  // shaders/batch_norm.comp
   bool relu = false;  // RELU: y = relu(batch norm)
   std::vector<uint32_t> constants() const { return spec_words(relu); }
@@ -75,7 +71,8 @@ Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool train
 
   KernelCache& kc = g.ctx().kernels();
   const Kernel& k_stats = kc.get("batch_norm_stats", 2);
-  const Kernel& k_final = kc.get("batch_norm_finalize", 4, BnFinalizeSpec{.training = training});
+  // Training: the batch statistics and the running update; inference: the running averages.
+  const Kernel& k_final = training ? kc.get("batch_norm_finalize", 4) : kc.get("batch_norm_running", 3);
   const Kernel& k_apply = kc.get("batch_norm", 5, BnApplySpec{.relu = relu});
   const Kernel& k_bwd_reduce = kc.get("batch_norm_bwd_reduce", 5, BnBwdReduceSpec{.relu = relu});
   const Kernel& k_bwd_params = kc.get("batch_norm_bwd_params", 4);
@@ -94,8 +91,7 @@ Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool train
                      push, detail::grid(C), {10.0 * double(chunks), 12.0 * double(chunks)});
   } else {
     g.rec().dispatch("batch_norm2d", k_final,
-                     {{bn.running_mean, Access::Read}, {bn.running_mean, Access::Read},
-                      {bn.running_var, Access::Read}, {stats, Access::Write}},
+                     {{bn.running_mean, Access::Read}, {bn.running_var, Access::Read}, {stats, Access::Write}},
                      push, detail::grid(C), {2.0 * double(C), 16.0 * double(C)});
   }
   g.rec().dispatch("batch_norm2d", k_apply,

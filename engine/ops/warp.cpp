@@ -192,8 +192,10 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
                      push, detail::grid(blocks), cost);
     const SampleKernel rest =
         general_kernel(g, image, coords, SampleSpec{.flow = flow, .vec4 = true, .list = true, .block = t});
+    // Binding 3 is the general kernel's (writable) validity output, which its list mode leaves
+    // alone: bound to y, which this dispatch writes anyway, not to v, which the tiled kernel wrote.
     g.rec().dispatch(std::string(op) + "_fallback", *rest.kernel,
-                     {rest.image, rest.coords, {y, Access::ReadWrite}, {valid ? v : y, Access::Read}, {list, Access::Read}},
+                     {rest.image, rest.coords, {y, Access::ReadWrite}, {y, Access::Read}, {list, Access::Read}},
                      push, detail::grid(blocks), {0, 0});
   } else {
     const SampleKernel fwd =
@@ -222,8 +224,10 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
           Tensor list = gg.alloc(Shape{blocks + 1}, name + ".fallback_blocks");
           fill(gg, list, 0.0f);
           const SampleKernel kt = tile_kernel(gg, image, coords, TileSpec{.flow = flow, .block = t, .bwd = true});
+          // Binding 2 is the forward's output slot, so the shader can write it: dy is declared
+          // ReadWrite, as synchronization validation counts it (the backward only reads it).
           gg.rec().dispatch(name, *kt.kernel,
-                            {kt.image, kt.coords, {dy, Access::Read}, {dc.grad, dc_access}, {list, Access::ReadWrite}},
+                            {kt.image, kt.coords, {dy, Access::ReadWrite}, {dc.grad, dc_access}, {list, Access::ReadWrite}},
                             bp, detail::grid(blocks), ccost);
           const Kernel& kr = gg.ctx().kernels().get(
               "grid_sample_bwd_coords", 5, CoordsBwdSpec{.flow = flow, .vec4 = true, .list = true, .block = t});

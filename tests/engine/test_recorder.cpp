@@ -11,6 +11,7 @@
 #include "engine/kernel.hpp"
 #include "engine/memory.hpp"
 #include "engine/ops/elementwise.hpp"
+#include "tests/support/op_harness.hpp"
 #include "tests/support/test_env.hpp"
 
 namespace epc {
@@ -164,6 +165,34 @@ TEST(Recorder, TexelBufferBindingsAreChecked) {
   EXPECT_FALSE(texel_buffer_fits(test::ctx(), a, TexelFormat::R32F));     // 1024 texels
   unsetenv("EPC_MAX_TEXEL_ELEMENTS");
   EXPECT_GE(test::ctx().limits().maxTexelBufferElements, 65536u);
+}
+
+// The barriers follow the declared accesses and synchronization validation the shader's
+// interface, which counts a binding not declared readonly as written even where a
+// specialization constant removes the store. So a writable binding (grid_sample_probe: the
+// storage buffer 3 and the storage texel buffer 4) declared Read is refused, unless the
+// dispatch declares the same tensor written through another binding.
+TEST(Recorder, AWritableBindingDeclaredReadIsRefused) {
+  Graph g(test::ctx());
+  Tensor a = g.alloc(Shape{1024}, "a"), y = g.alloc(Shape{1024}, "y"), z = g.alloc(Shape{1024}, "z");
+  const Kernel& k = test::ctx().kernels().get("grid_sample_probe", 5, {1u}, 0b00110, 0b10000);
+  EXPECT_EQ(k.writable_bindings, 0b11000u);  // binding 0 is readonly, 1 and 2 uniform texel buffers
+  const Binding r32{a, Access::Read, TexelFormat::R32F}, rgba{a, Access::Read, TexelFormat::RGBA32F};
+  const uint32_t count = 1024;
+  const size_t before = g.rec().command_count();
+  test::expect_error([&] {
+    g.rec().dispatch("probe", k, {{a, Access::Read}, r32, rgba, {y, Access::Read}, {z, Access::Write, TexelFormat::RGBA32F}},
+                     count, {1, 1, 1});
+  }, {"probe", "binding 3", "'y'", "grid_sample_probe", "declared Read", "readonly"});
+  test::expect_error([&] {
+    g.rec().dispatch("probe", k, {{a, Access::Read}, r32, rgba, {y, Access::Write}, {z, Access::Read, TexelFormat::RGBA32F}},
+                     count, {1, 1, 1});
+  }, {"binding 4", "'z'", "declared Read"});
+  EXPECT_EQ(g.rec().command_count(), before);
+  // y written through binding 4 as well: binding 3's read is covered by that write.
+  g.rec().dispatch("probe", k, {{a, Access::Read}, r32, rgba, {y, Access::Read}, {y, Access::Write, TexelFormat::RGBA32F}},
+                   count, {1, 1, 1});
+  EXPECT_EQ(g.rec().command_count(), before + 1);
 }
 
 // A dispatch that binds a tensor larger than one storage binding may be (lowered here with

@@ -80,7 +80,9 @@ test::DeviceOp warp_op() {
   return [](Graph& g, const std::vector<Tensor>& in) { return ops::flow_warp(g, in[0], in[1]); };
 }
 
-// Runs op (grid_sample or flow_warp, with a validity mask) and returns output and mask.
+// Runs op (grid_sample or flow_warp, with a validity mask) and returns output and mask, the
+// mask as a kernel reads it (1 x mask): a reader after the op's last dispatch is where sync
+// validation sees a barrier the op's declared accesses left out.
 std::pair<std::vector<float>, std::vector<float>> run_with_valid(const HostTensor& image, const HostTensor& coords,
                                                                  bool flow) {
   Graph g(test::ctx());
@@ -88,12 +90,13 @@ std::pair<std::vector<float>, std::vector<float>> run_with_valid(const HostTenso
   Tensor valid;
   Tensor y = flow ? ops::flow_warp(g, im, cd, &valid) : ops::grid_sample(g, im, cd, &valid);
   EXPECT_TRUE(valid.defined());
+  const Tensor read_back = ops::scale(g, valid, 1.0f);
   g.fetch(y);
-  g.fetch(valid);
+  g.fetch(read_back);
   g.set_input(im, image.data);
   g.set_input(cd, coords.data);
   g.run();
-  return {g.read(y), g.read(valid)};
+  return {g.read(y), g.read(read_back)};
 }
 
 TEST(GridSample, ForwardMatchesReference) {
