@@ -176,6 +176,8 @@ std::vector<Kitti2015Frame> list_kitti2015(const fs::path& root_in) {
   for (auto& [key, fr] : frames) {
     const fs::path calib = root / "calib_cam_to_cam" / (key.substr(0, key.size() - 3) + ".txt");
     if (is_file(calib)) fr.calib = calib;
+    const fs::path poses = root / "poses" / (key.substr(0, key.size() - 3) + ".txt");
+    if (is_file(poses)) fr.poses = poses;
     out.push_back(fr);
   }
   std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return data::natural_less(a.key, b.key); });
@@ -284,7 +286,38 @@ struct DepthFrame {
   data::ScalarMap gt;
   std::optional<data::LabelMap> obj_map;
   fs::path calib;
+  // The motion class of every pixel (monocular_ambiguity.hpp) and D' / D where explained, for
+  // moving pixels with true flow; empty without flow_occ, poses/ or obj_map.
+  std::vector<int8_t> motion_class;  // -1: not a moving pixel with valid flow and depth
+  std::vector<float> static_ratio;
 };
+
+// Classes the moving pixels of one KITTI 2015-layout frame by the static explanation of their
+// true flow under the true camera motion (poses/: camera-to-world at _10 and _11).
+void classify_moving_pixels(const Kitti2015Frame& f, DepthFrame& d) {
+  if (f.flow_occ.empty() || f.poses.empty() || !d.obj_map || d.calib.empty()) return;
+  const data::FlowMap flow = data::read_kitti_flow_png(f.flow_occ);
+  if (flow.width != d.gt.width || flow.height != d.gt.height)
+    throw Error(f.flow_occ.string() + ": flow is " + size_text(flow.width, flow.height) + ", " + f.disp_occ_0.string() +
+                " is " + size_text(d.gt.width, d.gt.height));
+  const std::vector<Eigen::Isometry3d> poses = data::read_kitti_poses(f.poses);
+  if (poses.size() != 2)
+    throw Error(f.poses.string() + ": expected the poses of frames _10 and _11, found " + std::to_string(poses.size()));
+  const Eigen::Isometry3d T = poses[1].inverse() * poses[0];  // camera t -> camera t+1
+  const Eigen::Matrix3d K = data::read_calib_cam_to_cam(d.calib).K(2);
+  const size_t n = d.gt.values.size();
+  d.motion_class.assign(n, -1);
+  d.static_ratio.assign(n, 0.0f);
+  for (int y = 0; y < d.gt.height; ++y)
+    for (int x = 0; x < d.gt.width; ++x) {
+      const size_t k = size_t(y) * size_t(d.gt.width) + size_t(x);
+      const float D = d.gt.values[k];
+      if (d.obj_map->labels[k] == 0 || !flow.valid[k] || !(D > 0)) continue;
+      const StaticExplanation e = static_explanation(K, T, x, y, flow.u[k], flow.v[k]);
+      d.motion_class[k] = int8_t(classify(e, D));
+      if (e.explained) d.static_ratio[k] = float(e.depth / D);
+    }
+}
 
 class DepthFrames {
  public:
@@ -321,6 +354,7 @@ class DepthFrames {
           throw Error(f.obj_map.string() + ": obj_map is " + size_text(d.obj_map->width, d.obj_map->height) + ", " +
                       f.disp_occ_0.string() + " is " + size_text(disp.width, disp.height));
       }
+      classify_moving_pixels(f, d);
     } else {
       const RawDepthFrame& f = raw_[i];
       d.gt_file = f.gt_file;
@@ -394,6 +428,9 @@ DepthReport evaluate_depth(const DepthProtocolOptions& o) {
   r.baseline_depth = base.mean_depth();
 
   DepthAccumulator all(o.metrics), bg(o.metrics), fg(o.metrics), baseline(o.metrics);
+  std::vector<DepthAccumulator> by_class(kMotionClasses, DepthAccumulator(o.metrics));
+  std::vector<std::vector<double>> static_ratios(kMotionClasses), pred_ratios(kMotionClasses);
+  bool has_classes = false;
   for (size_t i : scored) {
     const DepthFrame f = frames.load(i);
     const PredictionLoad to{f.gt.width, f.gt.height, f.gt_file, o.resize};
@@ -422,6 +459,22 @@ DepthReport evaluate_depth(const DepthProtocolOptions& o) {
       bg.add(pred.data(), f.gt.values.data(), f.gt.width, f.gt.height, is_bg.data());
       fg.add(pred.data(), f.gt.values.data(), f.gt.width, f.gt.height, is_fg.data());
     }
+    if (!f.motion_class.empty()) {
+      has_classes = true;
+      const double s = o.metrics.median_scaling && !all.scale_ratios().empty() ? all.scale_ratios().back() : 1.0;
+      for (int c = 0; c < kMotionClasses; ++c) {
+        std::vector<uint8_t> in(f.motion_class.size());
+        for (size_t k = 0; k < in.size(); ++k) {
+          const float g = f.gt.values[k];
+          if (f.motion_class[k] != c || !(g > o.metrics.min_depth && g < o.metrics.max_depth)) continue;
+          in[k] = 1;
+          if (f.static_ratio[k] > 0) static_ratios[size_t(c)].push_back(f.static_ratio[k]);
+          const double p = std::clamp(double(pred[k]) * s, double(o.metrics.min_depth), double(o.metrics.max_depth));
+          pred_ratios[size_t(c)].push_back(p / g);
+        }
+        by_class[size_t(c)].add(pred.data(), f.gt.values.data(), f.gt.width, f.gt.height, in.data());
+      }
+    }
     const auto constant = base.prediction(f.gt.width, f.gt.height);
     baseline.add(constant.data(), f.gt.values.data(), f.gt.width, f.gt.height);
     if (!o.error_maps.empty()) {
@@ -440,6 +493,16 @@ DepthReport evaluate_depth(const DepthProtocolOptions& o) {
   r.fg = fg.result();
   r.baseline = baseline.result();
   r.scale_ratios = all.scale_ratios();
+  if (has_classes)
+    for (int c = 0; c < kMotionClasses; ++c) {
+      MotionClassRow row;
+      row.motion = MotionClass(c);
+      row.pixels = pred_ratios[size_t(c)].size();
+      if (!static_ratios[size_t(c)].empty()) row.median_static_ratio = median(static_ratios[size_t(c)]);
+      if (!pred_ratios[size_t(c)].empty()) row.median_pred_ratio = median(pred_ratios[size_t(c)]);
+      row.metrics = by_class[size_t(c)].result();
+      r.motion_classes.push_back(row);
+    }
   return r;
 }
 

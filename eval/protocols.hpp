@@ -17,6 +17,7 @@
 #include "data/kitti_io.hpp"
 #include "eval/depth_metrics.hpp"
 #include "eval/flow_metrics.hpp"
+#include "eval/monocular_ambiguity.hpp"
 #include "eval/pose_metrics.hpp"
 #include "eval/seg_metrics.hpp"
 
@@ -71,6 +72,8 @@ struct Kitti2015Frame {
   std::string key;  // "000123_10"
   // Empty path = the frame has no such file.
   fs::path disp_occ_0, disp_noc_0, disp_occ_1, disp_noc_1, flow_occ, flow_noc, obj_map, calib;
+  // epc-synth's extra (not in KITTI): poses/NNNNNN.txt, camera 2 to world at _10 and _11.
+  fs::path poses;
 };
 // root: the training/ folder or the folder holding it. Frames are the union of the _10 files
 // of the ground-truth folders, sorted. Error if root has none of them.
@@ -129,6 +132,17 @@ struct DepthProtocolOptions {
   // recursively) or, with train_split, a KITTI raw root read like the Eigen ground truth.
   fs::path train_gt, train_split;
 };
+// The moving pixels (obj_map > 0) of one class of monocular_ambiguity.hpp, where the frames
+// have true flow (flow_occ) and camera motion (poses/, epc-synth): how far a static point could
+// stand in for them, and how the prediction scores on them.
+struct MotionClassRow {
+  MotionClass motion = MotionClass::unexplained;
+  size_t pixels = 0;                // moving pixels with valid flow and depth of this class
+  double median_static_ratio = 0;   // median D' / D (explained classes; 0 for unexplained)
+  double median_pred_ratio = 0;     // median prediction / D (median-scaled when asked)
+  DepthMetrics metrics;
+};
+
 struct DepthReport {
   std::string protocol;            // "kitti2015" or "eigen"
   DepthEvalOptions metrics;
@@ -138,6 +152,7 @@ struct DepthReport {
   double baseline_depth = 0;       // the constant, metres
   DepthMetrics baseline;
   std::vector<double> scale_ratios;  // median scaling: per image
+  std::vector<MotionClassRow> motion_classes;  // empty unless some frame has flow and poses
   size_t frames = 0;               // ground-truth frames of the split
   std::vector<std::string> missing;  // keys left out for want of a prediction (allow_missing)
 };

@@ -92,7 +92,24 @@ std::string depth_table(const DepthReport& r, const std::string& method) {
     tail += "scale ratios: median " + format("%.3f", med) + ", std " +
             format("%.3f", std::sqrt(var / double(r.scale_ratios.size()))) + " (relative to the mean)\n";
   }
-  return head + render(rows) + tail;
+  std::string classes;
+  if (!r.motion_classes.empty()) {
+    // The monocular ambiguity of the moving pixels (eval/monocular_ambiguity.hpp).
+    size_t total = 0;
+    for (const auto& c : r.motion_classes) total += c.pixels;
+    std::vector<std::vector<std::string>> crows = {
+        {"Moving pixels by D'", "pixels", "share", "D'/D", "Abs Rel", "pred/D", "images"}};
+    for (const auto& c : r.motion_classes)
+      crows.push_back({motion_class_name(c.motion), std::to_string(c.pixels),
+                       total ? format("%.3f", double(c.pixels) / double(total)) : "n/a",
+                       c.median_static_ratio > 0 ? format("%.3f", c.median_static_ratio) : "-",
+                       c.metrics.images ? format("%.3f", c.metrics.abs_rel) : "n/a",
+                       c.pixels ? format("%.3f", c.median_pred_ratio) : "n/a", std::to_string(c.metrics.images)});
+    classes = "\n" + method + ": moving pixels by D', the depth at which a static point gives their true flow under the "
+              "true camera motion (within 0.5 px; monocular ambiguity, EPC sec. 3.3); D'/D and pred/D are medians\n" +
+              render(crows);
+  }
+  return head + render(rows) + tail + classes;
 }
 
 std::string scene_flow_table(const SceneFlowReport& r, const std::string& method) {
@@ -152,6 +169,17 @@ nlohmann::json to_json(const DepthReport& r) {
     j["fg"] = to_json(r.fg);
   }
   if (!r.scale_ratios.empty()) j["scale_ratios"] = r.scale_ratios;
+  if (!r.motion_classes.empty()) {
+    nlohmann::json classes = nlohmann::json::array();
+    for (const auto& c : r.motion_classes)
+      classes.push_back({{"class", motion_class_name(c.motion)},
+                         {"pixels", c.pixels},
+                         {"median_static_ratio", c.median_static_ratio > 0 ? nlohmann::json(c.median_static_ratio)
+                                                                          : nlohmann::json(nullptr)},
+                         {"median_pred_ratio", c.median_pred_ratio},
+                         {"metrics", to_json(c.metrics)}});
+    j["moving_by_static_depth"] = classes;
+  }
   return j;
 }
 

@@ -171,8 +171,8 @@ Tensor rigid_error_label(Graph& g, const Tensor& target, const Tensor& source, c
   const Tensor rigid = hmp::inverse_warp(g, is, stop_gradient(g, depth_t), stop_gradient(g, transform), K, &valid);
   Tensor e = hmp::photometric_map(g, it, rigid, 0.0f);
   // Where the flow leaves I_s its warp reads zeros, so e_R - e_F < 0 there and adds no evidence.
-  // (flow_warp's own validity output is not used: with it sync validation reports a read-after-
-  // write hazard in this graph, docs/engine.md.)
+  // (The flow warp's validity mask is not applied: this is the form the runs of
+  // docs/experiments.md measured.)
   if (flow_ts.defined())
     e = mul(g, sub(g, e, hmp::photometric_map(g, it, flow_warp(g, is, stop_gradient(g, flow_ts)), 0.0f)), valid);
   if (pool > 1) e = avg_pool2d(g, e, pool, 1, pool / 2);

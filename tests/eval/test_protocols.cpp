@@ -7,6 +7,7 @@
 #include "data/velodyne.hpp"
 #include "engine/error.hpp"
 #include "eval/protocols.hpp"
+#include "eval/report.hpp"
 #include "tests/eval/eval_fixtures.hpp"
 
 namespace {
@@ -86,6 +87,61 @@ TEST(Kitti2015Protocol, ScaledDepthAndMedianScaling) {
   EXPECT_NEAR(r.all.abs_rel, 0.0, 1e-9);
   ASSERT_EQ(r.scale_ratios.size(), 2u);
   EXPECT_NEAR(r.scale_ratios[0], 0.5, 1e-9);
+}
+
+// With epc-synth's poses/ the moving pixels are classed by the static explanation of their
+// true flow. The fixture's camera drives 1 m forward; the car's rows move along its path:
+// frame 000000 row 2 (depth 4) at half the camera's speed (D' = 2 D), row 3 (depth 2) faster
+// than the camera (no static D'); frame 000001 row 2 towards the camera at 1 m per frame
+// (D' = D / 2), row 3 static (D' = D). A perfect prediction scores 0 in every class.
+TEST(Kitti2015Protocol, MovingPixelsAreClassedByTheStaticExplanationOfTheirFlow) {
+  TempDir dir;
+  const fs::path gt = dir.path / "gt", t = gt / "training";
+  write_kitti2015_gt(gt);
+  write_perfect_predictions(dir.path / "pred");
+  Eigen::Isometry3d moved = Eigen::Isometry3d::Identity();
+  moved.translation() = Eigen::Vector3d(0, 0, 1);  // camera 2 at _11, in the frame of _10
+  const double cx = 4, cy = 3;  // f = 100 cancels
+  fs::create_directories(t / "poses");
+  for (const std::string id : {"000000", "000001"}) {
+    data::write_kitti_poses(t / "poses" / (id + ".txt"), {Eigen::Isometry3d::Identity(), moved});
+    data::FlowMap flow = flow_fixture();
+    for (int y = 2; y <= 3; ++y)
+      for (int x = 0; x < (y == 2 ? kW : 4); ++x) {
+        const double D = y == 2 ? 4.0 : 2.0;
+        const double speed = id == "000000" ? (y == 2 ? 0.5 : 1.5) : (y == 2 ? -1.0 : 0.0);
+        const double z = D + speed - 1.0;  // depth in frame _11
+        const size_t k = size_t(y * kW + x);
+        flow.u[k] = float((x - cx) * D / z + cx - x);
+        flow.v[k] = float((y - cy) * D / z + cy - y);
+        flow.valid[k] = 1;
+      }
+    data::write_kitti_flow_png(t / "flow_occ" / (id + "_10.png"), flow);
+  }
+  DepthProtocolOptions o;
+  o.gt = gt;
+  o.pred = dir.path / "pred";
+  const DepthReport r = evaluate_depth(o);
+  ASSERT_EQ(r.motion_classes.size(), 4u);
+  const size_t pixels[] = {8, 4, 8, 4};
+  const double ratio[] = {0.5, 1.0, 2.0, 0.0};
+  for (size_t c = 0; c < 4; ++c) {
+    const MotionClassRow& row = r.motion_classes[c];
+    EXPECT_EQ(int(row.motion), int(c));
+    EXPECT_EQ(row.pixels, pixels[c]) << motion_class_name(row.motion);
+    EXPECT_NEAR(row.median_static_ratio, ratio[c], 0.05 * ratio[c] + 1e-12) << motion_class_name(row.motion);
+    EXPECT_NEAR(row.median_pred_ratio, 1.0, 1e-6);
+    EXPECT_EQ(row.metrics.pixels, pixels[c]);
+    EXPECT_NEAR(row.metrics.abs_rel, 0.0, 1e-6);
+  }
+  const nlohmann::json j = to_json(r);
+  ASSERT_EQ(j.at("moving_by_static_depth").size(), 4u);
+  EXPECT_EQ(j["moving_by_static_depth"][2]["class"], "D' > 1.1 D");
+  EXPECT_EQ(j["moving_by_static_depth"][3]["median_static_ratio"], nullptr);
+  EXPECT_NE(depth_table(r, "m").find("no static D'"), std::string::npos);
+  // Without the poses (real KITTI 2015) there are no classes.
+  fs::remove_all(t / "poses");
+  EXPECT_TRUE(evaluate_depth(o).motion_classes.empty());
 }
 
 TEST(Kitti2015Protocol, FlowOutlierRate) {
