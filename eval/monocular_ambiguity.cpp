@@ -1,6 +1,8 @@
 #include "eval/monocular_ambiguity.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace epc::eval {
 
@@ -14,19 +16,31 @@ StaticExplanation static_explanation(const Eigen::Matrix3d& K, const Eigen::Isom
   const Eigen::Vector3d end = K.inverse() * Eigen::Vector3d(x + flow_u, y + flow_v, 1.0);
   const Eigen::Vector2d A(a.x() - end.x() * a.z(), a.y() - end.y() * a.z());
   const Eigen::Vector2d B(end.x() * b.z() - b.x(), end.y() * b.z() - b.y());
+  auto distance = [&](const Eigen::Vector3d& point) {
+    const Eigen::Vector3d image = K * point;
+    return std::hypot(image.x() / image.z() - (x + flow_u), image.y() / image.z() - (y + flow_v));
+  };
   StaticExplanation e;
-  if (A.squaredNorm() < 1e-18) return e;  // p + F at the epipole's image: no depth follows
-  e.depth = A.dot(B) / A.squaredNorm();
-  const Eigen::Vector3d moved = a * e.depth + b;
-  if (!(e.depth > 0 && e.depth <= max_depth && moved.z() > 0)) return e;
-  const Eigen::Vector3d image = K * moved;
-  e.residual = std::hypot(image.x() / image.z() - (x + flow_u), image.y() / image.z() - (y + flow_v));
-  e.explained = e.residual <= tolerance;
+  double nearest = std::numeric_limits<double>::infinity();
+  if (A.squaredNorm() >= 1e-18) {  // else p + F is the epipole's image: no depth follows
+    e.depth = A.dot(B) / A.squaredNorm();
+    const Eigen::Vector3d moved = a * e.depth + b;
+    if (e.depth > 0 && e.depth <= max_depth && moved.z() > 0) {
+      nearest = distance(moved);
+      e.explained = nearest <= tolerance;
+    }
+  }
+  if (!e.explained && a.z() > 0) {  // the ray's point at infinity is in front of camera t+1
+    const double r = distance(a);
+    e.at_infinity = r <= tolerance;
+    nearest = std::min(nearest, r);
+  }
+  e.residual = nearest;
   return e;
 }
 
 MotionClass classify(const StaticExplanation& e, double true_depth) {
-  if (!e.explained) return MotionClass::unexplained;
+  if (!e.explained) return e.at_infinity ? MotionClass::at_infinity : MotionClass::unexplained;
   if (e.depth < 0.9 * true_depth) return MotionClass::nearer;
   if (e.depth > 1.1 * true_depth) return MotionClass::farther;
   return MotionClass::alike;
@@ -37,6 +51,7 @@ const char* motion_class_name(MotionClass c) {
     case MotionClass::nearer: return "D' < 0.9 D";
     case MotionClass::alike: return "D' within 10 % of D";
     case MotionClass::farther: return "D' > 1.1 D";
+    case MotionClass::at_infinity: return "D' at infinity";
     case MotionClass::unexplained: return "no static D'";
   }
   return "?";

@@ -45,11 +45,21 @@ TEST(MonocularAmbiguity, MotionAlongThePathLooksStaticAtAnotherDepth) {
 
 TEST(MonocularAmbiguity, PullingAwayOrCrossingHasNoStaticExplanation) {
   const double x = 55, y = 42, D = 8;
-  // Faster than the camera: the point recedes, which only a depth beyond infinity would give.
+  // Faster than the camera: the point recedes, which only a depth beyond infinity would give:
+  // 1.1 px towards the focus of expansion at 8 m, 0.02 px at 40 m (within the tolerance of
+  // the static point at infinity).
   Eigen::Vector2d f = flow_of(x, y, D, {0, 0, 1.5});
   StaticExplanation e = static_explanation(kK, forward_one_metre(), x, y, f.x(), f.y());
   EXPECT_FALSE(e.explained);
+  EXPECT_FALSE(e.at_infinity);
+  EXPECT_NEAR(e.residual, f.norm(), 1e-9);  // no rotation: the point at infinity is p itself
   EXPECT_EQ(classify(e, D), MotionClass::unexplained);
+  f = flow_of(x, y, 40, {0, 0, 1.05});
+  e = static_explanation(kK, forward_one_metre(), x, y, f.x(), f.y());
+  EXPECT_FALSE(e.explained);
+  EXPECT_TRUE(e.at_infinity);
+  EXPECT_LT(e.residual, 0.05);
+  EXPECT_EQ(classify(e, 40), MotionClass::at_infinity);
   // Crossing at 1 m per frame: off the epipolar line by pixels.
   f = flow_of(x, y, D, {1.0, 0, 0});
   e = static_explanation(kK, forward_one_metre(), x, y, f.x(), f.y());
@@ -64,6 +74,7 @@ TEST(MonocularAmbiguity, PullingAwayOrCrossingHasNoStaticExplanation) {
 
 TEST(MonocularAmbiguity, ClassNames) {
   EXPECT_STREQ(motion_class_name(MotionClass::nearer), "D' < 0.9 D");
+  EXPECT_STREQ(motion_class_name(MotionClass::at_infinity), "D' at infinity");
   EXPECT_STREQ(motion_class_name(MotionClass::unexplained), "no static D'");
 }
 

@@ -92,8 +92,9 @@ TEST(Kitti2015Protocol, ScaledDepthAndMedianScaling) {
 // With epc-synth's poses/ the moving pixels are classed by the static explanation of their
 // true flow. The fixture's camera drives 1 m forward; the car's rows move along its path:
 // frame 000000 row 2 (depth 4) at half the camera's speed (D' = 2 D), row 3 (depth 2) faster
-// than the camera (no static D'); frame 000001 row 2 towards the camera at 1 m per frame
-// (D' = D / 2), row 3 static (D' = D). A perfect prediction scores 0 in every class.
+// than the camera (no finite D'; 0.8, 0.6, 0.4, 0.2 px from the point at infinity for x = 0..3,
+// so two at infinity and two unexplained); frame 000001 row 2 towards the camera at 1 m per
+// frame (D' = D / 2), row 3 static (D' = D). A perfect prediction scores 0 in every class.
 TEST(Kitti2015Protocol, MovingPixelsAreClassedByTheStaticExplanationOfTheirFlow) {
   TempDir dir;
   const fs::path gt = dir.path / "gt", t = gt / "training";
@@ -122,10 +123,10 @@ TEST(Kitti2015Protocol, MovingPixelsAreClassedByTheStaticExplanationOfTheirFlow)
   o.gt = gt;
   o.pred = dir.path / "pred";
   const DepthReport r = evaluate_depth(o);
-  ASSERT_EQ(r.motion_classes.size(), 4u);
-  const size_t pixels[] = {8, 4, 8, 4};
-  const double ratio[] = {0.5, 1.0, 2.0, 0.0};
-  for (size_t c = 0; c < 4; ++c) {
+  ASSERT_EQ(r.motion_classes.size(), 5u);
+  const size_t pixels[] = {8, 4, 8, 2, 2};
+  const double ratio[] = {0.5, 1.0, 2.0, 0.0, 0.0};
+  for (size_t c = 0; c < 5; ++c) {
     const MotionClassRow& row = r.motion_classes[c];
     EXPECT_EQ(int(row.motion), int(c));
     EXPECT_EQ(row.pixels, pixels[c]) << motion_class_name(row.motion);
@@ -135,7 +136,7 @@ TEST(Kitti2015Protocol, MovingPixelsAreClassedByTheStaticExplanationOfTheirFlow)
     EXPECT_NEAR(row.metrics.abs_rel, 0.0, 1e-6);
   }
   const nlohmann::json j = to_json(r);
-  ASSERT_EQ(j.at("moving_by_static_depth").size(), 4u);
+  ASSERT_EQ(j.at("moving_by_static_depth").size(), 5u);
   EXPECT_EQ(j["moving_by_static_depth"][2]["class"], "D' > 1.1 D");
   EXPECT_EQ(j["moving_by_static_depth"][3]["median_static_ratio"], nullptr);
   EXPECT_NE(depth_table(r, "m").find("no static D'"), std::string::npos);
