@@ -49,9 +49,9 @@ ShaderInterface shader_interface(std::span<const uint32_t> words) {
   enum : uint32_t { kSpecId = 1, kBufferBlock = 3, kNonWritable = 24, kBinding = 33, kDescriptorSet = 34 };
   enum : uint32_t { kStorageUniform = 2, kStorageBuffer = 12 };
   ShaderInterface out;
-  std::map<uint32_t, uint32_t> binding, set, struct_members, pointee, storage_image;
+  std::map<uint32_t, uint32_t> binding, set, struct_members, pointee;
   std::map<uint32_t, std::set<uint32_t>> nonwritable_members;
-  std::set<uint32_t> nonwritable, buffer_block;
+  std::set<uint32_t> nonwritable, buffer_block, storage_image;
   struct Variable {
     uint32_t id, pointer_type, storage;
   };
@@ -72,7 +72,7 @@ ShaderInterface shader_interface(std::span<const uint32_t> words) {
     } else if (opcode == kOpTypeStruct && length >= 2) {
       struct_members[w[1]] = length - 2;
     } else if (opcode == kOpTypeImage && length >= 9) {
-      if (w[7] == 2) storage_image[w[1]] = 1;  // Sampled = 2: a storage image (imageBuffer)
+      if (w[7] == 2) storage_image.insert(w[1]);  // Sampled = 2: a storage image (imageBuffer)
     } else if (opcode == kOpTypePointer && length >= 4) {
       pointee[w[1]] = w[3];
     } else if (opcode == kOpVariable && length >= 4) {
@@ -82,7 +82,8 @@ ShaderInterface shader_interface(std::span<const uint32_t> words) {
   }
   for (const auto& [id, type, storage] : variables) {
     const auto b = binding.find(id);
-    if (b == binding.end() || b->second >= 32 || (set.count(id) && set[id] != 0)) continue;
+    if (const auto st = set.find(id); b == binding.end() || b->second >= 32 || (st != set.end() && st->second != 0))
+      continue;
     const auto p = pointee.find(type);
     if (p == pointee.end()) continue;
     const uint32_t t = p->second;

@@ -462,18 +462,18 @@ DepthReport evaluate_depth(const DepthProtocolOptions& o) {
     if (!f.motion_class.empty()) {
       has_classes = true;
       const double s = o.metrics.median_scaling && !all.scale_ratios().empty() ? all.scale_ratios().back() : 1.0;
-      for (int c = 0; c < kMotionClasses; ++c) {
-        std::vector<uint8_t> in(f.motion_class.size());
-        for (size_t k = 0; k < in.size(); ++k) {
-          const float g = f.gt.values[k];
-          if (f.motion_class[k] != c || !(g > o.metrics.min_depth && g < o.metrics.max_depth)) continue;
-          in[k] = 1;
-          if (f.static_ratio[k] > 0) static_ratios[size_t(c)].push_back(f.static_ratio[k]);
-          const double p = std::clamp(double(pred[k]) * s, double(o.metrics.min_depth), double(o.metrics.max_depth));
-          pred_ratios[size_t(c)].push_back(p / g);
-        }
-        by_class[size_t(c)].add(pred.data(), f.gt.values.data(), f.gt.width, f.gt.height, in.data());
+      std::vector<std::vector<uint8_t>> in(kMotionClasses, std::vector<uint8_t>(f.motion_class.size()));
+      for (size_t k = 0; k < f.motion_class.size(); ++k) {
+        const float g = f.gt.values[k];
+        const int c = f.motion_class[k];
+        if (c < 0 || !(g > o.metrics.min_depth && g < o.metrics.max_depth)) continue;
+        in[size_t(c)][k] = 1;
+        if (f.static_ratio[k] > 0) static_ratios[size_t(c)].push_back(f.static_ratio[k]);
+        const double p = std::clamp(double(pred[k]) * s, double(o.metrics.min_depth), double(o.metrics.max_depth));
+        pred_ratios[size_t(c)].push_back(p / g);
       }
+      for (int c = 0; c < kMotionClasses; ++c)
+        by_class[size_t(c)].add(pred.data(), f.gt.values.data(), f.gt.width, f.gt.height, in[size_t(c)].data());
     }
     const auto constant = base.prediction(f.gt.width, f.gt.height);
     baseline.add(constant.data(), f.gt.values.data(), f.gt.width, f.gt.height);

@@ -140,6 +140,22 @@ TEST(Kitti2015Protocol, MovingPixelsAreClassedByTheStaticExplanationOfTheirFlow)
   EXPECT_EQ(j["moving_by_static_depth"][2]["class"], "D' > 1.1 D");
   EXPECT_EQ(j["moving_by_static_depth"][3]["median_static_ratio"], nullptr);
   EXPECT_NE(depth_table(r, "m").find("no static D'"), std::string::npos);
+  // Twice the true depth: ratio 2 and Abs Rel 1 in every class; median scaling undoes it.
+  for (const auto& e : fs::directory_iterator(dir.path / "pred" / "depth")) {
+    auto d = data::read_kitti_scalar_png(e.path());
+    for (float& v : d.values) v *= 2;
+    data::write_kitti_scalar_png(e.path(), d);
+  }
+  for (const bool scaling : {false, true}) {
+    o.metrics.median_scaling = scaling;
+    const DepthReport twice = evaluate_depth(o);
+    ASSERT_EQ(twice.motion_classes.size(), 5u);
+    for (const MotionClassRow& row : twice.motion_classes) {
+      EXPECT_NEAR(row.median_pred_ratio, scaling ? 1.0 : 2.0, 1e-6) << motion_class_name(row.motion);
+      EXPECT_NEAR(row.metrics.abs_rel, scaling ? 0.0 : 1.0, 1e-6) << motion_class_name(row.motion);
+    }
+  }
+  o.metrics.median_scaling = false;
   // Without the poses (real KITTI 2015) there are no classes.
   fs::remove_all(t / "poses");
   EXPECT_TRUE(evaluate_depth(o).motion_classes.empty());
