@@ -2,6 +2,8 @@
 // that epc-train replays), on random images at the small CPU size (width 0.25, 384x128) and
 // the paper's (full width, 832x256; batches of configs/kitti.yaml: 4, flow 8, hmp 4).
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <memory>
 #include <random>
 
@@ -75,7 +77,11 @@ void BM_TrainStep(benchmark::State& state, Stage stage, StepSize size) {
     model.init(1);
     const train::StageSpec& spec = train::stage_spec(stage);
     Adam adam(train::parameters(model, spec.trains), {train::stage_config(config, stage).lr});
-    auto step = std::make_unique<train::StageGraph>(c, model, config, spec, adam);
+    // EPC_NET_PROFILE set: every dispatch is timed and the per-op table of the last step printed
+    // (epc-train --profile's table, without the loader's threads on the same cores).
+    const bool profile = std::getenv("EPC_NET_PROFILE") != nullptr;
+    auto step = std::make_unique<train::StageGraph>(c, model, config, spec, adam,
+                                                    train::StageGraphOptions{.profile = profile});
     step->set_batch(random_batch(config, train::stage_config(config, stage).batch, 7));
     step->run();  // warm-up
     for (auto _ : state) {
@@ -83,6 +89,7 @@ void BM_TrainStep(benchmark::State& state, Stage stage, StepSize size) {
       step->run();
       state.SetIterationTime(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     }
+    if (profile) std::fprintf(stderr, "%s", Recorder::format_profile(step->profile()).c_str());
     state.counters["peak_MiB"] = double(c.allocator().stats().peak_in_use - before) / double(1 << 20);
   } catch (const Error& e) {
     state.SkipWithError(e.what());
