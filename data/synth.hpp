@@ -48,6 +48,7 @@ Intrinsics kitti_intrinsics(int width, int height);
 struct SceneOptions {
   int frames = 100;                 // camera positions in the sequence (10 per second)
   int moving_objects = 4;           // cars with their own rigid motion (lanes, oncoming)
+  int crossing_objects = 0;         // cars crossing the street at junctions with side streets
   double parked_per_100m = 6.0;     // parked cars per 100 m of kerb, each side
   double static_ahead_prob = 0.25;  // chance of the Fig.-4 car: ahead in the ego lane at the ego speed
   double ego_speed_min = 4.0;       // m/s
@@ -79,6 +80,7 @@ struct Box {
 enum class Motion : uint8_t {
   Static,     // fixed pose (parked cars)
   Lane,       // drives along the street: z = z0 + speed * t, x = x0 + weave(t), heading follows
+  Crossing,   // drives across the street on a side street: x = x0 + speed * t, z = z0, heading +-pi/2
   EgoLocked,  // fixed pose relative to camera 2 (the paper's Fig. 4: ahead at the ego speed)
 };
 
@@ -90,7 +92,7 @@ struct Object {
   uint16_t label = 0;      // obj_map id: > 0 exactly for moving objects
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();      // Static: object-to-world
   Eigen::Isometry3d relative = Eigen::Isometry3d::Identity();  // EgoLocked: object-to-camera-2
-  double x0 = 0, z0 = 0, speed = 0, heading = 0;  // Lane (heading 0 = along +z, pi = oncoming)
+  double x0 = 0, z0 = 0, speed = 0, heading = 0;  // Lane (heading 0 = along +z, pi = oncoming), Crossing
   double weave_amp = 0, weave_omega = 0, weave_phase = 0;
   bool moving() const { return motion != Motion::Static; }
 };
@@ -121,6 +123,12 @@ struct Scene {
   double parking_half_width = 7.0;   // parking strips 5.25 < |x| < 7
   double sidewalk_half_width = 10.0; // kerb at |x| = 7, pavement to |x| = 10
   std::vector<double> crossings;     // z of zebra crossings
+  // Junctions: side streets across the whole ground at these z (each also a zebra crossing),
+  // asphalt for |z - junction| < junction_half_width; nothing is built beside the street for
+  // |z - junction| < junction_clear (the side street and its pavement corners).
+  std::vector<double> junctions;
+  double junction_half_width = 5.0;
+  double junction_clear = 7.0;
   std::vector<Box> boxes;
   std::vector<Object> objects;
 
@@ -131,6 +139,8 @@ struct Scene {
   // Camera-to-world in the file convention: the world is the same camera at frame 0.
   Eigen::Isometry3d camera_pose_file(int frame, int camera = 2) const;
   int moving_count() const;
+  // Whether [z0, z1] reaches within `half` of a junction's centre line.
+  bool near_junction(double z0, double z1, double half) const;
   // Index of the Fig.-4 (EgoLocked) object, -1 if there is none.
   int ego_locked_object() const;
 };
@@ -190,6 +200,7 @@ struct GeneratorOptions {
   int frames = 100;         // frames per drive
   int kitti2015_pairs = 20; // KITTI 2015 training pairs (each its own short scene)
   int objects = 4;          // moving cars per drive / pair
+  int crossing = 0;         // cars crossing the street at junctions, per drive / pair
   double parked_per_100m = 6.0;
   double static_ahead_prob = 0.25;  // 1 = the Fig.-4 car in every drive and pair
   double ego_speed_min = 4.0, ego_speed_max = 11.0;

@@ -106,7 +106,7 @@ class Geometry {
       const Object& o = s.objects[k];
       to_world_[k] = s.object_to_world(k, frame);
       shade_rot_[k] = o.motion == Motion::Static ? o.pose.linear()
-                      : o.motion == Motion::Lane ? rot_y(o.heading)
+                      : o.motion == Motion::Lane || o.motion == Motion::Crossing ? rot_y(o.heading)
                                                  : o.relative.linear();
       AABB local;
       for (const Box& b : o.parts) local.grow(AABB{b.lo, b.hi});

@@ -1,7 +1,9 @@
 // epc-synth scene model: a straight street (three lanes, parking strips, kerbs, pavements),
 // buildings, walls, hedges, trees, lamp posts and signs on both sides, a row of buildings
-// across the far end, parked cars, and cars moving in the lanes. See docs/synth.md.
+// across the far end, parked cars, cars moving in the lanes, and optionally side streets with
+// cars crossing the street. See docs/synth.md.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 
@@ -69,6 +71,10 @@ Eigen::Isometry3d Scene::object_to_world(int index, double frame) const {
       const double yaw = std::atan2(dxdt, dir * o.speed);  // 0 or pi plus the weave
       return yaw_pose(yaw, x, kCameraHeight, z);
     }
+    case Motion::Crossing: {
+      const double tau = frame / options.fps;
+      return yaw_pose(o.heading, o.x0 + std::sin(o.heading) * o.speed * tau, kCameraHeight, o.z0);
+    }
   }
   return o.pose;
 }
@@ -82,6 +88,12 @@ int Scene::moving_count() const {
   int n = 0;
   for (const Object& o : objects) n += o.moving() ? 1 : 0;
   return n;
+}
+
+bool Scene::near_junction(double z0, double z1, double half) const {
+  for (double zj : junctions)
+    if (z1 > zj - half && z0 < zj + half) return true;
+  return false;
 }
 
 int Scene::ego_locked_object() const {
@@ -139,11 +151,65 @@ std::vector<Box> make_car(Rng& rng, double& length, double& width) {
   return parts;
 }
 
+// The ground rectangle (x0, x1, z0, z1) under an object at a frame.
+std::array<double, 4> footprint(const Scene& s, int k, double frame) {
+  const Eigen::Isometry3d T = s.object_to_world(k, frame);
+  std::array<double, 4> f{1e300, -1e300, 1e300, -1e300};
+  for (const Box& b : s.objects[size_t(k)].parts)
+    for (int c = 0; c < 4; ++c) {
+      const Eigen::Vector3d p = T * Eigen::Vector3d{c & 1 ? b.hi.x() : b.lo.x(), 0.0, c & 2 ? b.hi.z() : b.lo.z()};
+      f = {std::min(f[0], p.x()), std::max(f[1], p.x()), std::min(f[2], p.z()), std::max(f[3], p.z())};
+    }
+  return f;
+}
+
+// Whether moving object k comes within 0.5 m of another moving car or of the ego car (camera 2
+// 2 m behind its front, 1.8 m wide) at any quarter frame of the sequence (at most 0.6 m of
+// relative motion between two samples).
+bool meets_a_car(const Scene& s, int k) {
+  constexpr double margin = 0.5;
+  auto overlap = [](const std::array<double, 4>& a, const std::array<double, 4>& b) {
+    return a[0] < b[1] + margin && b[0] < a[1] + margin && a[2] < b[3] + margin && b[2] < a[3] + margin;
+  };
+  for (int quarter = 0; quarter <= 4 * std::max(0, s.options.frames - 1); ++quarter) {
+    const double frame = 0.25 * quarter;
+    const std::array<double, 4> f = footprint(s, k, frame);
+    const Eigen::Vector3d cam = s.camera_to_world(frame, 2).translation();
+    if (overlap(f, {cam.x() - 0.9, cam.x() + 0.9, cam.z() - 2.5, cam.z() + 2.0})) return true;
+    for (int j = 0; j < int(s.objects.size()); ++j)
+      if (j != k && s.objects[size_t(j)].moving() && overlap(f, footprint(s, j, frame))) return true;
+  }
+  return false;
+}
+
 struct Builder {
   Scene& s;
   Rng& rng;
 
-  void add(const Box& b) { s.boxes.push_back(b); }
+  // Static geometry beside the street is cut out of the junctions' side streets (pieces under
+  // 0.5 m dropped); the rest goes in as it is.
+  void add(const Box& b) {
+    const bool beside = b.lo.x() >= s.road_half_width || b.hi.x() <= -s.road_half_width;
+    if (!beside || !s.near_junction(b.lo.z(), b.hi.z(), s.junction_clear)) {
+      s.boxes.push_back(b);
+      return;
+    }
+    std::vector<Box> pieces{b};
+    for (double zj : s.junctions) {
+      const double a = zj - s.junction_clear, c = zj + s.junction_clear;
+      std::vector<Box> kept;
+      for (const Box& p : pieces) {
+        if (p.hi.z() <= a || p.lo.z() >= c) {
+          kept.push_back(p);
+          continue;
+        }
+        if (p.lo.z() < a - 0.5) kept.push_back(p), kept.back().hi.z() = a;
+        if (p.hi.z() > c + 0.5) kept.push_back(p), kept.back().lo.z() = c;
+      }
+      pieces = std::move(kept);
+    }
+    s.boxes.insert(s.boxes.end(), pieces.begin(), pieces.end());
+  }
 
   // Buildings, walls, hedges and gaps along one side (side = -1 left, +1 right).
   void street_side(double side) {
@@ -224,7 +290,7 @@ struct Builder {
       const double x = side * (s.road_half_width + 0.15 + W / 2 + rng.uniform(0.0, 0.25));
       const double yaw = (side < 0 ? kPi : 0.0) * (rng.chance(0.8) ? 1 : 0) + rng.uniform(-0.03, 0.03);
       o.pose = yaw_pose(yaw, x, H, z + L / 2);
-      s.objects.push_back(o);
+      if (!s.near_junction(z, z + L, s.junction_clear)) s.objects.push_back(o);  // the side street stays clear
       z += L + 0.8 + mean_gap * 2 * rng.uniform();
     }
   }
@@ -269,6 +335,33 @@ Scene make_scene(const SceneOptions& options, uint64_t seed) {
   s.z_max = last + rng.uniform(140, 220);
   for (double z = rng.uniform(15, 120); z < s.z_max - 40; z += rng.uniform(60, 200)) s.crossings.push_back(z);
 
+  const double tau_end = std::max(0, options.frames - 1) / options.fps;
+  // Junctions for the crossing cars, from a stream of their own, so that the rest of the scene
+  // is the same with and without them: each car is due on the street 12-40 m ahead of camera 2
+  // at a random time of the drive; a junction already in that range is shared.
+  Rng xr(seed ^ 0xC0551E6ull);
+  std::vector<std::pair<double, double>> crossing_plans;  // (time on the street, junction z)
+  for (int i = 0; i < options.crossing_objects; ++i) {
+    const double tv = xr.uniform(0, tau_end);
+    const double zc = s.camera_to_world(tv * options.fps).translation().z();
+    double zj = zc + xr.uniform(12, 40);
+    const auto shared = std::find_if(s.junctions.begin(), s.junctions.end(),
+                                     [&](double j) { return j > zc + 8 && j < zc + 45; });
+    const auto near = std::find_if(s.junctions.begin(), s.junctions.end(),
+                                   [&](double j) { return std::abs(j - zj) < 3 * s.junction_clear; });
+    if (shared != s.junctions.end()) {
+      zj = *shared;
+    } else if (near != s.junctions.end()) {
+      if (*near < zc + 5) continue;  // behind the camera by then
+      zj = *near;
+    } else {
+      if (zj > s.z_max - 40) continue;
+      s.junctions.push_back(zj);
+      s.crossings.push_back(zj);  // a zebra crossing at the side street's mouth
+    }
+    crossing_plans.push_back({tv, zj});
+  }
+
   Builder b{s, rng};
   b.street_side(-1);
   b.street_side(+1);
@@ -277,7 +370,6 @@ Scene make_scene(const SceneOptions& options, uint64_t seed) {
   b.parked_cars(+1);
 
   // Moving cars. Cars in one lane share a speed (so they never collide) and keep 6 m apart.
-  const double tau_end = std::max(0, options.frames - 1) / options.fps;
   const double v = s.ego_speed;
   const double lane_speed[3] = {rng.uniform(6, 14),                                      // oncoming, x = -3.5
                                 v * rng.uniform(1.15, 1.5),                              // ego lane, pulling away
@@ -331,6 +423,30 @@ Scene make_scene(const SceneOptions& options, uint64_t seed) {
     o.label = ++label;
     s.objects.push_back(o);
     ++i;
+  }
+
+  // Crossing cars: across the street on the right-hand half of their side street, each tried
+  // at up to 40 speeds, directions and positions (on the street at tv, from the 11th try on
+  // also in the side street's mouth) until it meets no other car and not the ego car.
+  for (const auto& [tv, zj] : crossing_plans) {
+    Object o;
+    double L = 0, W = 0;
+    o.parts = make_car(xr, L, W);
+    o.motion = Motion::Crossing;
+    for (int tries = 0; tries < 40; ++tries) {
+      const double dir = xr.chance(0.5) ? 1.0 : -1.0;
+      const double reach = tries < 10 ? 5.0 : 10.0;
+      o.speed = xr.uniform(4, 10);
+      o.heading = dir * kPi / 2;
+      o.z0 = zj - dir * 1.75;  // heading +x, its right is -z
+      o.x0 = xr.uniform(-reach, reach) - dir * o.speed * tv;
+      s.objects.push_back(o);
+      if (!meets_a_car(s, int(s.objects.size()) - 1)) {
+        s.objects.back().label = ++label;
+        break;
+      }
+      s.objects.pop_back();
+    }
   }
   return s;
 }

@@ -81,7 +81,7 @@ inline void face_coords(const SurfaceSample& s, double& a, double& b) {
 Eigen::Vector3d ground(const Scene& sc, const SurfaceSample& s, double fp) {
   const double x = s.p.x(), z = s.p.z(), ax = std::abs(x);
   const uint32_t seed = sc.look.seed;
-  if (ax < sc.parking_half_width) {
+  if (ax < sc.parking_half_width || sc.near_junction(z, z, sc.junction_half_width)) {  // street, side streets
     double g = sc.look.asphalt * (1.0 + 0.2 * fbm(x, z, seed, 3.0, 4, fp) + 0.22 * fbm(x, z, seed + 13, 0.35, 4, fp) +
                                   0.15 * fbm(x, z, seed + 11, 0.05, 2, fp));
     // Tar seams and oil stains: sparse dark blobs.

@@ -84,10 +84,18 @@ FlowMap flow_map(const MotionGT& m, bool noc, bool sky_flow) {
 }
 LabelMap label_map(const MotionGT& m) { return LabelMap{m.width, m.height, m.obj_map}; }
 
+// ", crossing N" (of the moving cars) where crossing cars were asked for.
+std::string crossing_info(const GeneratorOptions& o, const Scene& sc) {
+  if (o.crossing <= 0) return "";
+  const auto n = std::count_if(sc.objects.begin(), sc.objects.end(), [](const Object& x) { return x.motion == Motion::Crossing; });
+  return ", crossing " + std::to_string(n);
+}
+
 SceneOptions scene_options(const GeneratorOptions& o, int frames) {
   SceneOptions s;
   s.frames = frames;
   s.moving_objects = o.objects;
+  s.crossing_objects = o.crossing;
   s.parked_per_100m = o.parked_per_100m;
   s.static_ahead_prob = o.static_ahead_prob;
   s.ego_speed_min = o.ego_speed_min;
@@ -148,7 +156,7 @@ std::string calib_cam_to_cam_text(const Intrinsics& K) {
 GeneratorReport generate(const GeneratorOptions& o) {
   if (o.out.empty()) throw Error("epc-synth: no output directory");
   if (o.width < 8 || o.height < 8) throw Error("epc-synth: image size " + std::to_string(o.width) + "x" + std::to_string(o.height) + " is too small (>= 8x8)");
-  if (o.sequences < 0 || o.kitti2015_pairs < 0 || o.objects < 0) throw Error("epc-synth: negative count");
+  if (o.sequences < 0 || o.kitti2015_pairs < 0 || o.objects < 0 || o.crossing < 0) throw Error("epc-synth: negative count");
   if (o.sequences > 0 && o.frames < 1) throw Error("epc-synth: --frames must be >= 1");
   if (o.sequences > 9999) throw Error("epc-synth: at most 9999 drives (drive_XXXX)");
   if (!(o.ego_speed_min > 0 && o.ego_speed_max >= o.ego_speed_min)) throw Error("epc-synth: need 0 < ego speed min <= max");
@@ -167,7 +175,8 @@ GeneratorReport generate(const GeneratorOptions& o) {
   std::string split, info;
   info += "epc-synth output\nwidth: " + std::to_string(o.width) + "\nheight: " + std::to_string(o.height) +
           "\nseed: " + std::to_string(o.seed) + "\nsupersample: " + std::to_string(o.supersample) + (o.adaptive ? " (adaptive)" : " (everywhere)") +
-          "\nframes_per_drive: " + std::to_string(o.frames) + "\nobjects: " + std::to_string(o.objects) + "\n";
+          "\nframes_per_drive: " + std::to_string(o.frames) + "\nobjects: " + std::to_string(o.objects) + "\n" +
+          (o.crossing > 0 ? "crossing: " + std::to_string(o.crossing) + "\n" : "");
   if (o.sequences > 0) {
     make_dirs(date_dir);
     write_text(date_dir / "calib_cam_to_cam.txt", calib);
@@ -192,7 +201,7 @@ GeneratorReport generate(const GeneratorOptions& o) {
     for (int f = 1; f + 1 < o.frames; ++f)
       for (const char* side : {"l", "r"}) split += o.date + "/" + drive + " " + std::to_string(f) + " " + side + "\n";
     info += "drive " + drive + ": ego_speed " + sci(sc.ego_speed) + " m/s, moving " + std::to_string(sc.moving_count()) +
-            ", fig4_car " + (sc.ego_locked_object() >= 0 ? "yes" : "no") + "\n";
+            ", fig4_car " + (sc.ego_locked_object() >= 0 ? "yes" : "no") + crossing_info(o, sc) + "\n";
   }
   if (o.sequences > 0) write_text(o.out / "train_files.txt", split);
 
@@ -250,7 +259,7 @@ GeneratorReport generate(const GeneratorOptions& o) {
     write_text(k15 / "calib_cam_to_cam" / (id + ".txt"), calib);
     write_kitti_poses(k15 / "poses" / (id + ".txt"), {sc.camera_pose_file(0), sc.camera_pose_file(1)});
     pair_info[size_t(p)] = "pair " + id + ": moving " + std::to_string(sc.moving_count()) + ", fig4_car " +
-                           (sc.ego_locked_object() >= 0 ? "yes" : "no") + "\n";
+                           (sc.ego_locked_object() >= 0 ? "yes" : "no") + crossing_info(o, sc) + "\n";
   };
 
   const int n_threads = int(std::max<long>(1, std::min<long>(o.threads, n_jobs)));

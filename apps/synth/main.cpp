@@ -34,6 +34,9 @@ int main(int argc, char** argv) {
   app.add_option("--frames", o.frames, "frames per drive")->capture_default_str();
   app.add_option("--kitti2015-pairs", o.kitti2015_pairs, "KITTI 2015 training pairs (_10/_11) to write")->capture_default_str();
   app.add_option("--objects", o.objects, "moving cars per drive / pair (besides the Fig.-4 car)")->capture_default_str();
+  app.add_option("--crossing", o.crossing,
+                 "cars crossing the street at junctions with side streets, per drive / pair (besides --objects)")
+      ->capture_default_str();
   app.add_option("--parked", o.parked_per_100m, "parked cars per 100 m of kerb, each side")->capture_default_str();
   app.add_option("--static-ahead-prob", o.static_ahead_prob,
                  "probability that a drive / pair has the Fig.-4 car (ahead in the ego lane at the ego speed)")

@@ -1,10 +1,13 @@
 // epc-synth ground truth is self-consistent: disparity = f B / depth; static pixels move by the
 // camera motion alone; warping t+1 (and the right image) by the ground truth reproduces frame t;
 // obj_map marks exactly the points that move in the world; the Fig.-4 car has zero flow yet is
-// marked moving; occlusion masks are nested and non-trivial; rendering does not depend on the
+// marked moving; crossing cars move across the street and meet no other car; occlusion masks
+// are nested and non-trivial; rendering does not depend on the
 // thread count and the adaptive anti-aliasing matches full supersampling.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <set>
@@ -210,6 +213,125 @@ TEST(SynthGT, Fig4CarHasZeroFlowYetIsMarkedMoving) {
   EXPECT_GT(n_interior, n / 2);
   EXPECT_LT(max_flow, 1e-4);
   EXPECT_EQ(same_colour, n_interior) << "the Fig.-4 car should look the same in both frames";
+}
+
+// A crossing car moves along the street's x axis at its own speed: every one of its points
+// moves by the same step, from the written depth, flow and disparity alone.
+TEST(SynthGT, CrossingCarsMoveAcrossTheStreet) {
+  const PairCase& c = get_case(3);
+  const Eigen::Isometry3d P0 = c.scene.camera_pose_file(c.frame), P1 = c.scene.camera_pose_file(c.frame + 1);
+  const Eigen::Matrix3d street_to_file = c.scene.camera_to_world(0.0, 2).linear().transpose();
+  const int W = c.K.width;
+  const double fB = c.K.fx * kBaseline;
+  int crossing = 0;
+  for (const Object& o : c.scene.objects) {
+    if (o.motion != Motion::Crossing) continue;
+    ++crossing;
+    ASSERT_GT(o.label, 0);
+    EXPECT_NEAR(std::abs(std::sin(o.heading)), 1.0, 1e-12) << "crossing cars head along +-x";
+    const Eigen::Vector3d step = street_to_file * Eigen::Vector3d{std::sin(o.heading) * o.speed / c.scene.options.fps, 0, 0};
+    long n = 0;
+    double worst = 0;
+    for (size_t i = 0; i < c.left0.depth.size(); ++i) {
+      if (c.gt.obj_map[i] != o.label || !c.gt.flow_occ[i] || c.gt.disp1_occ[i] <= 0) continue;
+      const double x = double(i % W), y = double(i / W);
+      const Eigen::Vector3d X0 = P0 * backproject(c.K, x, y, c.left0.depth[i]);
+      const Eigen::Vector3d X1 = P1 * backproject(c.K, x + c.gt.flow_u[i], y + c.gt.flow_v[i], fB / c.gt.disp1_occ[i]);
+      worst = std::max(worst, (X1 - X0 - step).norm());
+      ++n;
+    }
+    EXPECT_GT(n, 100) << "crossing car " << o.label << " should be in view";
+    EXPECT_LT(worst, 1e-3) << "crossing car " << o.label << " (m)";
+  }
+  EXPECT_EQ(crossing, 2);
+}
+
+// Scenes with crossing cars: the same street, lane traffic and ego motion as without them, the
+// side streets clear of buildings and parked cars, and no car ever meets another or the ego car.
+// Footprints are computed here from the cars' boxes and poses.
+TEST(SynthScene, CrossingCarsMeetNoCarAndLeaveTheRestOfTheSceneAlone) {
+  auto footprint = [](const Scene& s, int k, double frame) {
+    const Eigen::Isometry3d T = s.object_to_world(k, frame);
+    double f[4] = {1e300, -1e300, 1e300, -1e300};
+    for (const Box& b : s.objects[size_t(k)].parts)
+      for (double bx : {b.lo.x(), b.hi.x()})
+        for (double bz : {b.lo.z(), b.hi.z()}) {
+          const Eigen::Vector3d p = T * Eigen::Vector3d{bx, 0, bz};
+          f[0] = std::min(f[0], p.x()), f[1] = std::max(f[1], p.x()), f[2] = std::min(f[2], p.z()), f[3] = std::max(f[3], p.z());
+        }
+    return std::array<double, 4>{f[0], f[1], f[2], f[3]};
+  };
+  auto overlap = [](const std::array<double, 4>& a, const std::array<double, 4>& b) {
+    return a[0] < b[1] && b[0] < a[1] && a[2] < b[3] && b[2] < a[3];
+  };
+  int asked = 0, placed = 0;
+  for (int seed = 0; seed < 30; ++seed)
+    for (int frames : {2, 60}) {
+      SceneOptions so;
+      so.frames = frames;
+      so.moving_objects = frames == 2 ? 5 : 6;
+      so.crossing_objects = frames == 2 ? 2 : 3;
+      const Scene with = make_scene(so, pair_seed(21, seed));
+      so.crossing_objects = 0;
+      const Scene without = make_scene(so, pair_seed(21, seed));
+      SCOPED_TRACE("seed " + std::to_string(seed) + ", frames " + std::to_string(frames));
+      asked += with.options.crossing_objects;
+      EXPECT_TRUE(without.junctions.empty());
+      EXPECT_EQ(with.ego_speed, without.ego_speed);
+      EXPECT_EQ(with.camera_to_world(frames - 1).matrix(), without.camera_to_world(frames - 1).matrix());
+      // The other moving cars are the same; crossing ones come last.
+      std::vector<int> lane_with, lane_without, crossing;
+      for (int k = 0; k < int(with.objects.size()); ++k)
+        if (with.objects[size_t(k)].motion == Motion::Crossing) {
+          crossing.push_back(k);
+        } else if (with.objects[size_t(k)].moving()) {
+          lane_with.push_back(k);
+        }
+      for (int k = 0; k < int(without.objects.size()); ++k)
+        if (without.objects[size_t(k)].moving()) lane_without.push_back(k);
+      ASSERT_EQ(lane_with.size(), lane_without.size());
+      for (size_t i = 0; i < lane_with.size(); ++i)
+        EXPECT_EQ(with.object_to_world(lane_with[i], 1).matrix(), without.object_to_world(lane_without[i], 1).matrix());
+      placed += int(crossing.size());
+      for (int k : crossing) {
+        const Object& o = with.objects[size_t(k)];
+        EXPECT_TRUE(std::any_of(with.junctions.begin(), with.junctions.end(),
+                                [&](double zj) { return std::abs(std::abs(o.z0 - zj) - 1.75) < 1e-9; }))
+            << "a crossing car keeps to the right-hand half of a side street";
+        bool on_street = false;
+        for (int q = 0; q <= 4 * (frames - 1); ++q)
+          on_street |= std::abs(with.object_to_world(k, 0.25 * q).translation().x()) < with.sidewalk_half_width + 0.5;
+        EXPECT_TRUE(on_street) << "a crossing car is at its junction (between the pavements' far edges) during the sequence";
+      }
+      // Side streets: nothing static beside the street within junction_clear, no parked car.
+      for (double zj : with.junctions) {
+        for (const Box& b : with.boxes) {
+          const bool beside = b.lo.x() >= with.road_half_width || b.hi.x() <= -with.road_half_width;
+          EXPECT_FALSE(beside && b.hi.z() > zj - with.junction_clear && b.lo.z() < zj + with.junction_clear);
+        }
+        for (int k = 0; k < int(with.objects.size()); ++k)
+          if (!with.objects[size_t(k)].moving()) {
+            const auto f = footprint(with, k, 0);
+            EXPECT_FALSE(f[3] > zj - with.junction_clear && f[2] < zj + with.junction_clear) << "parked car in a side street";
+          }
+      }
+      // No car meets another or the ego car, at tenths of a frame.
+      for (int t = 0; t <= 10 * (frames - 1); ++t) {
+        const double frame = 0.1 * t;
+        const Eigen::Vector3d cam = with.camera_to_world(frame, 2).translation();
+        const std::array<double, 4> ego{cam.x() - 0.9, cam.x() + 0.9, cam.z() - 2.5, cam.z() + 2.0};
+        for (int k : crossing) {
+          const auto f = footprint(with, k, frame);
+          EXPECT_FALSE(overlap(f, ego)) << "crossing car " << k << " meets the ego car at frame " << frame;
+          for (int j = 0; j < int(with.objects.size()); ++j) {
+            if (j == k || !with.objects[size_t(j)].moving()) continue;
+            EXPECT_FALSE(overlap(f, footprint(with, j, frame))) << "cars " << k << " and " << j << " at frame " << frame;
+          }
+        }
+      }
+    }
+  std::printf("[ synth    ] crossing cars placed: %d of %d\n", placed, asked);
+  EXPECT_GE(placed, asked * 7 / 10);
 }
 
 TEST(SynthGT, OcclusionMasksAreNestedAndNonTrivial) {

@@ -46,9 +46,9 @@ inline PairCase make_case(const std::string& name, const SceneOptions& so, uint6
   return c;
 }
 
-// Three scenes, each rendered once per test process (ctest runs one test per process, so a
+// Four scenes, each rendered once per test process (ctest runs one test per process, so a
 // test only pays for the cases it uses): 0 a drive frame in mid-sequence, 1 a KITTI 2015 style
-// pair, 2 a pair with the Fig.-4 car.
+// pair, 2 a pair with the Fig.-4 car, 3 a pair with cars crossing the street (--crossing).
 inline const PairCase& get_case(int k) {
   static std::map<int, PairCase> cache;
   auto it = cache.find(k);
@@ -64,6 +64,11 @@ inline const PairCase& get_case(int k) {
     c = make_case("drive", drive, sequence_seed(11, 0), 17);
   } else if (k == 1) {
     c = make_case("pair", pair, pair_seed(11, 3), 0);
+  } else if (k == 3) {
+    SceneOptions crossing = pair;
+    crossing.moving_objects = 3;
+    crossing.crossing_objects = 2;
+    c = make_case("cross", crossing, pair_seed(11, 3), 0);
   } else {
     SceneOptions fig4 = pair;
     fig4.static_ahead_prob = 1.0;
@@ -72,7 +77,7 @@ inline const PairCase& get_case(int k) {
   }
   return cache.emplace(k, std::move(c)).first->second;
 }
-inline std::vector<const PairCase*> cases() { return {&get_case(0), &get_case(1), &get_case(2)}; }
+inline std::vector<const PairCase*> cases() { return {&get_case(0), &get_case(1), &get_case(2), &get_case(3)}; }
 
 // Camera 2 coordinates of pixel (x, y) at depth z (camera z).
 inline Eigen::Vector3d backproject(const Intrinsics& K, double x, double y, double z) {
