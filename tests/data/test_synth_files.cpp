@@ -240,6 +240,9 @@ TEST(SynthFiles, RejectsBadOptions) {
   o = small(dir.path(), 1);
   o.ego_speed_min = 0;
   EXPECT_THROW(generate(o), epc::Error);
+  o = small(dir.path(), 1);
+  o.crossing = -1;
+  EXPECT_THROW(generate(o), epc::Error);
   o = small(fs::path(), 1);
   EXPECT_THROW(generate(o), epc::Error);
 }
