@@ -47,6 +47,8 @@ Fields fields(LossConfig& c) {
           {"scales", &c.scales, Range::closed(1, 4), "view-synthesis scales"},
           {"upsample_scales", &c.upsample_scales, Range::any(),
            "depths upsampled to the input size (monodepth2) instead of each scale at its own resolution"},
+          {"min_reprojection", &c.min_reprojection, Range::any(),
+           "the temporal sources' errors combined per pixel by their minimum, out-of-view samples left out (monodepth2; ours; not where S is in use)"},
           {"flow_smoothness", &c.flow_smoothness, Range::any(), "flow stage: edge-aware smoothness of F / 20"},
           {"flow_smoothness_order", &c.flow_smoothness_order, Range::closed(1, 2),
            "its order: 1 (first differences) or 2 (second differences, which a planar road's flow keeps small)"},

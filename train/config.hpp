@@ -33,6 +33,10 @@ struct LossConfig {
   // false: each scale's loss at its own resolution (images resized, intrinsics scaled: SfMLearner,
   // monodepth); true: depths upsampled to the input size (monodepth2; ~3x the loss cost).
   bool upsample_scales = false;
+  // true: the temporal sources' errors combined per pixel by their minimum (monodepth2's
+  // per-pixel minimum reprojection; an out-of-view sample does not count) instead of a masked
+  // mean per source; where S is in use (hmp stage) the sources stay apart.
+  bool min_reprojection = false;
   float flow_smoothness = 0.05f;      // flow stage: edge-aware smoothness of F / 20
   int flow_smoothness_order = 1;      // its order: 1 (first differences) or 2 (second differences)
   // flow stage: weight of the rigid flow of the (frozen) DepthNet and MotionNet as a target of

@@ -89,9 +89,10 @@ std::vector<HostTensor> vs_inputs() {
   return in;
 }
 
-Tensor view_synthesis(Graph& g, const std::vector<Tensor>& in, int scales, bool moving) {
+Tensor view_synthesis(Graph& g, const std::vector<Tensor>& in, int scales, bool moving, bool min_reprojection = false) {
   LossConfig l;
   l.scales = scales;
+  l.min_reprojection = min_reprojection;
   const std::vector<ScaleViews> views = {
       {{in[kTarget0], in[kPrev0], in[kNext0], in[kStereo0]}, in[kK0]},
       {{in[kTarget1], in[kPrev1], in[kNext1], in[kStereo1]}, in[kK1]}};
@@ -121,6 +122,63 @@ TEST(Losses, ViewSynthesisGradientsMatchCentralDifferences) {
         in, [&](Graph& g, const std::vector<Tensor>& t) { return view_synthesis(g, t, 2, moving); }, check, h, 5e-2,
         0.0, "view_synthesis_loss");
   }
+}
+
+TEST(Losses, MinReprojectionGradientsMatchCentralDifferences) {
+  const auto in = vs_inputs();
+  std::vector<double> h(kVsInputs, 1e-3);
+  h[kPosePrev] = h[kPoseNext] = 1e-4;
+  test::expect_directional_gradients(
+      in, [&](Graph& g, const std::vector<Tensor>& t) { return view_synthesis(g, t, 2, false, true); },
+      marks(kVsInputs, {kDepth0, kDepth1, kPosePrev, kPoseNext, kPrev0, kNext0}), h, 5e-2, 0.0,
+      "view_synthesis_loss (min_reprojection)");
+}
+
+// Monocular, one scale: L = 2 sum_p seen(p) min_j e'_j(p) / sum_p seen(p), e'_j = e_j + 16 (1 -
+// V_j) and seen = max_j V_j, from each source's error and validity by the same ops. The
+// motions move every pixel by 1.0-1.3 px, so the columns at the borders are out of one source's
+// view and in the other's.
+TEST(Losses, MinReprojectionTakesTheBestSourceInViewPerPixel) {
+  auto in = vs_inputs();
+  in[kPosePrev] = pose(-0.5f, 0.0f, 3);
+  in[kPoseNext] = pose(0.5f, 0.0f, 4);
+  const auto loss = [](Graph& g, const std::vector<Tensor>& t) {
+    LossConfig l;
+    l.scales = 1;
+    l.min_reprojection = true;
+    return view_synthesis_loss(g, {{{t[kTarget0], t[kPrev0], t[kNext0], t[kStereo0]}, t[kK0]}}, {t[kDepth0]},
+                               {t[kPosePrev], t[kPoseNext]}, {}, {}, l);
+  };
+  const test::OpResult r = test::run_op(in, loss);
+  const test::OpResult parts = test::run_op(in, [&](Graph& g, const std::vector<Tensor>& t) {
+    const Tensor d = ops::slice_channels(g, t[kDepth0], 0, 1);
+    std::vector<Tensor> maps;
+    for (int j : {kPosePrev, kPoseNext}) {
+      Tensor valid;
+      const Tensor source = t[j == kPosePrev ? kPrev0 : kNext0];
+      maps.push_back(hmp::photometric_map(
+          g, t[kTarget0], hmp::inverse_warp(g, source, d, hmp::pose_vec2mat(g, t[size_t(j)]), t[kK0], &valid), 0.5f));
+      maps.push_back(valid);
+    }
+    return ops::concat_channels(g, maps);  // e_prev, V_prev, e_next, V_next
+  });
+  const size_t n = size_t(kH * kW);
+  const float* o = parts.output.data();
+  double num = 0, den = 0;
+  int one_source = 0, from_prev = 0, from_next = 0;
+  for (size_t p = 0; p < n; ++p) {
+    const double e0 = o[p] + 16.0 * (1.0 - o[n + p]), e1 = o[2 * n + p] + 16.0 * (1.0 - o[3 * n + p]);
+    const double seen = std::max(o[n + p], o[3 * n + p]);
+    one_source += o[n + p] != o[3 * n + p];
+    if (o[n + p] > 0 && o[3 * n + p] > 0) (e0 < e1 ? from_prev : from_next) += 1;
+    num += seen * std::min(e0, e1);
+    den += seen;
+  }
+  EXPECT_GE(one_source, 2 * kH) << "the border columns are out of one source's view";
+  EXPECT_GT(from_prev, 10);
+  EXPECT_GT(from_next, 10);
+  ASSERT_EQ(r.output.size(), 1u);
+  EXPECT_NEAR(r.output[0], 2.0 * num / den, 1e-5 * 2.0 * num / den);
 }
 
 // With the blend, source t+1's error is (1 - S) e_rigid + S e_flow and source t-1's drops the
