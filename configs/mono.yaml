@@ -7,3 +7,9 @@ stages:
     steps: 0
   hmp:
     steps: 0
+loss:
+  # Without these two (ours, after monodepth2; not the paper's) the monocular depth's bottom
+  # rows collapse to the far end of the depth range at the CPU budgets (docs/experiments.md,
+  # "Seventh round").
+  min_reprojection: true
+  upsample_scales: true
