@@ -65,30 +65,27 @@ Tensor view_synthesis_loss(Graph& g, const std::vector<ScaleViews>& scales, cons
       const Tensor f = scale(g, resize_to(g, moving.flow, hs, ws), float(ws) / float(w));
       flow_error = hmp::photometric_map(g, im.target, flow_warp(g, im.next, f), beta);
     }
-    if (loss.min_reprojection && !S.defined() && T.size() > 1) {  // (S: the hmp stage's path below)
-      // Per pixel the best-explaining source in view (an out-of-view sample's error raised by
-      // kOutOfView, more than eq. 4 can reach), over the pixels some source sees; weighted as
-      // the sum of the per-source means it replaces.
-      constexpr float kOutOfView = 16.0f;
-      Tensor best, seen;
-      for (size_t j = 0; j < T.size(); ++j) {
-        Tensor valid;
-        const Tensor error = rigid_error(im.target, im.temporal(j), dt, T[j], at.K, &valid);
+    // loss.min_reprojection (not where S is in use): per pixel the best-explaining source in
+    // view (an out-of-view sample's error raised by kOutOfView, more than eq. 4 can reach), over
+    // the pixels some source sees, weighted as the sum of the per-source means it replaces.
+    const bool per_pixel_min = loss.min_reprojection && !S.defined() && T.size() > 1;
+    constexpr float kOutOfView = 16.0f;
+    Tensor best, seen;
+    for (size_t j = 0; j < T.size(); ++j) {
+      Tensor valid;
+      Tensor error = rigid_error(im.target, im.temporal(j), dt, T[j], at.K, &valid);
+      if (per_pixel_min) {
         const Tensor e = add(g, error, affine(g, valid, -kOutOfView, kOutOfView));
         best = best.defined() ? minimum(g, best, e) : e;
         seen = seen.defined() ? maximum(g, seen, valid) : valid;
+        continue;
       }
-      sum = sum_of(g, sum, scale(g, hmp::masked_mean(g, best, seen), float(T.size())));
-    } else {
-      for (size_t j = 0; j < T.size(); ++j) {
-        Tensor valid;
-        Tensor error = rigid_error(im.target, im.temporal(j), dt, T[j], at.K, &valid);
-        if (S.defined())
-          error = j == 1 ? add(g, mul(g, affine(g, S, -1.0f, 1.0f), error), mul(g, S, flow_error))
-                         : mul(g, affine(g, stop_gradient(g, S), -1.0f, 1.0f), error);
-        sum = sum_of(g, sum, hmp::masked_mean(g, error, valid));
-      }
+      if (S.defined())
+        error = j == 1 ? add(g, mul(g, affine(g, S, -1.0f, 1.0f), error), mul(g, S, flow_error))
+                       : mul(g, affine(g, stop_gradient(g, S), -1.0f, 1.0f), error);
+      sum = sum_of(g, sum, hmp::masked_mean(g, error, valid));
     }
+    if (per_pixel_min) sum = sum_of(g, sum, scale(g, hmp::masked_mean(g, best, seen), float(T.size())));
     if (stereo.to_stereo.defined()) {
       Tensor valid;
       Tensor error = rigid_error(im.target, im.stereo, dt, stereo.to_stereo, at.K, &valid);
