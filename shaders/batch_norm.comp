@@ -1,14 +1,15 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_EXT_control_flow_attributes : require
+// variant: texel
 // y = (x - mean[c]) * invstd[c] * gamma[c] + beta[c]. Grid (chunks of the plane, C, N): each
 // invocation owns 16 consecutive values of one (n, c) plane, so no index division.
 #include "epc.glsl"
 #include "batch_norm.glsl"
+#include "tensor_io.glsl"
 layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const bool RELU = false;  // y = relu(...), as unary_ops' max(x, 0)
-layout(std430, binding = 0) readonly buffer X { float x[]; };
-layout(std430, binding = 0) readonly buffer X4 { vec4 x4[]; };
+EPC_INPUT(0, x)
 layout(std430, binding = 1) readonly buffer Stats { float stats[]; };
 layout(std430, binding = 2) readonly buffer Gamma { float gamma[]; };
 layout(std430, binding = 3) readonly buffer Beta { float beta[]; };
@@ -25,8 +26,8 @@ void main() {
   uint base = (n * pc.C + c) * pc.HW;
   if (base % 4u == 0u && begin + EW_CHUNK <= pc.HW) {  // whole aligned chunk: vec4 loads and stores
     [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k)
-      y4[(base + begin) / 4u + k] = bn_act(x4[(base + begin) / 4u + k] * scale + shift);
+      y4[(base + begin) / 4u + k] = bn_act(LOAD4(x, (base + begin) / 4u + k) * scale + shift);
     return;
   }
-  for (uint i = begin; i < min(begin + EW_CHUNK, pc.HW); ++i) y[base + i] = bn_act(x[base + i] * scale + shift);
+  for (uint i = begin; i < min(begin + EW_CHUNK, pc.HW); ++i) y[base + i] = bn_act(LOAD(x, base + i) * scale + shift);
 }

@@ -1,23 +1,22 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_EXT_control_flow_attributes : require
+// variant: texel
 // Backward pass 3: dx = gamma * invstd * (dy - mean(dy) - xhat * mean(dy * xhat)) with batch
 // statistics (TRAINING), or gamma * invstd * dy with running statistics (constants).
 #include "epc.glsl"
 #include "batch_norm.glsl"
+#include "tensor_io.glsl"
 layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const bool TRAINING = true;
-layout(std430, binding = 0) readonly buffer X { float x[]; };
-layout(std430, binding = 0) readonly buffer X4 { vec4 x4[]; };
-layout(std430, binding = 1) readonly buffer DY { float dy[]; };
-layout(std430, binding = 1) readonly buffer DY4 { vec4 dy4[]; };
+EPC_INPUT(0, x)
+EPC_INPUT(1, dy)
 layout(std430, binding = 2) readonly buffer Stats { float stats[]; };
 layout(std430, binding = 3) readonly buffer Gamma { float gamma[]; };
 layout(std430, binding = 4) readonly buffer Coef { float coef[]; };
 layout(std430, binding = 5) buffer DX { float dx[]; };
 layout(std430, binding = 5) buffer DX4 { vec4 dx4[]; };
-layout(std430, binding = 6) readonly buffer Y { float y[]; };  // the fused relu's output (RELU)
-layout(std430, binding = 6) readonly buffer Y4 { vec4 y4[]; };
+EPC_INPUT(6, y)  // the fused relu's output (RELU)
 layout(constant_id = 1) const bool RELU = false;
 void main() {
   uint c = gl_WorkGroupID.y, n = gl_WorkGroupID.z;
@@ -30,15 +29,15 @@ void main() {
   if (base % 4u == 0u && begin + EW_CHUNK <= pc.HW) {  // whole aligned chunk: vec4 loads and stores
     [[unroll]] for (uint q = 0u; q < EW_CHUNK / 4u; ++q) {
       const uint v = (base + begin) / 4u + q;
-      const vec4 xhat = (x4[v] - mean) * invstd;
-      const vec4 g = k * ((RELU ? relu_mask(dy4[v], y4[v]) : dy4[v]) - m_dy - xhat * m_dyx);
+      const vec4 xhat = (LOAD4(x, v) - mean) * invstd;
+      const vec4 g = k * ((RELU ? relu_mask(LOAD4(dy, v), LOAD4(y, v)) : LOAD4(dy, v)) - m_dy - xhat * m_dyx);
       dx4[v] = (pc.flags & 1u) != 0u ? dx4[v] + g : g;
     }
     return;
   }
   for (uint i = begin; i < min(begin + EW_CHUNK, pc.HW); ++i) {
-    float xhat = (x[base + i] - mean) * invstd;
-    float g = k * ((RELU ? relu_mask(dy[base + i], y[base + i]) : dy[base + i]) - m_dy - xhat * m_dyx);
+    float xhat = (LOAD(x, base + i) - mean) * invstd;
+    float g = k * ((RELU ? relu_mask(LOAD(dy, base + i), LOAD(y, base + i)) : LOAD(dy, base + i)) - m_dy - xhat * m_dyx);
     dx[base + i] = (pc.flags & 1u) != 0u ? dx[base + i] + g : g;
   }
 }

@@ -1,19 +1,18 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
+// variant: texel
 // Backward pass 1: per chunk, sum(dy) and sum(dy * xhat) with xhat = (x - mean) * invstd.
 #include "epc.glsl"
 #include "batch_norm.glsl"
+#include "tensor_io.glsl"
 layout(local_size_x = EPC_LOCAL) in;
-layout(std430, binding = 0) readonly buffer X { float x[]; };
-layout(std430, binding = 0) readonly buffer X4 { vec4 x4[]; };
-layout(std430, binding = 1) readonly buffer DY { float dy[]; };
-layout(std430, binding = 1) readonly buffer DY4 { vec4 dy4[]; };
+EPC_INPUT(0, x)
+EPC_INPUT(1, dy)
 layout(std430, binding = 2) readonly buffer Stats { float stats[]; };
 layout(std430, binding = 3) writeonly buffer Part { float part[]; };  // [C][N][Q][2]
-layout(std430, binding = 4) readonly buffer Y { float y[]; };  // the fused relu's output (RELU)
-layout(std430, binding = 4) readonly buffer Y4 { vec4 y4[]; };
+EPC_INPUT(4, y)  // the fused relu's output (RELU)
 layout(constant_id = 0) const bool RELU = false;
-float grad(uint i) { return RELU ? relu_mask(dy[i], y[i]) : dy[i]; }
+float grad(uint i) { return RELU ? relu_mask(LOAD(dy, i), LOAD(y, i)) : LOAD(dy, i); }
 void main() {
   uint j = flat_invocation(EPC_LOCAL);
   if (j >= pc.C * pc.N * pc.Q) return;
@@ -27,11 +26,11 @@ void main() {
   uint i = begin;
   for (; i < a; ++i) {
     s += grad(base + i);
-    sx += grad(base + i) * (x[base + i] - mean) * invstd;
+    sx += grad(base + i) * (LOAD(x, base + i) - mean) * invstd;
   }
   for (; i + 4u <= end; i += 4u) {
     const uint v = (base + i) / 4u;
-    const vec4 g = RELU ? relu_mask(dy4[v], y4[v]) : dy4[v], xh = (x4[v] - mean);
+    const vec4 g = RELU ? relu_mask(LOAD4(dy, v), LOAD4(y, v)) : LOAD4(dy, v), xh = (LOAD4(x, v) - mean);
     s += g.x; sx += g.x * xh.x * invstd;
     s += g.y; sx += g.y * xh.y * invstd;
     s += g.z; sx += g.z * xh.z * invstd;
@@ -39,7 +38,7 @@ void main() {
   }
   for (; i < end; ++i) {
     s += grad(base + i);
-    sx += grad(base + i) * (x[base + i] - mean) * invstd;
+    sx += grad(base + i) * (LOAD(x, base + i) - mean) * invstd;
   }
   part[2u * j] = s;
   part[2u * j + 1u] = sx;

@@ -1,12 +1,13 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
+// variant: texel
 // Pass 1 of the batch statistics: (count, mean, M2) of each chunk, two loops over the chunk
 // (mean first, then squared deviations) for accuracy.
 #include "epc.glsl"
 #include "batch_norm.glsl"
+#include "tensor_io.glsl"
 layout(local_size_x = EPC_LOCAL) in;
-layout(std430, binding = 0) readonly buffer X { float x[]; };
-layout(std430, binding = 0) readonly buffer X4 { vec4 x4[]; };
+EPC_INPUT(0, x)
 layout(std430, binding = 1) writeonly buffer Part { float part[]; };  // [C][N][Q][3]
 void main() {
   uint j = flat_invocation(EPC_LOCAL);
@@ -19,21 +20,21 @@ void main() {
   const uint a = bn_aligned(base, begin, end);
   float s = 0.0;
   uint i = begin;
-  for (; i < a; ++i) s += x[base + i];
+  for (; i < a; ++i) s += LOAD(x, base + i);
   for (; i + 4u <= end; i += 4u) {
-    const vec4 v = x4[(base + i) / 4u];
+    const vec4 v = LOAD4(x, (base + i) / 4u);
     s += v.x; s += v.y; s += v.z; s += v.w;
   }
-  for (; i < end; ++i) s += x[base + i];
+  for (; i < end; ++i) s += LOAD(x, base + i);
   float cnt = float(end > begin ? end - begin : 0u);
   float mean = cnt > 0.0 ? s / cnt : 0.0;
   float m2 = 0.0;
-  for (i = begin; i < a; ++i) m2 += (x[base + i] - mean) * (x[base + i] - mean);
+  for (i = begin; i < a; ++i) m2 += (LOAD(x, base + i) - mean) * (LOAD(x, base + i) - mean);
   for (; i + 4u <= end; i += 4u) {
-    const vec4 d = x4[(base + i) / 4u] - mean;
+    const vec4 d = LOAD4(x, (base + i) / 4u) - mean;
     m2 += d.x * d.x; m2 += d.y * d.y; m2 += d.z * d.z; m2 += d.w * d.w;
   }
-  for (; i < end; ++i) m2 += (x[base + i] - mean) * (x[base + i] - mean);
+  for (; i < end; ++i) m2 += (LOAD(x, base + i) - mean) * (LOAD(x, base + i) - mean);
   part[3u * j] = cnt;
   part[3u * j + 1u] = mean;
   part[3u * j + 2u] = m2;

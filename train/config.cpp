@@ -71,7 +71,9 @@ Fields fields(LossConfig& c) {
            "hmp stage, seg_label rigid_error or rigid_minus_flow: G = 1 where that error exceeds 1.5x this (0 below it; mean L1 over RGB, 0..1)"},
           {"seg_pool", &c.seg_pool, Range::closed(1, 31), "hmp stage: the box (pixels, odd) those errors are averaged over"},
           {"seg_balance", &c.seg_balance, Range::any(),
-           "hmp stage: class-balanced L_seg, G weighted 2 (1 - p) and 1 - G 2 p, p = the micro-batch's mean G on the reliable pixels"}};
+           "hmp stage: class-balanced L_seg, G weighted 2 (1 - p) and 1 - G 2 p, p = the micro-batch's mean G on the reliable pixels"},
+          {"seg_balance_power", &c.seg_balance_power, Range::left_open(0, 1),
+           "hmp stage, seg_balance: the weights as 2 (1 - p)^gamma and 2 p^gamma over their sum, gamma this; 1 is HED's balance, smaller ones move toward the plain cross-entropy"}};
 }
 
 Fields fields(StepConfig& c) {

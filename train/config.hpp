@@ -64,6 +64,7 @@ struct LossConfig {
   // Class-balanced cross-entropy (HED's): positives weighted 2 (1 - p), negatives 2 p, p the
   // micro-batch's mean label on the reliable pixels, so a rare label can lift S past 0.5.
   bool seg_balance = false;
+  float seg_balance_power = 1.0f;  // gamma of the balance weights (1 - p)^gamma, p^gamma; 1: HED's
 };
 
 struct DataConfig {

@@ -227,8 +227,20 @@ HmpLoss hmp_loss(Graph& g, const Tensor& depth_t, const Tensor& edges_t, const h
       // HED's balance: with p the mean label, positives 2 (1 - p), negatives 2 p, so both classes
       // weigh the same and a balanced batch (p = 1/2) keeps the plain cross-entropy.
       const Tensor p_mean = reshape(g, hmp::masked_mean(g, G, weight), Shape{1, 1, 1, 1});
-      pos = mul(g, pos, affine(g, p_mean, -2.0f, 2.0f));
-      neg = mul(g, neg, scale(g, p_mean, 2.0f));
+      const float gamma = loss.seg_balance_power;
+      if (gamma == 1.0f) {
+        pos = mul(g, pos, affine(g, p_mean, -2.0f, 2.0f));
+        neg = mul(g, neg, scale(g, p_mean, 2.0f));
+      } else {
+        // (1 - p)^gamma and p^gamma over half their sum: gamma < 1 weighs the rare class less
+        // than HED does, so S passes 0.5 only where the label is further above its mean.
+        const Tensor pc = clamp(g, p_mean, 1e-6f, 1.0f - 1e-6f);
+        const Tensor a = exp(g, scale(g, log(g, affine(g, pc, -1.0f, 1.0f)), gamma));
+        const Tensor b = exp(g, scale(g, log(g, pc), gamma));
+        const Tensor norm = reciprocal(g, scale(g, add(g, a, b), 0.5f));
+        pos = mul(g, pos, mul(g, a, norm));
+        neg = mul(g, neg, mul(g, b, norm));
+      }
     }
     // -G log S - (1 - G) log(1 - S), -log S written as -log(1 - (1 - S)).
     const Tensor bce =

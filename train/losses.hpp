@@ -89,7 +89,8 @@ Tensor rigid_flow_distillation(Graph& g, const Tensor& target, const Tensor& nex
 // With loss.seg > 0 also L_seg: the cross-entropy of S against the residual-flow label
 // G = ramp(|F_t->s - F_rigid(D_t, T_t->s)| - seg_threshold) (no gradient into G), on the same
 // reliable pixels; transform T_t->s [N,4,4] and K [N,4] then must be given. With
-// loss.seg_balance, G's term is weighted 2 (1 - p) and (1 - G)'s 2 p, p = the mean G there.
+// loss.seg_balance, G's term is weighted 2 (1 - p) and (1 - G)'s 2 p, p = the mean G there (with
+// seg_balance_power gamma < 1: 2 (1 - p)^gamma and 2 p^gamma over their sum).
 struct HmpLoss {
   Tensor st, ms, vis, seg;
 };

@@ -14,6 +14,7 @@
 
 #include "apps/bench/bench_common.hpp"
 #include "engine/kernel.hpp"
+#include "engine/ops/batch_norm.hpp"
 #include "engine/ops/correlation.hpp"
 #include "engine/ops/elementwise.hpp"
 #include "engine/ops/pool.hpp"
@@ -299,6 +300,31 @@ BENCHMARK_CAPTURE(BM_Pool, ssim_train, Shape{4, 3, 128, 416}, 3, 1, 1, true)
     ->Name("avg_pool_3x3s1_fwd+bwd/4x3x128x416")->UseManualTime()->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Pool, down, Shape{4, 32, 128, 416}, 2, 2, 0, false)
     ->Name("avg_pool_2x2s2/4x32x128x416")->UseManualTime()->Unit(benchmark::kMillisecond);
+
+// --- batch_norm2d (training, fused relu: DepthNet's and MotionNet's blocks) ---------------
+// GB/s counts the forward's two reads and one write (x: stats, apply; y), and the backward's
+// x, dy and y read twice (reduce, input gradient) plus the dx write.
+void BM_BatchNorm(benchmark::State& state, Shape in, bool train) {
+  Graph g(ctx(), GraphOptions{train});
+  Tensor x = g.alloc(in, "x");
+  fill_random(ctx(), x, 1);
+  x.set_requires_grad(train);
+  const int64_t C = in[1];
+  ops::BatchNorm2d bn{g.alloc(Shape{C}, "gamma"), g.alloc(Shape{C}, "beta"), g.alloc(Shape{C}, "rm"),
+                      g.alloc(Shape{C}, "rv")};
+  ops::fill(g, bn.gamma, 1.0f);
+  ops::fill(g, bn.beta, 0.1f);
+  ops::fill(g, bn.running_mean, 0.0f);
+  ops::fill(g, bn.running_var, 1.0f);
+  Tensor y = ops::batch_norm2d(g, x, bn, true, true);
+  if (train) g.backward(seeded_loss(g, y));
+  run_timed(state, g, 5.0 * double(x.numel()), double(x.bytes()) * (train ? 10 : 3));
+  if (train) report_backward(state, g, "batch_norm2d_bwd");
+}
+BENCHMARK_CAPTURE(BM_BatchNorm, fwd, Shape{4, 32, 128, 416}, false)
+    ->Name("batch_norm_relu/4x32x128x416")->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BatchNorm, train, Shape{4, 32, 128, 416}, true)
+    ->Name("batch_norm_relu_fwd+bwd/4x32x128x416")->UseManualTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace epc::bench

@@ -5,6 +5,7 @@
 #include "engine/context.hpp"
 #include "engine/kernel.hpp"
 #include "engine/ops/op_common.hpp"
+#include "engine/ops/tensor_io.hpp"
 
 namespace epc::ops {
 namespace {
@@ -69,21 +70,22 @@ Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool train
   const uint32_t chunks = push.C * push.N * push.Q;
   const std::array<uint32_t, 3> plane_grid{div_up(div_up(push.HW, detail::kChunk), detail::kLocal), push.C, push.N};
 
+  // x (and in the backward dy and y) through texel buffers where they fit (tensor_io.hpp).
+  const bool texel = detail::texel_inputs(g.ctx(), {x});
   KernelCache& kc = g.ctx().kernels();
-  const Kernel& k_stats = kc.get("batch_norm_stats", 2);
+  const Kernel& k_stats = kc.get(detail::io_kernel("batch_norm_stats", texel), 2, {}, texel ? binding_bits({0}) : 0);
   // Training: the batch statistics and the running update; inference: the running averages.
   const Kernel& k_final = training ? kc.get("batch_norm_finalize", 4) : kc.get("batch_norm_running", 3);
-  const Kernel& k_apply = kc.get("batch_norm", 5, BnApplySpec{.relu = relu});
-  const Kernel& k_bwd_reduce = kc.get("batch_norm_bwd_reduce", 5, BnBwdReduceSpec{.relu = relu});
+  const Kernel& k_apply =
+      kc.get(detail::io_kernel("batch_norm", texel), 5, BnApplySpec{.relu = relu}, texel ? binding_bits({0}) : 0);
   const Kernel& k_bwd_params = kc.get("batch_norm_bwd_params", 4);
-  const Kernel& k_bwd_data = kc.get("batch_norm_bwd_data", 7, BnBwdDataSpec{.training = training, .relu = relu});
 
   Tensor stats = g.alloc(Shape{C, 2}, "batch_norm2d.stats");
   Tensor y = g.alloc(x.shape(), std::string(relu ? "relu(batch_norm2d(" : "batch_norm2d(") + x.name() + (relu ? "))" : ")"));
   const double n = double(x.numel());
   if (training) {
     Tensor part = g.alloc(Shape{int64_t(chunks), 3}, "batch_norm2d.partials");
-    g.rec().dispatch("batch_norm2d", k_stats, {{x, Access::Read}, {part, Access::Write}}, push,
+    g.rec().dispatch("batch_norm2d", k_stats, {detail::io_input(x, texel), {part, Access::Write}}, push,
                      detail::grid(chunks), {3 * n, 2 * double(x.bytes())});
     g.rec().dispatch("batch_norm2d", k_final,
                      {{part, Access::Read}, {bn.running_mean, Access::ReadWrite}, {bn.running_var, Access::ReadWrite},
@@ -95,18 +97,25 @@ Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool train
                      push, detail::grid(C), {2.0 * double(C), 16.0 * double(C)});
   }
   g.rec().dispatch("batch_norm2d", k_apply,
-                   {{x, Access::Read}, {stats, Access::Read}, {bn.gamma, Access::Read}, {bn.beta, Access::Read},
-                    {y, Access::Write}},
+                   {detail::io_input(x, texel), {stats, Access::Read}, {bn.gamma, Access::Read},
+                    {bn.beta, Access::Read}, {y, Access::Write}},
                    push, plane_grid, {2 * n, 2 * double(x.bytes())});
 
   if (g.needs_grad({x, bn.gamma, bn.beta})) {
     g.record_backward("batch_norm2d", {y}, [=](Graph& gg) {
       Tensor dy = gg.grad(y);
+      const bool tb = detail::texel_inputs(gg.ctx(), {x, dy, y});
+      const uint32_t tbits = tb ? binding_bits({0, 1, 4}) : 0;
+      KernelCache& kk = gg.ctx().kernels();
+      const Kernel& k_bwd_reduce =
+          kk.get(detail::io_kernel("batch_norm_bwd_reduce", tb), 5, BnBwdReduceSpec{.relu = relu}, tbits);
+      const Kernel& k_bwd_data = kk.get(detail::io_kernel("batch_norm_bwd_data", tb), 7,
+                                        BnBwdDataSpec{.training = training, .relu = relu}, tb ? binding_bits({0, 1, 6}) : 0);
       Tensor part = gg.alloc(Shape{int64_t(chunks), 2}, "batch_norm2d.bwd_partials");
       Tensor coef = gg.alloc(Shape{C, 2}, "batch_norm2d.bwd_coef");
       gg.rec().dispatch("batch_norm2d_bwd", k_bwd_reduce,
-                        {{x, Access::Read}, {dy, Access::Read}, {stats, Access::Read}, {part, Access::Write},
-                         {relu ? y : dy, Access::Read}},
+                        {detail::io_input(x, tb), detail::io_input(dy, tb), {stats, Access::Read},
+                         {part, Access::Write}, detail::io_input(relu ? y : dy, tb)},
                         push,
                         detail::grid(chunks), {4 * n, 2 * double(x.bytes())});
       BnPush bp = push;
@@ -126,9 +135,10 @@ Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool train
         GradTarget dx = gg.grad_target(x);
         bp.flags = dx.accumulate ? kAccDx : 0;
         gg.rec().dispatch("batch_norm2d_bwd", k_bwd_data,
-                          {{x, Access::Read}, {dy, Access::Read}, {stats, Access::Read}, {bn.gamma, Access::Read},
-                           {coef, Access::Read}, {dx.grad, dx.accumulate ? Access::ReadWrite : Access::Write},
-                           {relu ? y : dy, Access::Read}},
+                          {detail::io_input(x, tb), detail::io_input(dy, tb), {stats, Access::Read},
+                           {bn.gamma, Access::Read}, {coef, Access::Read},
+                           {dx.grad, dx.accumulate ? Access::ReadWrite : Access::Write},
+                           detail::io_input(relu ? y : dy, tb)},
                           bp, plane_grid, {6 * n, (3.0 + dx.accumulate) * double(x.bytes())});
       }
     });

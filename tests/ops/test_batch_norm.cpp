@@ -7,6 +7,7 @@
 #include "engine/ops/batch_norm.hpp"
 #include "engine/ops/elementwise.hpp"
 #include "tests/reference/batch_norm_ref.hpp"
+#include "tests/support/kernel_variants.hpp"
 #include "tests/support/op_harness.hpp"
 #include "tests/support/test_env.hpp"
 
@@ -117,6 +118,31 @@ TEST(BatchNorm, FusedReluMatchesBatchNormThenReluBitwise) {
       EXPECT_EQ(fused.output, plain.output) << what;
       for (size_t i = 0; i < 3; ++i) EXPECT_EQ(fused.grads[i], plain.grads[i]) << what << " gradient " << i;
     }
+}
+
+// The texel-buffer kernels (lavapipe's default) and their storage-buffer twins give the same
+// bits, on aligned planes, on odd planes (scalar heads and tails) and with the fused relu; a
+// tensor that no RGBA32F view covers (210 floats) takes the storage-buffer kernels by itself.
+TEST(BatchNorm, TexelAndStorageBufferPathsAgreeBitwise) {
+  if (!test::supports_variant(KernelVariant::Lanes8)) GTEST_SKIP() << "no lanes8 on this device";
+  for (bool training : {true, false})
+    for (bool relu : {false, true})
+      for (const Shape& s : {Shape{2, 3, 8, 8}, Shape{4, 3, 7, 9}, Shape{3, 2, 5, 7}}) {
+        HostTensor x = test::random_tensor(s, 89, -2.f, 2.f);
+        HostTensor gamma = test::random_tensor(Shape{s[1]}, 90, 0.5f, 1.5f), beta = test::random_tensor(Shape{s[1]}, 91);
+        HostTensor dy = test::random_tensor(s, 92);
+        auto op = [=](Graph& g, const std::vector<Tensor>& in) {
+          const int64_t C = in[0].shape()[1];
+          ops::BatchNorm2d bn{in[1], in[2], g.alloc(Shape{C}, "rm"), g.alloc(Shape{C}, "rv")};
+          ops::fill(g, bn.running_mean, 0.25f);
+          ops::fill(g, bn.running_var, 2.0f);
+          return ops::batch_norm2d(g, in[0], bn, training, relu);
+        };
+        const std::string what = std::string(training ? "train " : "eval ") + (relu ? "relu " : "") + s.str();
+        test::expect_texel_inputs_agree({x, gamma, beta}, op, &dy.data, "batch_norm_texel", s.numel() % 4 == 0, what);
+        test::expect_texel_inputs_agree({x, gamma, beta}, op, &dy.data, "batch_norm_bwd_data_texel", s.numel() % 4 == 0,
+                                        what);
+      }
 }
 
 TEST(BatchNorm, BadInputsThrowAndRecordNothing) {

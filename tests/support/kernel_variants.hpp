@@ -11,6 +11,11 @@
 namespace epc::test {
 
 inline std::vector<KernelVariant> kernel_variants() { return ctx().supported_kernel_variants(); }
+inline bool supports_variant(KernelVariant v) {
+  for (KernelVariant k : kernel_variants())
+    if (k == v) return true;
+  return false;
+}
 
 class ScopedKernelVariant {
  public:

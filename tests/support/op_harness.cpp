@@ -2,13 +2,16 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 
 #include <gtest/gtest.h>
 
 #include "engine/error.hpp"
+#include "engine/kernel.hpp"
 #include "engine/ops/elementwise.hpp"
 #include "engine/ops/reduce.hpp"
+#include "tests/support/kernel_variants.hpp"
 #include "tests/support/test_env.hpp"
 
 namespace epc::test {
@@ -101,6 +104,29 @@ void expect_bitwise_replay(const std::vector<HostTensor>& inputs, const DeviceOp
   for (size_t i = 0; i < a.grads.size(); ++i) {
     ASSERT_EQ(a.grads[i].size(), b.grads[i].size());
     EXPECT_EQ(std::memcmp(a.grads[i].data(), b.grads[i].data(), a.grads[i].size() * sizeof(float)), 0)
+        << what << " gradient of input " << i;
+  }
+}
+
+void expect_texel_inputs_agree(const std::vector<HostTensor>& inputs, const DeviceOp& op, const std::vector<float>* dy,
+                               const std::string& texel_kernel, bool expect_texel, const std::string& what) {
+  ScopedKernelVariant lanes8(KernelVariant::Lanes8);
+  auto requests = [&] { return ctx().kernels().requests(texel_kernel); };
+  size_t before = requests();
+  const OpResult texel = run_op(inputs, op, dy);
+  EXPECT_EQ(requests() > before, expect_texel) << what << ": " << texel_kernel << " recorded by default";
+  setenv("EPC_TENSOR_IO_SSBO", "1", 1);
+  before = requests();
+  const OpResult ssbo = run_op(inputs, op, dy);
+  unsetenv("EPC_TENSOR_IO_SSBO");
+  EXPECT_EQ(requests(), before) << what << ": no texel kernel with EPC_TENSOR_IO_SSBO=1";
+  ASSERT_EQ(texel.output.size(), ssbo.output.size());
+  EXPECT_EQ(std::memcmp(texel.output.data(), ssbo.output.data(), texel.output.size() * sizeof(float)), 0)
+      << what << " output";
+  ASSERT_EQ(texel.grads.size(), ssbo.grads.size());
+  for (size_t i = 0; i < texel.grads.size(); ++i) {
+    ASSERT_EQ(texel.grads[i].size(), ssbo.grads[i].size());
+    EXPECT_EQ(std::memcmp(texel.grads[i].data(), ssbo.grads[i].data(), texel.grads[i].size() * sizeof(float)), 0)
         << what << " gradient of input " << i;
   }
 }

@@ -528,11 +528,29 @@ TEST(Losses, BalancedMaskLabelWeighsBothClassesAlike) {
   plain /= double(G.size());
   ASSERT_GT(std::abs(expected - plain), 0.05 * expected);  // the balance is visible in the value
   l.seg_balance = true;
-  const float got = test::run_op(in, [&](Graph& g, const std::vector<Tensor>& t) {
-    const Tensor T = hmp::pose_vec2mat(g, t[kPose]);
-    return hmp_loss(g, t[kDt], t[kEdges], parse(g, t), t[kFts], t[kFst], t[kS], l, T, t[kK]).seg;
-  }).output[0];
-  EXPECT_NEAR(got, expected, 1e-4 * expected);
+  auto seg = [&] {
+    return test::run_op(in, [&](Graph& g, const std::vector<Tensor>& t) {
+      const Tensor T = hmp::pose_vec2mat(g, t[kPose]);
+      return hmp_loss(g, t[kDt], t[kEdges], parse(g, t), t[kFts], t[kFst], t[kS], l, T, t[kK]).seg;
+    }).output[0];
+  };
+  EXPECT_NEAR(seg(), expected, 1e-4 * expected);
+  // seg_balance_power gamma: weights 2 (1 - p)^gamma / z and 2 p^gamma / z, z = (1 - p)^gamma + p^gamma,
+  // between the balanced (gamma 1) and the plain (gamma -> 0) values.
+  for (const double gamma : {0.5, 0.25}) {
+    SCOPED_TRACE(gamma);
+    const double a = std::pow(1 - p, gamma), b = std::pow(p, gamma), z = a + b;
+    double partial = 0;
+    for (size_t i = 0; i < G.size(); ++i) {
+      const double s = in[kS].data[i];
+      partial += R[i] * (2 * a / z * G[i] * -std::log(s) + 2 * b / z * (1 - G[i]) * -std::log(1 - s));
+    }
+    partial /= double(G.size());
+    ASSERT_GT(partial, std::min(expected, plain));
+    ASSERT_LT(partial, std::max(expected, plain));
+    l.seg_balance_power = float(gamma);
+    EXPECT_NEAR(seg(), partial, 1e-4 * partial);
+  }
 }
 
 }  // namespace
