@@ -1,19 +1,19 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
+// variant: texel
 #extension GL_EXT_control_flow_attributes : require
 // y = a (op) b with numpy-style broadcasting over dims of size 1 (strides 0). With ROW_CHUNKS
 // (rows a multiple of EW_CHUNK long) a chunk lies in one row: vec4 loads, or one load splat
 // where an operand is broadcast along the row.
 #include "epc.glsl"
+#include "tensor_io.glsl"
 #include "binary_ops.glsl"
 layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint OP = 0;
 layout(constant_id = 1) const bool BROADCAST = false;
 layout(constant_id = 2) const bool ROW_CHUNKS = false;
-layout(std430, binding = 0) readonly buffer A { float a[]; };
-layout(std430, binding = 0) readonly buffer A4 { vec4 a4[]; };
-layout(std430, binding = 1) readonly buffer B { float b[]; };
-layout(std430, binding = 1) readonly buffer B4 { vec4 b4[]; };
+EPC_INPUT(0, a)
+EPC_INPUT(1, b)
 layout(std430, binding = 2) writeonly buffer Y { float y[]; };
 layout(std430, binding = 2) writeonly buffer Y4 { vec4 y4[]; };
 layout(push_constant) uniform P { uint n; uint pad0, pad1, pad2; uvec4 dims; uvec4 sa; uvec4 sb; } p;
@@ -24,7 +24,7 @@ vec4 f4(vec4 u, vec4 v) {
 void main() {
   uint first = ew_begin();
   if (!BROADCAST && first + EW_CHUNK <= p.n) {
-    [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) y4[first / 4u + k] = f4(a4[first / 4u + k], b4[first / 4u + k]);
+    [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) y4[first / 4u + k] = f4(LOAD4(a, first / 4u + k), LOAD4(b, first / 4u + k));
     return;
   }
   if (ROW_CHUNKS) {
@@ -33,8 +33,8 @@ void main() {
     uint ia = c.x * p.sa.x + c.y * p.sa.y + c.z * p.sa.z + c.w * p.sa.w;
     uint ib = c.x * p.sb.x + c.y * p.sb.y + c.z * p.sb.z + c.w * p.sb.w;
     [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) {
-      vec4 u = p.sa.w != 0u ? a4[ia / 4u + k] : vec4(a[ia]);
-      vec4 v = p.sb.w != 0u ? b4[ib / 4u + k] : vec4(b[ib]);
+      vec4 u = p.sa.w != 0u ? LOAD4(a, ia / 4u + k) : vec4(LOAD(a, ia));
+      vec4 v = p.sb.w != 0u ? LOAD4(b, ib / 4u + k) : vec4(LOAD(b, ib));
       y4[first / 4u + k] = f4(u, v);
     }
     return;
@@ -54,6 +54,6 @@ void main() {
         }
       }
     }
-    y[i] = binary_forward(OP, a[ia], b[ib]);
+    y[i] = binary_forward(OP, LOAD(a, ia), LOAD(b, ib));
   }
 }

@@ -1,5 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
+// variant: texel
 #extension GL_EXT_control_flow_attributes : require
 // Gradient of y = a (op) b for one input (WRT 0: a, 1: b). Without broadcasting it is
 // element-wise; with it, each element of that input sums dy over the broadcast dims in a fixed
@@ -7,18 +8,16 @@
 // with ROW_CHUNKS (rows a multiple of EW_CHUNK long and not broadcast in the target), one
 // invocation per EW_CHUNK elements of a row with vec4 loads, in the same order of terms.
 #include "epc.glsl"
+#include "tensor_io.glsl"
 #include "binary_ops.glsl"
 layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint OP = 0;
 layout(constant_id = 1) const uint WRT = 0;
 layout(constant_id = 2) const bool BROADCAST = false;
 layout(constant_id = 3) const bool ROW_CHUNKS = false;
-layout(std430, binding = 0) readonly buffer A { float a[]; };
-layout(std430, binding = 0) readonly buffer A4 { vec4 a4[]; };
-layout(std430, binding = 1) readonly buffer B { float b[]; };
-layout(std430, binding = 1) readonly buffer B4 { vec4 b4[]; };
-layout(std430, binding = 2) readonly buffer DY { float dy[]; };
-layout(std430, binding = 2) readonly buffer DY4 { vec4 dy4[]; };
+EPC_INPUT(0, a)
+EPC_INPUT(1, b)
+EPC_INPUT(2, dy)
 layout(std430, binding = 3) buffer DX { float dx[]; };
 layout(std430, binding = 3) buffer DX4 { vec4 dx4[]; };
 layout(push_constant) uniform P {
@@ -31,8 +30,8 @@ float part(float u, float v) { return binary_partial(OP, WRT, u, v); }
 
 // Four consecutive row elements of an operand from its first index (splat where it is broadcast
 // along the row).
-vec4 row_a(uint i, uint k) { return p.sa.w != 0u ? a4[i / 4u + k] : vec4(a[i]); }
-vec4 row_b(uint i, uint k) { return p.sb.w != 0u ? b4[i / 4u + k] : vec4(b[i]); }
+vec4 row_a(uint i, uint k) { return p.sa.w != 0u ? LOAD4(a, i / 4u + k) : vec4(LOAD(a, i)); }
+vec4 row_b(uint i, uint k) { return p.sb.w != 0u ? LOAD4(b, i / 4u + k) : vec4(LOAD(b, i)); }
 vec4 part4(vec4 u, vec4 v) { return vec4(part(u.x, v.x), part(u.y, v.y), part(u.z, v.z), part(u.w, v.w)); }
 
 // dy * d(op) of output element t + unflatten(r, rdims).
@@ -41,7 +40,7 @@ float term(uvec4 t, uvec4 rdims, uint r) {
   uint io = ((c.x * p.dims.y + c.y) * p.dims.z + c.z) * p.dims.w + c.w;
   uint ia = c.x * p.sa.x + c.y * p.sa.y + c.z * p.sa.z + c.w * p.sa.w;
   uint ib = c.x * p.sb.x + c.y * p.sb.y + c.z * p.sb.z + c.w * p.sb.w;
-  return dy[io] * part(a[ia], b[ib]);
+  return LOAD(dy, io) * part(LOAD(a, ia), LOAD(b, ib));
 }
 void main() {
   if (!BROADCAST) {
@@ -49,13 +48,13 @@ void main() {
     if (first + EW_CHUNK <= p.n) {
       [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) {
         uint q = first / 4u + k;
-        vec4 u = a4[q], v = b4[q];
-        vec4 g = dy4[q] * vec4(part(u.x, v.x), part(u.y, v.y), part(u.z, v.z), part(u.w, v.w));
+        vec4 u = LOAD4(a, q), v = LOAD4(b, q);
+        vec4 g = LOAD4(dy, q) * vec4(part(u.x, v.x), part(u.y, v.y), part(u.z, v.z), part(u.w, v.w));
         dx4[q] = p.accumulate != 0u ? dx4[q] + g : g;
       }
     } else {
       for (uint i = first; i < p.n; ++i) {
-        float g = dy[i] * part(a[i], b[i]);
+        float g = LOAD(dy, i) * part(LOAD(a, i), LOAD(b, i));
         dx[i] = p.accumulate != 0u ? dx[i] + g : g;
       }
     }
@@ -74,7 +73,7 @@ void main() {
       uint io = ((c.x * p.dims.y + c.y) * p.dims.z + c.z) * p.dims.w + c.w;
       uint ia = c.x * p.sa.x + c.y * p.sa.y + c.z * p.sa.z + c.w * p.sa.w;
       uint ib = c.x * p.sb.x + c.y * p.sb.y + c.z * p.sb.z + c.w * p.sb.w;
-      [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) g[k] += dy4[io / 4u + k] * part4(row_a(ia, k), row_b(ib, k));
+      [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) g[k] += LOAD4(dy, io / 4u + k) * part4(row_a(ia, k), row_b(ib, k));
     }
     [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) {
       uint q = first / 4u + k;

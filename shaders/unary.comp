@@ -1,13 +1,14 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
+// variant: texel
 #extension GL_EXT_control_flow_attributes : require
 // y = f(x) for the element-wise functions of engine/ops/elementwise.hpp (OP selects f).
 #include "epc.glsl"
+#include "tensor_io.glsl"
 #include "unary_ops.glsl"
 layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint OP = 0;
-layout(std430, binding = 0) readonly buffer X { float x[]; };
-layout(std430, binding = 0) readonly buffer X4 { vec4 x4[]; };
+EPC_INPUT(0, x)
 layout(std430, binding = 1) writeonly buffer Y { float y[]; };
 layout(std430, binding = 1) writeonly buffer Y4 { vec4 y4[]; };
 layout(push_constant) uniform P { uint n; float a; float b; } p;
@@ -18,8 +19,8 @@ vec4 f4(vec4 v) {
 void main() {
   uint b = ew_begin();
   if (b + EW_CHUNK <= p.n) {
-    [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) y4[b / 4u + k] = f4(x4[b / 4u + k]);
+    [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) y4[b / 4u + k] = f4(LOAD4(x, b / 4u + k));
   } else {
-    for (uint i = b; i < p.n; ++i) y[i] = unary_forward(OP, x[i], p.a, p.b);
+    for (uint i = b; i < p.n; ++i) y[i] = unary_forward(OP, LOAD(x, i), p.a, p.b);
   }
 }

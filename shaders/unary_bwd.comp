@@ -1,17 +1,16 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
+// variant: texel
 #extension GL_EXT_control_flow_attributes : require
 // dx (=, or += when accumulate) dy * f'(x), with f' written from x or from y = f(x).
 #include "epc.glsl"
+#include "tensor_io.glsl"
 #include "unary_ops.glsl"
 layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint OP = 0;
-layout(std430, binding = 0) readonly buffer X { float x[]; };
-layout(std430, binding = 0) readonly buffer X4 { vec4 x4[]; };
-layout(std430, binding = 1) readonly buffer Y { float y[]; };
-layout(std430, binding = 1) readonly buffer Y4 { vec4 y4[]; };
-layout(std430, binding = 2) readonly buffer DY { float dy[]; };
-layout(std430, binding = 2) readonly buffer DY4 { vec4 dy4[]; };
+EPC_INPUT(0, x)
+EPC_INPUT(1, y)
+EPC_INPUT(2, dy)
 layout(std430, binding = 3) buffer DX { float dx[]; };
 layout(std430, binding = 3) buffer DX4 { vec4 dx4[]; };
 layout(push_constant) uniform P { uint n; float a; float b; uint accumulate; } p;
@@ -21,13 +20,13 @@ void main() {
   if (b + EW_CHUNK <= p.n) {
     [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) {
       uint q = b / 4u + k;
-      vec4 xv = x4[q], yv = y4[q];
-      vec4 g = dy4[q] * vec4(d(xv.x, yv.x), d(xv.y, yv.y), d(xv.z, yv.z), d(xv.w, yv.w));
+      vec4 xv = LOAD4(x, q), yv = LOAD4(y, q);
+      vec4 g = LOAD4(dy, q) * vec4(d(xv.x, yv.x), d(xv.y, yv.y), d(xv.z, yv.z), d(xv.w, yv.w));
       dx4[q] = p.accumulate != 0u ? dx4[q] + g : g;
     }
   } else {
     for (uint i = b; i < p.n; ++i) {
-      float g = dy[i] * d(x[i], y[i]);
+      float g = LOAD(dy, i) * d(LOAD(x, i), LOAD(y, i));
       dx[i] = p.accumulate != 0u ? dx[i] + g : g;
     }
   }

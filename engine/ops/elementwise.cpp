@@ -5,6 +5,7 @@
 #include "engine/context.hpp"
 #include "engine/kernel.hpp"
 #include "engine/ops/op_common.hpp"
+#include "engine/ops/tensor_io.hpp"
 
 namespace epc::ops {
 namespace {
@@ -105,10 +106,12 @@ Tensor unary(Graph& g, Unary op, const Tensor& x, float a, float b) {
   if (op == Unary::Clamp && !(a <= b))
     throw Error(std::string("clamp: lower bound ") + std::to_string(a) + " above upper bound " + std::to_string(b));
   const uint32_t n = u32(x.numel(), name);
-  const Kernel& fwd = g.ctx().kernels().get("unary", 2, UnarySpec{.op = op});
+  const bool texel = detail::texel_inputs(g.ctx(), {x});
+  const Kernel& fwd =
+      g.ctx().kernels().get(detail::io_kernel("unary", texel), 2, UnarySpec{.op = op}, texel ? binding_bits({0}) : 0);
   Tensor y = g.alloc(x.shape(), std::string(name) + "(" + x.name() + ")");
   const UnaryPush push{n, a, b};
-  g.rec().dispatch(name, fwd, {{x, Access::Read}, {y, Access::Write}}, push, detail::ew_grid(n),
+  g.rec().dispatch(name, fwd, {detail::io_input(x, texel), {y, Access::Write}}, push, detail::ew_grid(n),
                    {double(n), 2.0 * double(x.bytes())});
   if (g.needs_grad({x})) {
     g.record_backward(name, {y}, [=](Graph& gg) {
@@ -134,10 +137,13 @@ Tensor binary(Graph& g, Binary op, const Tensor& a, const Tensor& b) {
   broadcast_strides(b.shape(), out, push.sb);
   // Rows a multiple of the chunk long: each chunk lies in one row of a and of b.
   const bool row_chunks = broadcast && push.dims[3] % detail::kChunk == 0;
-  const Kernel& fwd =
-      g.ctx().kernels().get("binary", 3, BinarySpec{.op = op, .broadcast = broadcast, .row_chunks = row_chunks});
+  const bool texel = detail::texel_inputs(g.ctx(), {a, b});
+  const Kernel& fwd = g.ctx().kernels().get(detail::io_kernel("binary", texel), 3,
+                                            BinarySpec{.op = op, .broadcast = broadcast, .row_chunks = row_chunks},
+                                            texel ? binding_bits({0, 1}) : 0);
   Tensor y = g.alloc(out, std::string(name) + "(" + a.name() + ", " + b.name() + ")");
-  g.rec().dispatch(name, fwd, {{a, Access::Read}, {b, Access::Read}, {y, Access::Write}}, push, detail::ew_grid(n),
+  g.rec().dispatch(name, fwd, {detail::io_input(a, texel), detail::io_input(b, texel), {y, Access::Write}}, push,
+                   detail::ew_grid(n),
                    {double(n), double(a.bytes() + b.bytes() + y.bytes())});
   if (g.needs_grad({a, b})) {
     g.record_backward(name, {y}, [=](Graph& gg) {
@@ -155,12 +161,14 @@ Tensor binary(Graph& g, Binary op, const Tensor& a, const Tensor& b) {
         std::copy(push.sb, push.sb + 4, bp.sb);
         // Targets with whole rows sum chunks of rows (the same terms in the same order).
         const bool target_rows = row_chunks && bp.tdims[3] == bp.dims[3];
+        const Tensor dy = gg.grad(y);
+        const bool tb = detail::texel_inputs(gg.ctx(), {a, b, dy});
         const Kernel& bwd = gg.ctx().kernels().get(
-            "binary_bwd", 4,
-            BinaryBwdSpec{
-                .op = op, .wrt = wrt, .broadcast = broadcast, .row_chunks = target_rows});
+            detail::io_kernel("binary_bwd", tb), 4,
+            BinaryBwdSpec{.op = op, .wrt = wrt, .broadcast = broadcast, .row_chunks = target_rows},
+            tb ? binding_bits({0, 1, 2}) : 0);
         gg.rec().dispatch(std::string(name) + "_bwd", bwd,
-                          {{a, Access::Read}, {b, Access::Read}, {gg.grad(y), Access::Read},
+                          {detail::io_input(a, tb), detail::io_input(b, tb), detail::io_input(dy, tb),
                            {dx.grad, dx.accumulate ? Access::ReadWrite : Access::Write}},
                           bp,
                           broadcast && !target_rows ? grid(bp.n) : detail::ew_grid(bp.n),
@@ -182,16 +190,17 @@ void copy_or_add(Graph& g, const char* op, const Tensor& src, const Tensor& dst,
                    {accumulate ? double(n) : 0.0, (2.0 + accumulate) * double(src.bytes())});
 }
 
-const Kernel& unary_bwd_kernel(Context& ctx, Unary op) {
-  return ctx.kernels().get("unary_bwd", 4, UnaryBwdSpec{.op = op});
+const Kernel& unary_bwd_kernel(Context& ctx, Unary op, bool texel) {
+  return ctx.kernels().get(io_kernel("unary_bwd", texel), 4, UnaryBwdSpec{.op = op}, texel ? binding_bits({0, 1, 2}) : 0);
 }
 
 void record_unary_bwd(Graph& g, const std::string& name, Unary op, float a, float b, const Tensor& x, const Tensor& y,
                       const Tensor& dy, const Tensor& dx, bool accumulate, OpCost cost) {
   const uint32_t n = u32(dx.numel(), name.c_str());
   const UnaryBwdPush push{n, a, b, accumulate};
-  g.rec().dispatch(name, unary_bwd_kernel(g.ctx(), op),
-                   {{x, Access::Read}, {y, Access::Read}, {dy, Access::Read},
+  const bool texel = texel_inputs(g.ctx(), {x, y, dy});
+  g.rec().dispatch(name, unary_bwd_kernel(g.ctx(), op, texel),
+                   {io_input(x, texel), io_input(y, texel), io_input(dy, texel),
                     {dx, accumulate ? Access::ReadWrite : Access::Write}},
                    push, ew_grid(n), cost);
 }

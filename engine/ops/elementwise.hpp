@@ -56,7 +56,7 @@ void copy_or_add(Graph& g, const char* op, const Tensor& src, const Tensor& dst,
 // The backward of unary(op, x, a, b) (shaders/unary_bwd.comp): dx (=, +=) dy * op'(x, y) with
 // y = unary(op, x, a, b), for ops that record it themselves. Fetch the kernel before anything
 // is recorded (an op checks and fetches first), then record.
-const Kernel& unary_bwd_kernel(Context& ctx, Unary op);
+const Kernel& unary_bwd_kernel(Context& ctx, Unary op, bool texel = false);
 void record_unary_bwd(Graph& g, const std::string& name, Unary op, float a, float b, const Tensor& x, const Tensor& y,
                       const Tensor& dy, const Tensor& dx, bool accumulate, OpCost cost);
 }  // namespace detail

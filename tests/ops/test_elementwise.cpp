@@ -6,8 +6,10 @@
 #include <cstring>
 
 #include "engine/error.hpp"
+#include "engine/kernel.hpp"
 #include "engine/ops/elementwise.hpp"
 #include "tests/reference/elementwise_ref.hpp"
+#include "tests/support/kernel_variants.hpp"
 #include "tests/support/op_harness.hpp"
 #include "tests/support/test_env.hpp"
 
@@ -164,6 +166,39 @@ TEST(Elementwise, ReplaysAreBitwiseIdentical) {
         return ops::sigmoid(g, ops::div(g, ops::exp(g, in[0]), ops::add(g, ops::abs(g, in[1]), ops::exp(g, in[1]))));
       },
       &dy.data, "sigmoid(exp(a) / (|b| + exp(b)))");
+}
+
+// The texel-buffer kernels (lavapipe's default where every input fits an RGBA32F view) and
+// their storage-buffer twins give the same bits: each unary op forward and backward, each
+// binary op over the broadcast cases (scalar heads of odd rows, splats, the long sums).
+TEST(Elementwise, TexelAndStorageBufferPathsAgreeBitwise) {
+  if (!test::supports_variant(KernelVariant::Lanes8)) GTEST_SKIP() << "no lanes8 on this device";
+  for (const auto& c : kUnary)
+    for (const Shape& s : {Shape{2, 3, 16, 12}, Shape{3, 5, 9}}) {
+      HostTensor x = random_tensor(s, 51, c.lo, c.hi), dy = random_tensor(s, 52);
+      auto op = [&](Graph& g, const std::vector<Tensor>& in) { return ops::unary(g, c.op, in[0], c.a, c.b); };
+      const bool fits = s.numel() % 4 == 0;
+      test::expect_texel_inputs_agree({x}, op, &dy.data, "unary_texel", fits, std::string(c.name) + " " + s.str());
+      test::expect_texel_inputs_agree({x}, op, &dy.data, "unary_bwd_texel", fits, std::string(c.name) + " " + s.str());
+    }
+  for (const auto& c : kBinary)
+    for (const auto& [sa, sb] : kBroadcast) {
+      HostTensor a = random_tensor(sa, 53, 0.5f, 2.0f), b = random_tensor(sb, 54, 0.5f, 2.0f);
+      const Shape out = ops::broadcast_shape(sa, sb, "test");
+      HostTensor dy = random_tensor(out, 55);
+      auto op = [&](Graph& g, const std::vector<Tensor>& in) { return ops::binary(g, c.op, in[0], in[1]); };
+      const std::string what = std::string(c.name) + " " + sa.str() + " " + sb.str();
+      test::expect_texel_inputs_agree({a, b}, op, &dy.data, "binary_texel", std::nullopt, what);
+    }
+  // Which binary kernel the op itself records, without the harness's loss.
+  test::ScopedKernelVariant lanes8(KernelVariant::Lanes8);
+  for (const auto& [sa, sb] : kBroadcast) {
+    Graph g(test::ctx());
+    const size_t before = test::ctx().kernels().requests("binary_texel");
+    ops::add(g, g.input(sa, "a"), g.input(sb, "b"));
+    EXPECT_EQ(test::ctx().kernels().requests("binary_texel") > before, sa.numel() % 4 == 0 && sb.numel() % 4 == 0)
+        << sa.str() << " " << sb.str();
+  }
 }
 
 TEST(Elementwise, BadInputsThrowAndRecordNothing) {

@@ -109,12 +109,13 @@ void expect_bitwise_replay(const std::vector<HostTensor>& inputs, const DeviceOp
 }
 
 void expect_texel_inputs_agree(const std::vector<HostTensor>& inputs, const DeviceOp& op, const std::vector<float>* dy,
-                               const std::string& texel_kernel, bool expect_texel, const std::string& what) {
+                               const std::string& texel_kernel, std::optional<bool> expect_texel,
+                               const std::string& what) {
   ScopedKernelVariant lanes8(KernelVariant::Lanes8);
   auto requests = [&] { return ctx().kernels().requests(texel_kernel); };
   size_t before = requests();
   const OpResult texel = run_op(inputs, op, dy);
-  EXPECT_EQ(requests() > before, expect_texel) << what << ": " << texel_kernel << " recorded by default";
+  if (expect_texel) EXPECT_EQ(requests() > before, *expect_texel) << what << ": " << texel_kernel << " recorded by default";
   setenv("EPC_TENSOR_IO_SSBO", "1", 1);
   before = requests();
   const OpResult ssbo = run_op(inputs, op, dy);

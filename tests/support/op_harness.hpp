@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <functional>
 #include <random>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -53,10 +54,12 @@ void expect_bitwise_replay(const std::vector<HostTensor>& inputs, const DeviceOp
 
 // The op's output and every gradient under the texel-buffer kernels of ops/tensor_io.hpp (the
 // lanes8 default) and under their storage-buffer twins (EPC_TENSOR_IO_SSBO=1) have the same bits.
-// `texel_kernel` must be recorded by the default run exactly when `expect_texel` (the inputs fit
-// RGBA32F views), and by no run with the switch set.
+// `texel_kernel` must be recorded by no run with the switch set, and by the default run exactly
+// when `expect_texel` (the inputs fit RGBA32F views; unset: not checked, for the binary kernels,
+// which the harness's own loss records too).
 void expect_texel_inputs_agree(const std::vector<HostTensor>& inputs, const DeviceOp& op, const std::vector<float>* dy,
-                               const std::string& texel_kernel, bool expect_texel, const std::string& what);
+                               const std::string& texel_kernel, std::optional<bool> expect_texel,
+                               const std::string& what);
 
 std::vector<double> to_double(const std::vector<float>& v);
 
