@@ -14,6 +14,7 @@ function(epc_embed_shaders target shader_dir)
     # A shader with the line "// variant: texel" is also compiled with EPC_TEXEL defined, as
     # <name>_texel: its EPC_INPUT tensors become uniform texel buffers (common/tensor_io.glsl).
     file(STRINGS ${src} texel_marker REGEX "^// variant: texel$")
+    set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${src})  # re-read the marker on edits
     set(variants ${base})
     if(texel_marker)
       list(APPEND variants ${base}_texel)

@@ -7,6 +7,7 @@
 #include "engine/context.hpp"
 #include "engine/kernel.hpp"
 #include "engine/ops/op_common.hpp"
+#include "engine/ops/tensor_io.hpp"
 #include "hmp/losses.hpp"
 
 namespace epc::hmp {
@@ -46,7 +47,12 @@ Tensor ssim_op(Graph& g, const Tensor& x, const Tensor& y, bool photometric, flo
   const SsimMode mode = photometric ? kPhotometric : kSsimLoss;
   const bool vec = d.w % 4 == 0;
   const bool grad = g.needs_grad({x, y});
-  const Kernel& k = g.ctx().kernels().get("ssim", 4, SsimSpec{.mode = mode, .store = grad, .vec = vec});
+  // The images (and in the backward the sensitivities and dy) through texel buffers where they
+  // fit (engine/ops/tensor_io.hpp).
+  const bool texel = ops::detail::texel_inputs(g.ctx(), {x, y});
+  const Kernel& k = g.ctx().kernels().get(ops::detail::io_kernel("ssim", texel), 4,
+                                          SsimSpec{.mode = mode, .store = grad, .vec = vec},
+                                          texel ? binding_bits({0, 1}) : 0);
   const Shape out_shape = photometric ? Shape{int64_t(d.n), 1, int64_t(d.h), int64_t(d.w)} : x.shape();
   Tensor out = g.alloc(out_shape, std::string(op) + "(" + x.name() + ", " + y.name() + ")");
   Tensor sens = grad ? g.alloc(Shape{4, int64_t(d.n * d.c), int64_t(d.h), int64_t(d.w)}, std::string(op) + ".sens")
@@ -59,7 +65,9 @@ Tensor ssim_op(Graph& g, const Tensor& x, const Tensor& y, bool photometric, flo
   const double px = double(d.numel());
   // ~40 flops per channel-pixel for the windows and the SSIM; bytes: both images, the map
   // and (when training) the four sensitivity planes.
-  g.rec().dispatch(op, k, {{x, Access::Read}, {y, Access::Read}, {out, Access::Write}, {sens, Access::Write}},
+  g.rec().dispatch(op, k,
+                   {ops::detail::io_input(x, texel), ops::detail::io_input(y, texel), {out, Access::Write},
+                    {sens, Access::Write}},
                    push, fwd_groups,
                    {45.0 * px, double(x.bytes() + y.bytes() + out.bytes()) + (grad ? double(sens.bytes()) : 0.0)});
   if (grad) {
@@ -68,13 +76,16 @@ Tensor ssim_op(Graph& g, const Tensor& x, const Tensor& y, bool photometric, flo
         const Tensor& t = wrt == 0 ? x : y;
         if (!t.requires_grad()) continue;
         GradTarget dt = gg.grad_target(t);
-        const Kernel& kb = gg.ctx().kernels().get("ssim_bwd", 5, SsimBwdSpec{.wrt = wrt, .mode = mode, .vec = vec});
+        const Tensor dy = gg.grad(out);
+        const bool tb = ops::detail::texel_inputs(gg.ctx(), {x, y, sens, dy});
+        const Kernel& kb = gg.ctx().kernels().get(ops::detail::io_kernel("ssim_bwd", tb), 5,
+                                                  SsimBwdSpec{.wrt = wrt, .mode = mode, .vec = vec},
+                                                  tb ? binding_bits({0, 1, 2, 3}) : 0);
         const SsimBwdPush bp{d.n, d.c, d.h, d.w, photometric ? beta / float(d.c) : 1.0f,
                              photometric ? 1.0f / float(d.c) : 0.0f, dt.accumulate};
-        const Tensor dy = gg.grad(out);
         gg.rec().dispatch(std::string(op) + "_bwd", kb,
-                          {{x, Access::Read}, {y, Access::Read}, {sens, Access::Read}, {dy, Access::Read},
-                           {dt.grad, dt.accumulate ? Access::ReadWrite : Access::Write}},
+                          {ops::detail::io_input(x, tb), ops::detail::io_input(y, tb), ops::detail::io_input(sens, tb),
+                           ops::detail::io_input(dy, tb), {dt.grad, dt.accumulate ? Access::ReadWrite : Access::Write}},
                           bp, bwd_groups,
                           {30.0 * px, double(x.bytes() + y.bytes() + dy.bytes() + t.bytes() * (1 + dt.accumulate)) +
                                           0.75 * double(sens.bytes())});

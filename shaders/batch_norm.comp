@@ -26,8 +26,8 @@ void main() {
   uint base = (n * pc.C + c) * pc.HW;
   if (base % 4u == 0u && begin + EW_CHUNK <= pc.HW) {  // whole aligned chunk: vec4 loads and stores
     [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k)
-      y4[(base + begin) / 4u + k] = bn_act(LOAD4(x, (base + begin) / 4u + k) * scale + shift);
+      y4[(base + begin) / 4u + k] = bn_act(READ4(x, (base + begin) / 4u + k) * scale + shift);
     return;
   }
-  for (uint i = begin; i < min(begin + EW_CHUNK, pc.HW); ++i) y[base + i] = bn_act(LOAD(x, base + i) * scale + shift);
+  for (uint i = begin; i < min(begin + EW_CHUNK, pc.HW); ++i) y[base + i] = bn_act(READ(x, base + i) * scale + shift);
 }

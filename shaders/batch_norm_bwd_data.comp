@@ -29,15 +29,15 @@ void main() {
   if (base % 4u == 0u && begin + EW_CHUNK <= pc.HW) {  // whole aligned chunk: vec4 loads and stores
     [[unroll]] for (uint q = 0u; q < EW_CHUNK / 4u; ++q) {
       const uint v = (base + begin) / 4u + q;
-      const vec4 xhat = (LOAD4(x, v) - mean) * invstd;
-      const vec4 g = k * ((RELU ? relu_mask(LOAD4(dy, v), LOAD4(y, v)) : LOAD4(dy, v)) - m_dy - xhat * m_dyx);
+      const vec4 xhat = (READ4(x, v) - mean) * invstd;
+      const vec4 g = k * ((RELU ? relu_mask(READ4(dy, v), READ4(y, v)) : READ4(dy, v)) - m_dy - xhat * m_dyx);
       dx4[v] = (pc.flags & 1u) != 0u ? dx4[v] + g : g;
     }
     return;
   }
   for (uint i = begin; i < min(begin + EW_CHUNK, pc.HW); ++i) {
-    float xhat = (LOAD(x, base + i) - mean) * invstd;
-    float g = k * ((RELU ? relu_mask(LOAD(dy, base + i), LOAD(y, base + i)) : LOAD(dy, base + i)) - m_dy - xhat * m_dyx);
+    float xhat = (READ(x, base + i) - mean) * invstd;
+    float g = k * ((RELU ? relu_mask(READ(dy, base + i), READ(y, base + i)) : READ(dy, base + i)) - m_dy - xhat * m_dyx);
     dx[base + i] = (pc.flags & 1u) != 0u ? dx[base + i] + g : g;
   }
 }

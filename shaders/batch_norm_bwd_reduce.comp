@@ -12,7 +12,7 @@ layout(std430, binding = 2) readonly buffer Stats { float stats[]; };
 layout(std430, binding = 3) writeonly buffer Part { float part[]; };  // [C][N][Q][2]
 EPC_INPUT(4, y)  // the fused relu's output (RELU)
 layout(constant_id = 0) const bool RELU = false;
-float grad(uint i) { return RELU ? relu_mask(LOAD(dy, i), LOAD(y, i)) : LOAD(dy, i); }
+float grad(uint i) { return RELU ? relu_mask(READ(dy, i), READ(y, i)) : READ(dy, i); }
 void main() {
   uint j = flat_invocation(EPC_LOCAL);
   if (j >= pc.C * pc.N * pc.Q) return;
@@ -26,11 +26,11 @@ void main() {
   uint i = begin;
   for (; i < a; ++i) {
     s += grad(base + i);
-    sx += grad(base + i) * (LOAD(x, base + i) - mean) * invstd;
+    sx += grad(base + i) * (READ(x, base + i) - mean) * invstd;
   }
   for (; i + 4u <= end; i += 4u) {
     const uint v = (base + i) / 4u;
-    const vec4 g = RELU ? relu_mask(LOAD4(dy, v), LOAD4(y, v)) : LOAD4(dy, v), xh = (LOAD4(x, v) - mean);
+    const vec4 g = RELU ? relu_mask(READ4(dy, v), READ4(y, v)) : READ4(dy, v), xh = (READ4(x, v) - mean);
     s += g.x; sx += g.x * xh.x * invstd;
     s += g.y; sx += g.y * xh.y * invstd;
     s += g.z; sx += g.z * xh.z * invstd;
@@ -38,7 +38,7 @@ void main() {
   }
   for (; i < end; ++i) {
     s += grad(base + i);
-    sx += grad(base + i) * (LOAD(x, base + i) - mean) * invstd;
+    sx += grad(base + i) * (READ(x, base + i) - mean) * invstd;
   }
   part[2u * j] = s;
   part[2u * j + 1u] = sx;

@@ -20,21 +20,21 @@ void main() {
   const uint a = bn_aligned(base, begin, end);
   float s = 0.0;
   uint i = begin;
-  for (; i < a; ++i) s += LOAD(x, base + i);
+  for (; i < a; ++i) s += READ(x, base + i);
   for (; i + 4u <= end; i += 4u) {
-    const vec4 v = LOAD4(x, (base + i) / 4u);
+    const vec4 v = READ4(x, (base + i) / 4u);
     s += v.x; s += v.y; s += v.z; s += v.w;
   }
-  for (; i < end; ++i) s += LOAD(x, base + i);
+  for (; i < end; ++i) s += READ(x, base + i);
   float cnt = float(end > begin ? end - begin : 0u);
   float mean = cnt > 0.0 ? s / cnt : 0.0;
   float m2 = 0.0;
-  for (i = begin; i < a; ++i) m2 += (LOAD(x, base + i) - mean) * (LOAD(x, base + i) - mean);
+  for (i = begin; i < a; ++i) m2 += (READ(x, base + i) - mean) * (READ(x, base + i) - mean);
   for (; i + 4u <= end; i += 4u) {
-    const vec4 d = LOAD4(x, (base + i) / 4u) - mean;
+    const vec4 d = READ4(x, (base + i) / 4u) - mean;
     m2 += d.x * d.x; m2 += d.y * d.y; m2 += d.z * d.z; m2 += d.w * d.w;
   }
-  for (; i < end; ++i) m2 += (LOAD(x, base + i) - mean) * (LOAD(x, base + i) - mean);
+  for (; i < end; ++i) m2 += (READ(x, base + i) - mean) * (READ(x, base + i) - mean);
   part[3u * j] = cnt;
   part[3u * j + 1u] = mean;
   part[3u * j + 2u] = m2;

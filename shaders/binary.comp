@@ -24,7 +24,7 @@ vec4 f4(vec4 u, vec4 v) {
 void main() {
   uint first = ew_begin();
   if (!BROADCAST && first + EW_CHUNK <= p.n) {
-    [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) y4[first / 4u + k] = f4(LOAD4(a, first / 4u + k), LOAD4(b, first / 4u + k));
+    [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) y4[first / 4u + k] = f4(READ4(a, first / 4u + k), READ4(b, first / 4u + k));
     return;
   }
   if (ROW_CHUNKS) {
@@ -33,8 +33,8 @@ void main() {
     uint ia = c.x * p.sa.x + c.y * p.sa.y + c.z * p.sa.z + c.w * p.sa.w;
     uint ib = c.x * p.sb.x + c.y * p.sb.y + c.z * p.sb.z + c.w * p.sb.w;
     [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) {
-      vec4 u = p.sa.w != 0u ? LOAD4(a, ia / 4u + k) : vec4(LOAD(a, ia));
-      vec4 v = p.sb.w != 0u ? LOAD4(b, ib / 4u + k) : vec4(LOAD(b, ib));
+      vec4 u = p.sa.w != 0u ? READ4(a, ia / 4u + k) : vec4(READ(a, ia));
+      vec4 v = p.sb.w != 0u ? READ4(b, ib / 4u + k) : vec4(READ(b, ib));
       y4[first / 4u + k] = f4(u, v);
     }
     return;
@@ -54,6 +54,6 @@ void main() {
         }
       }
     }
-    y[i] = binary_forward(OP, LOAD(a, ia), LOAD(b, ib));
+    y[i] = binary_forward(OP, READ(a, ia), READ(b, ib));
   }
 }

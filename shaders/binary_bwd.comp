@@ -30,8 +30,8 @@ float part(float u, float v) { return binary_partial(OP, WRT, u, v); }
 
 // Four consecutive row elements of an operand from its first index (splat where it is broadcast
 // along the row).
-vec4 row_a(uint i, uint k) { return p.sa.w != 0u ? LOAD4(a, i / 4u + k) : vec4(LOAD(a, i)); }
-vec4 row_b(uint i, uint k) { return p.sb.w != 0u ? LOAD4(b, i / 4u + k) : vec4(LOAD(b, i)); }
+vec4 row_a(uint i, uint k) { return p.sa.w != 0u ? READ4(a, i / 4u + k) : vec4(READ(a, i)); }
+vec4 row_b(uint i, uint k) { return p.sb.w != 0u ? READ4(b, i / 4u + k) : vec4(READ(b, i)); }
 vec4 part4(vec4 u, vec4 v) { return vec4(part(u.x, v.x), part(u.y, v.y), part(u.z, v.z), part(u.w, v.w)); }
 
 // dy * d(op) of output element t + unflatten(r, rdims).
@@ -40,7 +40,7 @@ float term(uvec4 t, uvec4 rdims, uint r) {
   uint io = ((c.x * p.dims.y + c.y) * p.dims.z + c.z) * p.dims.w + c.w;
   uint ia = c.x * p.sa.x + c.y * p.sa.y + c.z * p.sa.z + c.w * p.sa.w;
   uint ib = c.x * p.sb.x + c.y * p.sb.y + c.z * p.sb.z + c.w * p.sb.w;
-  return LOAD(dy, io) * part(LOAD(a, ia), LOAD(b, ib));
+  return READ(dy, io) * part(READ(a, ia), READ(b, ib));
 }
 void main() {
   if (!BROADCAST) {
@@ -48,13 +48,13 @@ void main() {
     if (first + EW_CHUNK <= p.n) {
       [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) {
         uint q = first / 4u + k;
-        vec4 u = LOAD4(a, q), v = LOAD4(b, q);
-        vec4 g = LOAD4(dy, q) * vec4(part(u.x, v.x), part(u.y, v.y), part(u.z, v.z), part(u.w, v.w));
+        vec4 u = READ4(a, q), v = READ4(b, q);
+        vec4 g = READ4(dy, q) * vec4(part(u.x, v.x), part(u.y, v.y), part(u.z, v.z), part(u.w, v.w));
         dx4[q] = p.accumulate != 0u ? dx4[q] + g : g;
       }
     } else {
       for (uint i = first; i < p.n; ++i) {
-        float g = LOAD(dy, i) * part(LOAD(a, i), LOAD(b, i));
+        float g = READ(dy, i) * part(READ(a, i), READ(b, i));
         dx[i] = p.accumulate != 0u ? dx[i] + g : g;
       }
     }
@@ -73,7 +73,7 @@ void main() {
       uint io = ((c.x * p.dims.y + c.y) * p.dims.z + c.z) * p.dims.w + c.w;
       uint ia = c.x * p.sa.x + c.y * p.sa.y + c.z * p.sa.z + c.w * p.sa.w;
       uint ib = c.x * p.sb.x + c.y * p.sb.y + c.z * p.sb.z + c.w * p.sb.w;
-      [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) g[k] += LOAD4(dy, io / 4u + k) * part4(row_a(ia, k), row_b(ib, k));
+      [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) g[k] += READ4(dy, io / 4u + k) * part4(row_a(ia, k), row_b(ib, k));
     }
     [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) {
       uint q = first / 4u + k;

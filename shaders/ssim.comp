@@ -1,5 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
+// variant: texel
 #extension GL_EXT_control_flow_attributes : require
 // Forward of hmp::ssim_loss_map (MODE 0: the SSIM loss per channel, [N,C,H,W]) and of
 // hmp::photometric_map (MODE 1: eq. 4 of the EPC paper per pixel, averaged over channels,
@@ -17,10 +18,8 @@ layout(local_size_x = LOSS_LX, local_size_y = LOSS_LY) in;
 layout(constant_id = 0) const uint MODE = 0;
 layout(constant_id = 1) const bool STORE = false;
 layout(constant_id = 2) const bool VEC = false;  // W % 4 == 0: rows are vec4-aligned
-layout(std430, binding = 0) readonly buffer X { float x[]; };
-layout(std430, binding = 0) readonly buffer X4 { vec4 x4[]; };
-layout(std430, binding = 1) readonly buffer Y { float y[]; };
-layout(std430, binding = 1) readonly buffer Y4 { vec4 y4[]; };
+EPC_INPUT(0, x)
+EPC_INPUT(1, y)
 layout(std430, binding = 2) buffer O { float o[]; };
 layout(std430, binding = 2) buffer O4 { vec4 o4[]; };
 layout(std430, binding = 3) buffer S { float sens[]; };

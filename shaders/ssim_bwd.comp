@@ -1,5 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
+// variant: texel
 #extension GL_EXT_control_flow_attributes : require
 // Gradient of hmp::ssim_loss_map (MODE 0) / hmp::photometric_map (MODE 1) for one input
 // (WRT 0: x / target, 1: y / synth), as a gather (no atomics): with g(p) the upstream
@@ -15,14 +16,10 @@ layout(local_size_x = LOSS_LX, local_size_y = LOSS_LY) in;
 layout(constant_id = 0) const uint WRT = 0;
 layout(constant_id = 1) const uint MODE = 0;
 layout(constant_id = 2) const bool VEC = false;
-layout(std430, binding = 0) readonly buffer X { float x[]; };
-layout(std430, binding = 0) readonly buffer X4 { vec4 x4[]; };
-layout(std430, binding = 1) readonly buffer Y { float y[]; };
-layout(std430, binding = 1) readonly buffer Y4 { vec4 y4[]; };
-layout(std430, binding = 2) readonly buffer S { float sens[]; };
-layout(std430, binding = 2) readonly buffer S4 { vec4 sens4[]; };
-layout(std430, binding = 3) readonly buffer G { float gy[]; };
-layout(std430, binding = 3) readonly buffer G4 { vec4 gy4[]; };
+EPC_INPUT(0, x)
+EPC_INPUT(1, y)
+EPC_INPUT(2, sens)
+EPC_INPUT(3, gy)
 layout(std430, binding = 4) buffer DX { float dx[]; };
 layout(std430, binding = 4) buffer DX4 { vec4 dx4[]; };
 layout(push_constant) uniform P { uint N, C, H, W; float scale; float l1; uint accumulate; } p;

@@ -19,8 +19,8 @@ vec4 f4(vec4 v) {
 void main() {
   uint b = ew_begin();
   if (b + EW_CHUNK <= p.n) {
-    [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) y4[b / 4u + k] = f4(LOAD4(x, b / 4u + k));
+    [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) y4[b / 4u + k] = f4(READ4(x, b / 4u + k));
   } else {
-    for (uint i = b; i < p.n; ++i) y[i] = unary_forward(OP, LOAD(x, i), p.a, p.b);
+    for (uint i = b; i < p.n; ++i) y[i] = unary_forward(OP, READ(x, i), p.a, p.b);
   }
 }

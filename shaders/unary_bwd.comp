@@ -20,13 +20,13 @@ void main() {
   if (b + EW_CHUNK <= p.n) {
     [[unroll]] for (uint k = 0u; k < EW_CHUNK / 4u; ++k) {
       uint q = b / 4u + k;
-      vec4 xv = LOAD4(x, q), yv = LOAD4(y, q);
-      vec4 g = LOAD4(dy, q) * vec4(d(xv.x, yv.x), d(xv.y, yv.y), d(xv.z, yv.z), d(xv.w, yv.w));
+      vec4 xv = READ4(x, q), yv = READ4(y, q);
+      vec4 g = READ4(dy, q) * vec4(d(xv.x, yv.x), d(xv.y, yv.y), d(xv.z, yv.z), d(xv.w, yv.w));
       dx4[q] = p.accumulate != 0u ? dx4[q] + g : g;
     }
   } else {
     for (uint i = b; i < p.n; ++i) {
-      float g = LOAD(dy, i) * d(LOAD(x, i), LOAD(y, i));
+      float g = READ(dy, i) * d(READ(x, i), READ(y, i));
       dx[i] = p.accumulate != 0u ? dx[i] + g : g;
     }
   }

@@ -4,6 +4,7 @@
 #ifndef LOSS_COMMON_GLSL
 #define LOSS_COMMON_GLSL
 #include "epc.glsl"
+#include "tensor_io.glsl"
 
 // Stencil kernels run 8 x 8 workgroups: x counts runs along a row (8 consecutive runs = 32
 // pixels share one 8-lane SIMD chunk), y counts rows (or blocks of rows), the workgroup's z
@@ -77,75 +78,75 @@ float sign0(float v) { return v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : 0.0); }
 // Loads the six samples x0-1 .. x0+4 of the row starting at `base` into v[0..5], mirrored at
 // the image borders. With vec4 (rows 16-byte aligned: W % 4 == 0, x0 % 4 == 0) the middle
 // four come in one vec4 load.
-#define LOAD6_REFLECT(BUF, BUF4, VEC, base, x0, W, v)                              \
-  {                                                                                \
-    v[0] = BUF[(base) + uint(reflect_index((x0)-1, int(W)))];                      \
-    if (VEC) {                                                                     \
-      vec4 m_ = BUF4[((base) + uint(x0)) / 4u];                                    \
-      v[1] = m_.x; v[2] = m_.y; v[3] = m_.z; v[4] = m_.w;                          \
-    } else {                                                                       \
-      [[unroll]] for (int k_ = 0; k_ < 4; ++k_)                                    \
-        v[1 + k_] = BUF[(base) + uint(reflect_index((x0) + k_, int(W)))];          \
-    }                                                                              \
-    v[5] = BUF[(base) + uint(reflect_index((x0) + 4, int(W)))];                    \
+#define LOAD6_REFLECT(BUF, BUF4, VEC, base, x0, W, v)                               \
+  {                                                                                 \
+    v[0] = READ(BUF, (base) + uint(reflect_index((x0)-1, int(W))));                 \
+    if (VEC) {                                                                      \
+      vec4 m_ = READ4(BUF, ((base) + uint(x0)) / 4u);                               \
+      v[1] = m_.x; v[2] = m_.y; v[3] = m_.z; v[4] = m_.w;                           \
+    } else {                                                                        \
+      [[unroll]] for (int k_ = 0; k_ < 4; ++k_)                                     \
+        v[1 + k_] = READ(BUF, (base) + uint(reflect_index((x0) + k_, int(W))));     \
+    }                                                                               \
+    v[5] = READ(BUF, (base) + uint(reflect_index((x0) + 4, int(W))));               \
   }
 
 // The same six samples, reading zero outside [0, W).
-#define LOAD6_ZERO(BUF, BUF4, VEC, base, x0, W, v)                                 \
-  {                                                                                \
-    v[0] = (x0) >= 1 ? BUF[(base) + uint((x0)-1)] : 0.0;                           \
-    if (VEC) {                                                                     \
-      vec4 m_ = BUF4[((base) + uint(x0)) / 4u];                                    \
-      v[1] = m_.x; v[2] = m_.y; v[3] = m_.z; v[4] = m_.w;                          \
-    } else {                                                                       \
-      [[unroll]] for (int k_ = 0; k_ < 4; ++k_)                                    \
-        v[1 + k_] = (x0) + k_ < int(W) ? BUF[(base) + uint((x0) + k_)] : 0.0;      \
-    }                                                                              \
-    v[5] = (x0) + 4 < int(W) ? BUF[(base) + uint((x0) + 4)] : 0.0;                 \
+#define LOAD6_ZERO(BUF, BUF4, VEC, base, x0, W, v)                                  \
+  {                                                                                 \
+    v[0] = (x0) >= 1 ? READ(BUF, (base) + uint((x0)-1)) : 0.0;                      \
+    if (VEC) {                                                                      \
+      vec4 m_ = READ4(BUF, ((base) + uint(x0)) / 4u);                               \
+      v[1] = m_.x; v[2] = m_.y; v[3] = m_.z; v[4] = m_.w;                           \
+    } else {                                                                        \
+      [[unroll]] for (int k_ = 0; k_ < 4; ++k_)                                     \
+        v[1 + k_] = (x0) + k_ < int(W) ? READ(BUF, (base) + uint((x0) + k_)) : 0.0; \
+    }                                                                               \
+    v[5] = (x0) + 4 < int(W) ? READ(BUF, (base) + uint((x0) + 4)) : 0.0;            \
   }
 
 // The eight samples x0-2 .. x0+5, reading zero outside [0, W).
-#define LOAD8_ZERO(BUF, BUF4, VEC, base, x0, W, v)                                 \
-  {                                                                                \
-    v[0] = (x0) >= 2 ? BUF[(base) + uint((x0)-2)] : 0.0;                           \
-    v[1] = (x0) >= 1 ? BUF[(base) + uint((x0)-1)] : 0.0;                           \
-    if (VEC) {                                                                     \
-      vec4 m_ = BUF4[((base) + uint(x0)) / 4u];                                    \
-      v[2] = m_.x; v[3] = m_.y; v[4] = m_.z; v[5] = m_.w;                          \
-    } else {                                                                       \
-      [[unroll]] for (int k_ = 0; k_ < 4; ++k_)                                    \
-        v[2 + k_] = (x0) + k_ < int(W) ? BUF[(base) + uint((x0) + k_)] : 0.0;      \
-    }                                                                              \
-    v[6] = (x0) + 4 < int(W) ? BUF[(base) + uint((x0) + 4)] : 0.0;                 \
-    v[7] = (x0) + 5 < int(W) ? BUF[(base) + uint((x0) + 5)] : 0.0;                 \
+#define LOAD8_ZERO(BUF, BUF4, VEC, base, x0, W, v)                                  \
+  {                                                                                 \
+    v[0] = (x0) >= 2 ? READ(BUF, (base) + uint((x0)-2)) : 0.0;                      \
+    v[1] = (x0) >= 1 ? READ(BUF, (base) + uint((x0)-1)) : 0.0;                      \
+    if (VEC) {                                                                      \
+      vec4 m_ = READ4(BUF, ((base) + uint(x0)) / 4u);                               \
+      v[2] = m_.x; v[3] = m_.y; v[4] = m_.z; v[5] = m_.w;                           \
+    } else {                                                                        \
+      [[unroll]] for (int k_ = 0; k_ < 4; ++k_)                                     \
+        v[2 + k_] = (x0) + k_ < int(W) ? READ(BUF, (base) + uint((x0) + k_)) : 0.0; \
+    }                                                                               \
+    v[6] = (x0) + 4 < int(W) ? READ(BUF, (base) + uint((x0) + 4)) : 0.0;            \
+    v[7] = (x0) + 5 < int(W) ? READ(BUF, (base) + uint((x0) + 5)) : 0.0;            \
   }
 
 // The four samples x0 .. x0+3 (zero past W).
-#define LOAD4(BUF, BUF4, VEC, base, x0, W, v)                                      \
-  {                                                                                \
-    if (VEC) {                                                                     \
-      vec4 m_ = BUF4[((base) + uint(x0)) / 4u];                                    \
-      v[0] = m_.x; v[1] = m_.y; v[2] = m_.z; v[3] = m_.w;                          \
-    } else {                                                                       \
-      [[unroll]] for (int k_ = 0; k_ < 4; ++k_)                                    \
-        v[k_] = (x0) + k_ < int(W) ? BUF[(base) + uint((x0) + k_)] : 0.0;          \
-    }                                                                              \
+#define LOAD4(BUF, BUF4, VEC, base, x0, W, v)                                       \
+  {                                                                                 \
+    if (VEC) {                                                                      \
+      vec4 m_ = READ4(BUF, ((base) + uint(x0)) / 4u);                               \
+      v[0] = m_.x; v[1] = m_.y; v[2] = m_.z; v[3] = m_.w;                           \
+    } else {                                                                        \
+      [[unroll]] for (int k_ = 0; k_ < 4; ++k_)                                     \
+        v[k_] = (x0) + k_ < int(W) ? READ(BUF, (base) + uint((x0) + k_)) : 0.0;     \
+    }                                                                               \
   }
 
 // Stores v[0..3] at x0 .. x0+3 (only those inside the row); `acc` adds to what is there.
-#define STORE4(BUF, BUF4, VEC, base, x0, W, v, acc)                                \
-  {                                                                                \
-    if (VEC) {                                                                     \
+#define STORE4(BUF, BUF4, VEC, base, x0, W, v, acc)                                 \
+  {                                                                                 \
+    if (VEC) {                                                                      \
       uint q_ = ((base) + uint(x0)) / 4u;                                          \
-      vec4 m_ = vec4(v[0], v[1], v[2], v[3]);                                      \
+      vec4 m_ = vec4(v[0], v[1], v[2], v[3]);                                       \
       BUF4[q_] = (acc) ? BUF4[q_] + m_ : m_;                                       \
-    } else {                                                                       \
-      [[unroll]] for (int k_ = 0; k_ < 4; ++k_)                                    \
-        if ((x0) + k_ < int(W)) {                                                  \
+    } else {                                                                        \
+      [[unroll]] for (int k_ = 0; k_ < 4; ++k_)                                     \
+        if ((x0) + k_ < int(W)) {                                                   \
           uint i_ = (base) + uint((x0) + k_);                                      \
           BUF[i_] = (acc) ? BUF[i_] + v[k_] : v[k_];                               \
-        }                                                                          \
-    }                                                                              \
+        }                                                                           \
+    }                                                                               \
   }
 
 #endif

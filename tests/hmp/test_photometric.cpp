@@ -10,6 +10,7 @@
 #include "engine/ops/elementwise.hpp"
 #include "hmp/photometric.hpp"
 #include "tests/reference/photometric_ref.hpp"
+#include "tests/support/kernel_variants.hpp"
 #include "tests/support/op_harness.hpp"
 #include "tests/support/test_env.hpp"
 
@@ -144,6 +145,24 @@ TEST(Photometric, ReplaysAreBitwiseIdentical) {
   HostTensor dy3 = random_tensor(s, 21);
   test::expect_bitwise_replay({x, y}, [](Graph& g, const std::vector<Tensor>& in) { return hmp::ssim_loss_map(g, in[0], in[1]); },
                               &dy3.data, "ssim_loss_map");
+}
+
+// The texel-buffer kernels (lavapipe's default) and their storage-buffer twins give the same
+// bits: forward, both input gradients, both maps, on vec4 rows, on an odd width (scalar loads,
+// reflected borders) and on a shape that no RGBA32F view covers (195 floats: it falls back).
+TEST(Photometric, TexelAndStorageBufferPathsAgreeBitwise) {
+  if (!test::supports_variant(KernelVariant::Lanes8)) GTEST_SKIP() << "no lanes8 on this device";
+  for (const Shape& s : {Shape{1, 3, 6, 8}, Shape{2, 2, 5, 9}, Shape{3, 1, 5, 13}}) {
+    auto [x, y] = image_pair(s, 23);
+    HostTensor dy = random_tensor(Shape{s[0], 1, s[2], s[3]}, 24), dy3 = random_tensor(s, 25);
+    const bool fits = s.numel() % 4 == 0;
+    test::expect_texel_inputs_agree(  // its backward also reads dy, [N,1,H,W]
+        {x, y}, [](Graph& g, const std::vector<Tensor>& in) { return hmp::photometric_map(g, in[0], in[1]); },
+        &dy.data, "ssim_bwd_texel", fits && dy.data.size() % 4 == 0, "photometric_map " + s.str());
+    test::expect_texel_inputs_agree(
+        {x, y}, [](Graph& g, const std::vector<Tensor>& in) { return hmp::ssim_loss_map(g, in[0], in[1]); },
+        &dy3.data, "ssim_texel", fits, "ssim_loss_map " + s.str());
+  }
 }
 
 void expect_rejected(const std::function<void()>& call, const std::vector<std::string>& words) {
