@@ -6,6 +6,7 @@
 #include "engine/graph.hpp"
 #include "engine/kernel.hpp"
 #include "engine/ops/op_common.hpp"
+#include "engine/ops/tensor_io.hpp"
 
 namespace epc {
 namespace {
@@ -50,14 +51,17 @@ void Adam::record_step(Graph& g) {
   if (!g.backward_done() && g.rec().command_count() != 0)
     throw Error("adam: record the step after backward(), or in a graph of its own");
   Tensor hyper = g.input(Shape{4}, "adam.hyper");
-  const Kernel& k = g.ctx().kernels().get("adam", 5, AdamSpec{.decoupled = options_.decoupled_weight_decay});
+  const AdamSpec spec{.decoupled = options_.decoupled_weight_decay};
   const auto& buckets = params_.buckets();
   for (size_t i = 0; i < buckets.size(); ++i) {
     const uint32_t n = ops::detail::u32(buckets[i].floats, "adam");
     if (n % 4 != 0) throw Error("adam: bucket of " + std::to_string(n) + " floats is not vec4-padded");
+    // The gradients through a texel buffer where they fit (ops/tensor_io.hpp).
+    const bool texel = ops::detail::texel_inputs(g.ctx(), {buckets[i].grads});
+    const Kernel& k = g.ctx().kernels().get(ops::detail::io_kernel("adam", texel), 5, spec, texel ? binding_bits({1}) : 0);
     const AdamPush push{n, options_.beta1, options_.beta2, options_.eps, options_.weight_decay};
     g.rec().dispatch("adam", k,
-                     {{buckets[i].values, Access::ReadWrite}, {buckets[i].grads, Access::Read},
+                     {{buckets[i].values, Access::ReadWrite}, ops::detail::io_input(buckets[i].grads, texel),
                       {m_[i], Access::ReadWrite}, {v_[i], Access::ReadWrite}, {hyper, Access::Read}},
                      push, ops::detail::ew_grid(n), {12.0 * n, 7.0 * 4 * n});
   }

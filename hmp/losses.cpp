@@ -8,6 +8,7 @@
 #include "engine/error.hpp"
 #include "engine/kernel.hpp"
 #include "engine/ops/op_common.hpp"
+#include "engine/ops/tensor_io.hpp"
 
 namespace epc::hmp {
 namespace loss_detail {
@@ -102,14 +103,16 @@ Tensor masked_mean(Graph& g, const Tensor& x, const Tensor& mask, float eps) {
   const uint32_t n = ops::detail::u32(x.numel(), op);
   const int64_t chunk = (int64_t(ops::detail::div_up(n, std::min<int64_t>(2048, n))) + 15) / 16 * 16;
   const uint32_t parts = ops::detail::div_up(n, chunk);
-  const Kernel& k1 =
-      g.ctx().kernels().get("masked_mean", 3, MaskedMeanSpec{.bcast = bcast, .vec = !bcast || hw % 4 == 0});
+  const bool texel = ops::detail::texel_inputs(g.ctx(), {x, mask});
+  const Kernel& k1 = g.ctx().kernels().get(ops::detail::io_kernel("masked_mean", texel), 3,
+                                           MaskedMeanSpec{.bcast = bcast, .vec = !bcast || hw % 4 == 0},
+                                           texel ? binding_bits({0, 1}) : 0);
   const Kernel& k2 = g.ctx().kernels().get("masked_mean_final", 3);
   Tensor part = g.alloc(Shape{int64_t(parts), 2}, "masked_mean.partial");
   Tensor aux = g.alloc(Shape{2}, "masked_mean.sums");
   Tensor y = g.alloc(Shape{1}, "masked_mean(" + x.name() + ", " + mask.name() + ")");
   const MaskedMeanPush p1{n, parts, uint32_t(chunk), chw, hw, reps};
-  g.rec().dispatch(op, k1, {{x, Access::Read}, {mask, Access::Read}, {part, Access::Write}}, p1,
+  g.rec().dispatch(op, k1, {ops::detail::io_input(x, texel), ops::detail::io_input(mask, texel), {part, Access::Write}}, p1,
                    ops::detail::grid(parts), {2.0 * n, double(x.bytes() + mask.bytes())});
   const MaskedMeanFinalPush p2{parts, eps};
   g.rec().dispatch(op, k2, {{part, Access::Read}, {y, Access::Write}, {aux, Access::Write}}, p2, {1, 1, 1},
@@ -120,11 +123,14 @@ Tensor masked_mean(Graph& g, const Tensor& x, const Tensor& mask, float eps) {
         const Tensor& t = wrt == 0 ? x : mask;
         if (!t.requires_grad()) continue;
         GradTarget d = gg.grad_target(t);
-        const Kernel& kb = gg.ctx().kernels().get("masked_mean_bwd", 5, MaskedMeanBwdSpec{.wrt = wrt, .bcast = bcast});
+        const Kernel& kb = gg.ctx().kernels().get(ops::detail::io_kernel("masked_mean_bwd", texel), 5,
+                                                  MaskedMeanBwdSpec{.wrt = wrt, .bcast = bcast},
+                                                  texel ? binding_bits({0, 1}) : 0);
         const MaskedMeanBwdPush bp{n, chw, hw, reps, eps, d.accumulate};
         const auto groups = wrt == 0 ? ops::detail::ew_grid(n) : ops::detail::grid(mask.numel());
         gg.rec().dispatch(std::string(op) + "_bwd", kb,
-                          {{x, Access::Read}, {mask, Access::Read}, {aux, Access::Read}, {gg.grad(y), Access::Read},
+                          {ops::detail::io_input(x, texel), ops::detail::io_input(mask, texel), {aux, Access::Read},
+                           {gg.grad(y), Access::Read},
                            {d.grad, d.accumulate ? Access::ReadWrite : Access::Write}},
                           bp, groups, {2.0 * n, double(x.bytes() + mask.bytes() + t.bytes())});
       }

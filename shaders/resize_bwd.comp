@@ -1,5 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
+// variant: texel
 #extension GL_EXT_control_flow_attributes : require
 // Resize backward as a gather (MODE 0 bilinear, 1 nearest): each invocation owns a run of 4
 // consecutive inputs of one row and sums, in a fixed order (output rows, then columns), dy
@@ -7,10 +8,11 @@
 // resize.glsl with a margin and are checked with the forward's own index rule, so the result
 // is the exact transpose of the forward. No atomics: the same bits on every run.
 #include "epc.glsl"
+#include "tensor_io.glsl"
 #include "resize.glsl"
 layout(local_size_x = EPC_LOCAL) in;
 layout(constant_id = 0) const uint MODE = 0u;
-layout(std430, binding = 0) readonly buffer DY { float dy[]; };
+EPC_INPUT(0, dy)
 layout(std430, binding = 1) buffer DX { float dx[]; };
 
 float wy_of(uint oy, uint iy) {
@@ -45,7 +47,7 @@ void main() {
       float s = 0.0;
       for (uint ox = xlo; ox <= xhi; ++ox) {
         const float wx = wx_of(ox, ix);
-        if (wx != 0.0) s += wx * dy[out_base + oy * pc.W2 + ox];
+        if (wx != 0.0) s += wx * READ(dy, out_base + oy * pc.W2 + ox);
       }
       g += wy * s;
     }

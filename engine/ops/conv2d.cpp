@@ -13,6 +13,7 @@
 #include "engine/ops/conv2d_winograd.hpp"
 #include "engine/ops/elementwise.hpp"
 #include "engine/ops/op_common.hpp"
+#include "engine/ops/tensor_io.hpp"
 
 // Kernels (shaders/conv2d*.comp; see docs in each shader), by kernel variant
 // (Context::kernel_variant(), engine/kernel_variant.hpp):
@@ -917,7 +918,8 @@ void record_backward_weight(Graph& g, const ConvPush& c, const Tensor& dy, const
   }
   const int64_t total = int64_t(c.OC) * c.C * c.KH * c.KW;
   const Plan plan = plan_pass(g.ctx(), Conv2dPass::BackwardWeight, c);
-  // Pipelines first, then the partial buffer and the two dispatches.
+  // The pass's pipeline first, then the partial buffer, the reduction's pipeline (texel inputs
+  // where the buffer takes them) and the two dispatches.
   const Kernel* k = nullptr;
   std::array<uint32_t, 3> groups{};
   TexelFormat f = TexelFormat::None;
@@ -938,8 +940,10 @@ void record_backward_weight(Graph& g, const ConvPush& c, const Tensor& dy, const
     k = &g.ctx().kernels().get("conv2d_bwd_weight", 3);
     groups = {uint32_t(std::clamp<int64_t>((total + kLocal - 1) / kLocal, 1, 65535)), 1, plan.splits};
   }
-  const Kernel& reduce = g.ctx().kernels().get("conv2d_bwd_weight_reduce", 2);
   Tensor part = g.alloc(Shape{int64_t(plan.splits) * total}, dw.name() + ".partial");
+  const bool texel_part = detail::texel_inputs(g.ctx(), {part});
+  const Kernel& reduce = g.ctx().kernels().get(detail::io_kernel("conv2d_bwd_weight_reduce", texel_part), 2, {},
+                                               texel_part ? binding_bits({0}) : 0);
   ConvPush push = c;
   push.flags = accumulate ? kAccumulate : 0;  // read by the reduction only
   push.split_rows = plan.split_rows;
@@ -949,7 +953,7 @@ void record_backward_weight(Graph& g, const ConvPush& c, const Tensor& dy, const
                    {{dy, Access::Read, f}, {x, Access::Read, f}, {part, Access::Write}}, push,
                    groups, {2 * conv_macs(c), double(dy.bytes() + x.bytes() + part.bytes())});
   g.rec().dispatch("conv2d_bwd_weight_reduce", reduce,
-                   {{part, Access::Read}, {dw, accumulate ? Access::ReadWrite : Access::Write}}, push,
+                   {detail::io_input(part, texel_part), {dw, accumulate ? Access::ReadWrite : Access::Write}}, push,
                    {uint32_t(std::clamp<int64_t>((total + kLocal - 1) / kLocal, 1, 4096)), 1, 1},
                    {double(plan.splits) * double(total), double(part.bytes() + dw.bytes() * (accumulate ? 2 : 1))});
 }

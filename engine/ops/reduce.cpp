@@ -5,6 +5,7 @@
 #include "engine/context.hpp"
 #include "engine/kernel.hpp"
 #include "engine/ops/op_common.hpp"
+#include "engine/ops/tensor_io.hpp"
 
 namespace epc::ops {
 namespace {
@@ -34,12 +35,13 @@ Tensor scaled_sum(Graph& g, const Tensor& x, bool average, const char* name) {
   const int64_t chunk = (int64_t(detail::div_up(n, std::min<int64_t>(kParts, n))) + 15) / 16 * 16;
   const uint32_t parts = detail::div_up(n, chunk);
   const float scale = average ? 1.0f / float(n) : 1.0f;
-  const Kernel& k1 = g.ctx().kernels().get("sum_partial", 2);
+  const bool texel = detail::texel_inputs(g.ctx(), {x});
+  const Kernel& k1 = g.ctx().kernels().get(detail::io_kernel("sum_partial", texel), 2, {}, texel ? binding_bits({0}) : 0);
   const Kernel& k2 = g.ctx().kernels().get("sum_final", 2);
   Tensor partial = g.alloc(Shape{parts}, std::string(name) + ".partial");
   Tensor y = g.alloc(Shape{1}, std::string(name) + "(" + x.name() + ")");
   const SumPartialPush p1{n, parts, uint32_t(chunk)};
-  g.rec().dispatch(name, k1, {{x, Access::Read}, {partial, Access::Write}}, p1, grid(parts),
+  g.rec().dispatch(name, k1, {detail::io_input(x, texel), {partial, Access::Write}}, p1, grid(parts),
                    {double(n), double(x.bytes())});
   const SumFinalPush p2{parts, scale};
   g.rec().dispatch(name, k2, {{partial, Access::Read}, {y, Access::Write}}, p2, {1, 1, 1},

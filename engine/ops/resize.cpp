@@ -3,6 +3,7 @@
 #include "engine/context.hpp"
 #include "engine/kernel.hpp"
 #include "engine/ops/op_common.hpp"
+#include "engine/ops/tensor_io.hpp"
 
 namespace epc::ops {
 namespace {
@@ -53,10 +54,12 @@ Tensor resize(Graph& g, const Tensor& x, int64_t H2, int64_t W2, Mode mode) {
   push.sh = float(s[2]) / float(H2);
   push.sw = float(s[3]) / float(W2);
   push.runs = div_up(W2, 4);
-  const Kernel& fwd = g.ctx().kernels().get("resize", 2, ResizeSpec{.mode = mode, .vec4 = W2 % 4 == 0});
+  const bool texel = detail::texel_inputs(g.ctx(), {x});
+  const Kernel& fwd = g.ctx().kernels().get(detail::io_kernel("resize", texel), 2,
+                                            ResizeSpec{.mode = mode, .vec4 = W2 % 4 == 0}, texel ? binding_bits({0}) : 0);
   Tensor y = g.alloc(out, std::string(op) + "(" + x.name() + ")");
   const double taps = mode == kBilinear ? 4.0 : 1.0;
-  g.rec().dispatch(op, fwd, {{x, Access::Read}, {y, Access::Write}}, push,
+  g.rec().dispatch(op, fwd, {detail::io_input(x, texel), {y, Access::Write}}, push,
                    detail::grid(int64_t(push.runs) * push.planes * push.H2),
                    {3.0 * taps * double(out.numel()), double(x.bytes() + y.bytes())});
   if (g.needs_grad({x})) {
@@ -65,9 +68,12 @@ Tensor resize(Graph& g, const Tensor& x, int64_t H2, int64_t W2, Mode mode) {
       ResizePush bp = push;
       bp.accumulate = dx.accumulate;
       bp.runs = div_up(push.W, 4);
-      const Kernel& k = gg.ctx().kernels().get("resize_bwd", 2, ResizeBwdSpec{.mode = mode});
+      const Tensor dy = gg.grad(y);
+      const bool tb = detail::texel_inputs(gg.ctx(), {dy});
+      const Kernel& k = gg.ctx().kernels().get(detail::io_kernel("resize_bwd", tb), 2, ResizeBwdSpec{.mode = mode},
+                                               tb ? binding_bits({0}) : 0);
       gg.rec().dispatch(std::string(op) + "_bwd", k,
-                        {{gg.grad(y), Access::Read}, {dx.grad, dx.accumulate ? Access::ReadWrite : Access::Write}}, bp,
+                        {detail::io_input(dy, tb), {dx.grad, dx.accumulate ? Access::ReadWrite : Access::Write}}, bp,
                         detail::grid(int64_t(bp.runs) * bp.planes * bp.H),
                         {2.0 * taps * double(out.numel()), double(y.bytes() + (1 + dx.accumulate) * x.bytes())});
     });

@@ -9,6 +9,7 @@
 #include "engine/error.hpp"
 #include "hmp/losses.hpp"
 #include "tests/reference/losses_ref.hpp"
+#include "tests/support/kernel_variants.hpp"
 #include "tests/support/op_harness.hpp"
 #include "tests/support/test_env.hpp"
 
@@ -33,6 +34,19 @@ std::function<std::vector<double>(const std::vector<std::vector<double>>&)> mask
   return [=](const std::vector<std::vector<double>>& in) {
     return std::vector<double>{ref::masked_mean<double>(in[0], in[1], bcast, C, hw, eps)};
   };
+}
+
+// masked_mean through texel buffers (lavapipe's default where x and the mask take RGBA32F
+// views) and storage buffers: the same bits, forward and both gradients, every mask case.
+TEST(Losses, MaskedMeanTexelAndStorageBufferPathsAgreeBitwise) {
+  if (!test::supports_variant(KernelVariant::Lanes8)) GTEST_SKIP() << "no lanes8 on this device";
+  for (const auto& c : kMaskCases) {
+    HostTensor x = random_tensor(c.x, 31), m = random_tensor(c.mask, 32, 0.f, 1.f);
+    const std::vector<float> dy{1.25f};
+    test::expect_texel_inputs_agree(
+        {x, m}, [](Graph& g, const std::vector<Tensor>& in) { return hmp::masked_mean(g, in[0], in[1]); }, &dy,
+        "masked_mean_texel", c.x.numel() % 4 == 0 && c.mask.numel() % 4 == 0, "masked_mean " + c.x.str() + " " + c.mask.str());
+  }
 }
 
 TEST(Losses, MaskedMeanMatchesReference) {

@@ -2,10 +2,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 
 #include "engine/ops/elementwise.hpp"
 #include "engine/ops/reduce.hpp"
 #include "engine/optim.hpp"
+#include "engine/kernel.hpp"
+#include "tests/support/kernel_variants.hpp"
 #include "tests/support/op_harness.hpp"
 #include "tests/support/test_env.hpp"
 
@@ -65,6 +69,36 @@ void check_adam(AdamOptions opt, const char* what) {
   // Six float32 steps of size ~lr; 1e-6 absolute is ~1e-3 of one step.
   test::expect_close(w.download(c), rw, 2e-6, 1e-6, std::string(what) + " w");
   test::expect_close(unused.download(c), ru, 2e-6, 1e-6, std::string(what) + " unused");
+}
+
+// Three steps with the gradients read through a texel buffer (lavapipe's default) and through
+// a storage buffer give the same bits.
+TEST(Adam, TexelAndStorageBufferPathsAgreeBitwise) {
+  if (!test::supports_variant(KernelVariant::Lanes8)) GTEST_SKIP() << "no lanes8 on this device";
+  test::ScopedKernelVariant lanes8(KernelVariant::Lanes8);
+  auto run = [](bool ssbo) {
+    if (ssbo) setenv("EPC_TENSOR_IO_SSBO", "1", 1);
+    Context& c = test::ctx();
+    ParameterSet ps(c);
+    Tensor w = ps.add("w", Shape{37});
+    ps.materialize();
+    ps.upload("w", test::random_tensor(Shape{37}, 64).data);
+    Graph g(c);
+    g.use_parameters(ps);
+    Tensor t = g.input(Shape{37}, "target");
+    g.backward(ops::sum(g, ops::square(g, ops::sub(g, w, t))));
+    const size_t before = c.kernels().requests("adam_texel");
+    Adam adam(ps, AdamOptions{1e-2f, 0.9f, 0.999f, 1e-8f, 0.0f, false});
+    adam.record_step(g);
+    EXPECT_EQ(c.kernels().requests("adam_texel") > before, !ssbo);
+    g.set_input(t, test::random_tensor(Shape{37}, 65).data);
+    for (int step = 0; step < 3; ++step) g.run();
+    unsetenv("EPC_TENSOR_IO_SSBO");
+    return w.download(c);
+  };
+  const std::vector<float> texel = run(false), ssbo = run(true);
+  ASSERT_EQ(texel.size(), ssbo.size());
+  EXPECT_EQ(std::memcmp(texel.data(), ssbo.data(), texel.size() * sizeof(float)), 0);
 }
 
 TEST(Adam, MatchesCpuReference) { check_adam({1e-2f, 0.9f, 0.999f, 1e-8f, 0.0f, false}, "plain"); }

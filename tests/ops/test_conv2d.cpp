@@ -706,5 +706,17 @@ TEST(Conv2dErrors, PassWithWrongOutputShape) {
   EXPECT_EQ(g.rec().dispatch_count(), 0u);
 }
 
+// The weight gradient's split-K reduction reads its partial buffer through a texel buffer
+// (lavapipe's default) or a storage buffer: the same bits for dx, dw and db.
+TEST(Conv2d, WeightReductionTexelAndStorageBufferPathsAgreeBitwise) {
+  if (!test::supports_variant(KernelVariant::Lanes8)) GTEST_SKIP() << "no lanes8 on this device";
+  test::HostTensor x = test::random_tensor(Shape{2, 8, 12, 16}, 21), w = test::random_tensor(Shape{8, 8, 3, 3}, 22);
+  test::HostTensor b = test::random_tensor(Shape{8}, 23), dy = test::random_tensor(Shape{2, 8, 12, 16}, 24);
+  test::expect_texel_inputs_agree(
+      {x, w, b},
+      [](Graph& g, const std::vector<Tensor>& in) { return ops::conv2d(g, in[0], in[1], in[2], ops::Conv2dParams::square(1, 1)); },
+      &dy.data, "conv2d_bwd_weight_reduce_texel", true, "conv2d 3x3 8->8");
+}
+
 }  // namespace
 }  // namespace epc::test

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "engine/ops/reduce.hpp"
+#include "tests/support/kernel_variants.hpp"
 #include "tests/support/op_harness.hpp"
 #include "tests/support/test_env.hpp"
 
@@ -73,6 +74,20 @@ TEST(Reduce, MeanSpatialAndItsGradient) {
   }
   Graph g(test::ctx());
   EXPECT_THROW(ops::mean_spatial(g, g.alloc(Shape{3, 4}, "flat")), Error);
+}
+
+// sum and mean through texel buffers (lavapipe's default) and storage buffers: the same bits
+// (the harness's own loss sums too, so which kernel the op took is not checked here).
+TEST(Reduce, TexelAndStorageBufferPathsAgreeBitwise) {
+  if (!test::supports_variant(KernelVariant::Lanes8)) GTEST_SKIP() << "no lanes8 on this device";
+  for (const Shape& s : {Shape{3, 5, 64}, Shape{7, 13}}) {
+    test::HostTensor x = test::random_tensor(s, 8);
+    const std::vector<float> dy{0.75f};
+    test::expect_texel_inputs_agree({x}, [](Graph& g, const std::vector<Tensor>& in) { return ops::sum(g, in[0]); },
+                                    &dy, "sum_partial_texel", std::nullopt, "sum " + s.str());
+    test::expect_texel_inputs_agree({x}, [](Graph& g, const std::vector<Tensor>& in) { return ops::mean(g, in[0]); },
+                                    &dy, "sum_partial_texel", std::nullopt, "mean " + s.str());
+  }
 }
 
 TEST(Reduce, ReplaysAreBitwiseIdentical) {

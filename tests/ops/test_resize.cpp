@@ -6,6 +6,7 @@
 #include "engine/error.hpp"
 #include "engine/ops/resize.hpp"
 #include "tests/reference/resize_ref.hpp"
+#include "tests/support/kernel_variants.hpp"
 #include "tests/support/op_harness.hpp"
 #include "tests/support/test_env.hpp"
 
@@ -88,6 +89,22 @@ TEST(Resize, ReplaysAreBitwiseIdentical) {
   HostTensor dy = random_tensor(Shape{2, 3, 13, 5}, 5);
   test::expect_bitwise_replay({x}, resize_op(true, 13, 5), &dy.data, "resize_bilinear");
   test::expect_bitwise_replay({x}, resize_op(false, 13, 5), &dy.data, "resize_nearest");
+}
+
+// The texel-buffer kernels (lavapipe's default) and their storage-buffer twins give the same
+// bits, both modes, up and down, forward and backward; 378 floats take no RGBA32F view.
+TEST(Resize, TexelAndStorageBufferPathsAgreeBitwise) {
+  if (!test::supports_variant(KernelVariant::Lanes8)) GTEST_SKIP() << "no lanes8 on this device";
+  for (const Shape& s : {Shape{2, 3, 8, 12}, Shape{2, 3, 7, 9}})
+    for (const auto& [H2, W2] : {std::pair<int64_t, int64_t>{13, 8}, {4, 4}})
+      for (const bool bilinear : {true, false}) {
+        HostTensor x = random_tensor(s, 6), dy = random_tensor(Shape{s[0], s[1], H2, W2}, 7);
+        const std::string what = std::string(bilinear ? "bilinear " : "nearest ") + s.str() + " -> " +
+                                 std::to_string(H2) + "x" + std::to_string(W2);
+        test::expect_texel_inputs_agree({x}, resize_op(bilinear, H2, W2), &dy.data, "resize_texel", s.numel() % 4 == 0,
+                                        what);
+        test::expect_texel_inputs_agree({x}, resize_op(bilinear, H2, W2), &dy.data, "resize_bwd_texel", true, what);
+      }
 }
 
 TEST(Resize, BadInputsThrowAndRecordNothing) {
