@@ -1,5 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
+// variant: texel
 #extension GL_EXT_control_flow_attributes : require
 // hmp::edge_affinity: for E [N,1,H,W], kappa [N,2,H,W] with channel 0 the pair (p, p + x)
 // and channel 1 the pair (p, p + y):
@@ -10,8 +11,7 @@
 layout(local_size_x = LOSS_LX, local_size_y = LOSS_LY) in;
 layout(constant_id = 0) const uint MODE = 0;
 layout(constant_id = 1) const bool VEC = false;
-layout(std430, binding = 0) readonly buffer E { float e[]; };
-layout(std430, binding = 0) readonly buffer E4 { vec4 e4[]; };
+EPC_INPUT(0, e)
 layout(std430, binding = 1) buffer K { float kap[]; };
 layout(std430, binding = 1) buffer K4 { vec4 kap4[]; };
 layout(push_constant) uniform P { uint N, H, W; float alpha; } p;

@@ -1,5 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
+// variant: texel
 #extension GL_EXT_control_flow_attributes : require
 // Forward of hmp::motion_smoothness (MASKED, MAG) and hmp::normal_smoothness (neither): the
 // per-pixel map L(p) of common/loss_motion.glsl, [N,1,H,W].
@@ -8,12 +9,9 @@ layout(local_size_x = LOSS_LX, local_size_y = LOSS_LY) in;
 layout(constant_id = 0) const bool MASKED = true;
 layout(constant_id = 1) const bool MAG = true;
 layout(constant_id = 2) const bool VEC = false;
-layout(std430, binding = 0) readonly buffer Mot { float mot[]; };
-layout(std430, binding = 0) readonly buffer Mot4 { vec4 mot4[]; };
-layout(std430, binding = 1) readonly buffer Kap { float kap[]; };
-layout(std430, binding = 1) readonly buffer Kap4 { vec4 kap4[]; };
-layout(std430, binding = 2) readonly buffer Msk { float msk[]; };
-layout(std430, binding = 2) readonly buffer Msk4 { vec4 msk4[]; };
+EPC_INPUT(0, mot)
+EPC_INPUT(1, kap)
+EPC_INPUT(2, msk)
 layout(std430, binding = 3) buffer O { float o[]; };
 layout(std430, binding = 3) buffer O4 { vec4 o4[]; };
 layout(push_constant) uniform P { uint N, Cm, H, W; } p;

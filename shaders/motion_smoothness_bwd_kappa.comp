@@ -1,5 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
+// variant: texel
 #extension GL_EXT_control_flow_attributes : require
 // Gradient of hmp::motion_smoothness / normal_smoothness for kappa [N,2,H,W]: each pair
 // (p, n) enters L(p) and L(n), so
@@ -10,12 +11,9 @@ layout(local_size_x = LOSS_LX, local_size_y = LOSS_LY) in;
 layout(constant_id = 0) const bool MASKED = true;
 layout(constant_id = 1) const bool MAG = true;
 layout(constant_id = 2) const bool VEC = false;
-layout(std430, binding = 0) readonly buffer Mot { float mot[]; };
-layout(std430, binding = 0) readonly buffer Mot4 { vec4 mot4[]; };
-layout(std430, binding = 1) readonly buffer Msk { float msk[]; };
-layout(std430, binding = 1) readonly buffer Msk4 { vec4 msk4[]; };
-layout(std430, binding = 2) readonly buffer G { float gl[]; };
-layout(std430, binding = 2) readonly buffer G4 { vec4 gl4[]; };
+EPC_INPUT(0, mot)
+EPC_INPUT(1, msk)
+EPC_INPUT(2, gloss)
 layout(std430, binding = 3) buffer DK { float dk[]; };
 layout(std430, binding = 3) buffer DK4 { vec4 dk4[]; };
 layout(push_constant) uniform P { uint N, Cm, H, W; uint accumulate; } p;
@@ -28,8 +26,8 @@ void main() {
   const int W = int(p.W), H = int(p.H);
   const bool down = r.y + 1 < H;
   float gv[6], gd[4];
-  LOAD6_ZERO(gl, gl4, VEC, r.plane * HW + uint(r.y) * p.W, r.x0, p.W, gv);
-  if (down) LOAD4(gl, gl4, VEC, r.plane * HW + uint(r.y + 1) * p.W, r.x0, p.W, gd)
+  LOAD6_ZERO(gloss, gl4, VEC, r.plane * HW + uint(r.y) * p.W, r.x0, p.W, gv);
+  if (down) LOAD4(gloss, gl4, VEC, r.plane * HW + uint(r.y + 1) * p.W, r.x0, p.W, gd)
   else gd = float[4](0.0, 0.0, 0.0, 0.0);
   float ar[4] = float[4](0.0, 0.0, 0.0, 0.0), ad[4] = ar;
   for (uint c = 0u; c < p.Cm; ++c) {

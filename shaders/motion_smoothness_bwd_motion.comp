@@ -1,5 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
+// variant: texel
 #extension GL_EXT_control_flow_attributes : require
 // Gradient of hmp::motion_smoothness / normal_smoothness for the field (WRT 0, [N,Cm,H,W])
 // or the mask (WRT 1, [N,1,H,W]), as a gather. With g the upstream map and Md = S M:
@@ -11,14 +12,10 @@ layout(constant_id = 0) const bool MASKED = true;
 layout(constant_id = 1) const bool MAG = true;
 layout(constant_id = 2) const bool VEC = false;
 layout(constant_id = 3) const uint WRT = 0;
-layout(std430, binding = 0) readonly buffer Mot { float mot[]; };
-layout(std430, binding = 0) readonly buffer Mot4 { vec4 mot4[]; };
-layout(std430, binding = 1) readonly buffer Kap { float kap[]; };
-layout(std430, binding = 1) readonly buffer Kap4 { vec4 kap4[]; };
-layout(std430, binding = 2) readonly buffer Msk { float msk[]; };
-layout(std430, binding = 2) readonly buffer Msk4 { vec4 msk4[]; };
-layout(std430, binding = 3) readonly buffer G { float gl[]; };
-layout(std430, binding = 3) readonly buffer G4 { vec4 gl4[]; };
+EPC_INPUT(0, mot)
+EPC_INPUT(1, kap)
+EPC_INPUT(2, msk)
+EPC_INPUT(3, gloss)
 layout(std430, binding = 4) buffer DX { float dx[]; };
 layout(std430, binding = 4) buffer DX4 { vec4 dx4[]; };
 layout(push_constant) uniform P { uint N, Cm, H, W; uint accumulate; } p;
@@ -33,15 +30,15 @@ void main() {
   float kr[6], kd[4], ku[4], gv[6], gu[4], gd[4];
   LOAD6_ZERO(kap, kap4, VEC, kbase + uint(r.y) * p.W, r.x0, p.W, kr);
   LOAD4(kap, kap4, VEC, kbase + HW + uint(r.y) * p.W, r.x0, p.W, kd);
-  LOAD6_ZERO(gl, gl4, VEC, gbase + uint(r.y) * p.W, r.x0, p.W, gv);
+  LOAD6_ZERO(gloss, gl4, VEC, gbase + uint(r.y) * p.W, r.x0, p.W, gv);
   if (r.y >= 1) {
     LOAD4(kap, kap4, VEC, kbase + HW + uint(r.y - 1) * p.W, r.x0, p.W, ku);
-    LOAD4(gl, gl4, VEC, gbase + uint(r.y - 1) * p.W, r.x0, p.W, gu);
+    LOAD4(gloss, gl4, VEC, gbase + uint(r.y - 1) * p.W, r.x0, p.W, gu);
   } else {
     ku = float[4](0.0, 0.0, 0.0, 0.0);
     gu = ku;
   }
-  if (r.y + 1 < H) LOAD4(gl, gl4, VEC, gbase + uint(r.y + 1) * p.W, r.x0, p.W, gd)
+  if (r.y + 1 < H) LOAD4(gloss, gl4, VEC, gbase + uint(r.y + 1) * p.W, r.x0, p.W, gd)
   else gd = float[4](0.0, 0.0, 0.0, 0.0);
   // Pair weights (g(q) + g(n)) * kappa(q, n) for the four neighbours.
   float wr[4], wl[4], wd[4], wu[4];

@@ -1,5 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
+// variant: texel
 #extension GL_EXT_control_flow_attributes : require
 // Gradient of hmp::normals_from_depth for the depth, as a gather over the 3x3 pixels p whose
 // normal uses D(q). With G(p) = (g(p) - n (n . g(p))) / |v(p)| the gradient reaching v(p) and
@@ -11,11 +12,11 @@
 #include "loss_common.glsl"
 #include "loss_normals.glsl"
 layout(local_size_x = LOSS_LX, local_size_y = LOSS_LY) in;
-layout(std430, binding = 0) readonly buffer D { float dep[]; };
+EPC_INPUT(0, dep)
 layout(std430, binding = 1) readonly buffer KI { vec4 kin[]; };
-layout(std430, binding = 2) readonly buffer NO { float nrm[]; };
-layout(std430, binding = 3) readonly buffer IL { float invlen[]; };
-layout(std430, binding = 4) readonly buffer G { float gn[]; };
+EPC_INPUT(2, nrm)
+EPC_INPUT(3, invlen)
+EPC_INPUT(4, gn)
 layout(std430, binding = 5) buffer DD { float dd[]; };
 layout(push_constant) uniform P { uint N, H, W; uint accumulate; } p;
 
@@ -36,11 +37,11 @@ void main() {
     G[c] = vec3(0.0);
     if (in_[c]) {
       uint j = n * HW + uint(q.y) * p.W + uint(q.x);
-      X[c] = dep[j] * pixel_ray(k, q.x, q.y);
+      X[c] = READ(dep, j) * pixel_ray(k, q.x, q.y);
       uint jj = uint(q.y) * p.W + uint(q.x);
-      vec3 nv = vec3(nrm[(n * 3u) * HW + jj], nrm[(n * 3u + 1u) * HW + jj], nrm[(n * 3u + 2u) * HW + jj]);
-      vec3 gv = vec3(gn[(n * 3u) * HW + jj], gn[(n * 3u + 1u) * HW + jj], gn[(n * 3u + 2u) * HW + jj]);
-      G[c] = (gv - nv * dot(nv, gv)) * invlen[j];
+      vec3 nv = vec3(READ(nrm, (n * 3u) * HW + jj), READ(nrm, (n * 3u + 1u) * HW + jj), READ(nrm, (n * 3u + 2u) * HW + jj));
+      vec3 gv = vec3(READ(gn, (n * 3u) * HW + jj), READ(gn, (n * 3u + 1u) * HW + jj), READ(gn, (n * 3u + 2u) * HW + jj));
+      G[c] = (gv - nv * dot(nv, gv)) * READ(invlen, j);
     }
   }
   // q as the centre of its own normal.

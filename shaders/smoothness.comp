@@ -1,5 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
+// variant: texel
 #extension GL_EXT_control_flow_attributes : require
 // Forward of hmp::smoothness (formula in common/loss_smoothness.glsl): each invocation sums
 // t_x / count_x + t_y / count_y over its run of LOSS_RUN pixels into partial[invocation];
@@ -8,10 +9,8 @@
 layout(local_size_x = LOSS_LX, local_size_y = LOSS_LY) in;
 layout(constant_id = 0) const uint ORDER = 1;
 layout(constant_id = 1) const bool VEC = false;
-layout(std430, binding = 0) readonly buffer D { float d[]; };
-layout(std430, binding = 0) readonly buffer D4 { vec4 d4[]; };
-layout(std430, binding = 1) readonly buffer I { float img[]; };
-layout(std430, binding = 1) readonly buffer I4 { vec4 img4[]; };
+EPC_INPUT(0, d)
+EPC_INPUT(1, img)
 layout(std430, binding = 2) writeonly buffer Part { float part[]; };
 layout(push_constant) uniform P { uint N, K, C, H, W; float inv_nx, inv_ny; uint runs; } p;
 

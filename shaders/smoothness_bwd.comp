@@ -1,5 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
+// variant: texel
 #extension GL_EXT_control_flow_attributes : require
 // Gradient of hmp::smoothness with respect to d (the image is not differentiated), as a
 // gather: with c(p) = sign(difference at p) * weight(p) / count (0 where the term does not
@@ -11,10 +12,8 @@
 layout(local_size_x = LOSS_LX, local_size_y = LOSS_LY) in;
 layout(constant_id = 0) const uint ORDER = 1;
 layout(constant_id = 1) const bool VEC = false;
-layout(std430, binding = 0) readonly buffer D { float d[]; };
-layout(std430, binding = 0) readonly buffer D4 { vec4 d4[]; };
-layout(std430, binding = 1) readonly buffer I { float img[]; };
-layout(std430, binding = 1) readonly buffer I4 { vec4 img4[]; };
+EPC_INPUT(0, d)
+EPC_INPUT(1, img)
 layout(std430, binding = 2) readonly buffer DY { float dy[]; };
 layout(std430, binding = 3) buffer DX { float dx[]; };
 layout(std430, binding = 3) buffer DX4 { vec4 dx4[]; };

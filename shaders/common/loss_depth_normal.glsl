@@ -4,7 +4,7 @@
 //   psi_i(j) = (n_i . X(i)) / (n_i . r(j)) = D(i) rho_ij,   rho_ij = (n_i . r(i)) / (n_i . r(j)),
 // and the per-pixel map is L(i) = sum_{j in N4(i)} kappa(i, j) |D(j) - psi_i(j)|. A pair whose
 // denominator |n_i . r(j)| < ASAP_DEN_EPS (the plane nearly contains the ray) is left out.
-// The including shader declares dep (depth), nrm (normals [N,3,H,W]), kin (vec4 intrinsics),
+// The including shader declares dep (depth), nrm (normals [N,3,H,W], an EPC_INPUT), kin (vec4 intrinsics),
 // kap (kappa [N,2,H,W]) and the push block p with N, H, W.
 #ifndef LOSS_DEPTH_NORMAL_GLSL
 #define LOSS_DEPTH_NORMAL_GLSL
@@ -18,7 +18,7 @@ bool inside(ivec2 q) { return q.x >= 0 && q.y >= 0 && q.x < int(p.W) && q.y < in
 uint pix(uint n, ivec2 q) { return n * p.H * p.W + uint(q.y) * p.W + uint(q.x); }
 vec3 normal_at(uint n, ivec2 q) {
   const uint HW = p.H * p.W, j = uint(q.y) * p.W + uint(q.x);
-  return vec3(nrm[(n * 3u) * HW + j], nrm[(n * 3u + 1u) * HW + j], nrm[(n * 3u + 2u) * HW + j]);
+  return vec3(READ(nrm, (n * 3u) * HW + j), READ(nrm, (n * 3u + 1u) * HW + j), READ(nrm, (n * 3u + 2u) * HW + j));
 }
 // Index into kappa of the pair (q, q + N4_OFF[dir]); the pair must exist.
 uint kappa_index(uint n, ivec2 q, int dir) {

@@ -15,6 +15,7 @@
 #include "tests/reference/losses_ref.hpp"
 #include "tests/reference/normals_ref.hpp"
 #include "tests/reference/smoothness_ref.hpp"
+#include "tests/support/kernel_variants.hpp"
 #include "tests/support/op_harness.hpp"
 #include "tests/support/test_env.hpp"
 
@@ -213,6 +214,22 @@ TEST(Normals, ReplaysAreBitwiseIdentical) {
     hmp::DneTerms t = hmp::dne_losses(g, in[0], in[1], in[2], 1.0f);
     return ops::add(g, ops::add(g, t.depth, t.normal), t.edge);
   }, &dy, "dne_losses");
+}
+
+// L_dne (normals, the ASAP term, kappa, normal smoothness and their gradients) through texel
+// buffers (lavapipe's default) and storage buffers: the same bits.
+TEST(Normals, TexelAndStorageBufferPathsAgreeBitwise) {
+  if (!test::supports_variant(KernelVariant::Lanes8)) GTEST_SKIP() << "no lanes8 on this device";
+  const Shape s{2, 1, 12, 16};
+  HostTensor d = random_tensor(s, 96, 2.f, 8.f), K = intrinsics(s), E = random_tensor(s, 97, 0.f, 1.f);
+  std::vector<float> dy = {1.0f};
+  auto dne = [](Graph& g, const std::vector<Tensor>& in) {
+    hmp::DneTerms t = hmp::dne_losses(g, in[0], in[1], in[2], 1.0f);
+    return ops::add(g, ops::add(g, t.depth, t.normal), t.edge);
+  };
+  for (const char* k : {"normals_bwd_texel", "depth_normal_bwd_texel", "edge_affinity_bwd_texel",
+                        "motion_smoothness_bwd_motion_texel"})
+    test::expect_texel_inputs_agree({d, K, E}, dne, &dy, k, true, std::string("dne_losses: ") + k);
 }
 
 void expect_rejected(const std::function<void()>& call, const std::vector<std::string>& words) {

@@ -13,6 +13,7 @@
 #include "engine/error.hpp"
 #include "hmp/smoothness.hpp"
 #include "tests/reference/smoothness_ref.hpp"
+#include "tests/support/kernel_variants.hpp"
 #include "tests/support/op_harness.hpp"
 #include "tests/support/test_env.hpp"
 
@@ -210,6 +211,27 @@ TEST(Smoothness, ReplaysAreBitwiseIdentical) {
   test::expect_bitwise_replay({M, E, E}, [](Graph& g, const std::vector<Tensor>& in) {
     return hmp::motion_smoothness(g, in[0], hmp::edge_affinity(g, in[1], 5.0f), in[2]);
   }, &dm.data, "motion_smoothness(edge_affinity)");
+}
+
+// Through texel buffers (lavapipe's default) and storage buffers, the same bits: the
+// edge-aware smoothness of both orders (vec4 rows and odd ones), and the masked motion
+// smoothness through edge_affinity with every gradient.
+TEST(Smoothness, TexelAndStorageBufferPathsAgreeBitwise) {
+  if (!test::supports_variant(KernelVariant::Lanes8)) GTEST_SKIP() << "no lanes8 on this device";
+  std::vector<float> dy = {1.0f};
+  for (const int w : {20, 17}) {
+    HostTensor d = random_tensor(Shape{2, 1, 16, w}, 74), img = random_tensor(Shape{2, 3, 16, w}, 75, 0.f, 1.f);
+    for (int order : {1, 2})
+      test::expect_texel_inputs_agree({d, img}, [&](Graph& g, const std::vector<Tensor>& in) { return smooth_op(g, in, order); },
+                                      &dy, "smoothness_bwd_texel", true,
+                                      "smoothness " + std::to_string(order) + " W " + std::to_string(w));
+  }
+  HostTensor M = random_tensor(Shape{2, 3, 16, 20}, 76), E = random_tensor(Shape{2, 1, 16, 20}, 77, 0.f, 1.f);
+  HostTensor S = random_tensor(Shape{2, 1, 16, 20}, 78, 0.f, 1.f), dm = random_tensor(Shape{2, 1, 16, 20}, 79);
+  for (const char* k : {"motion_smoothness_texel", "motion_smoothness_bwd_motion_texel", "motion_smoothness_bwd_kappa_texel"})
+    test::expect_texel_inputs_agree({M, E, S}, [](Graph& g, const std::vector<Tensor>& in) {
+      return hmp::motion_smoothness(g, in[0], hmp::edge_affinity(g, in[1], 5.0f), in[2]);
+    }, &dm.data, k, true, std::string("motion_smoothness(edge_affinity): ") + k);
 }
 
 void expect_rejected(const std::function<void()>& call, const std::vector<std::string>& words) {
