@@ -974,8 +974,10 @@ void record_backward_bias(Graph& g, const ConvPush& c, const Tensor& dy, const T
   push.splits = div_up(rows, push.split_rows);
   push.count = c.OC;
   Tensor part = g.alloc(Shape{int64_t(push.splits) * c.OC}, db.name() + ".partial");
-  const Kernel& k1 = g.ctx().kernels().get("conv2d_bwd_bias", 2);
-  g.rec().dispatch("conv2d_bwd_bias", k1, {{dy, Access::Read}, {part, Access::Write}}, push,
+  const bool texel = detail::texel_inputs(g.ctx(), {dy});
+  const Kernel& k1 =
+      g.ctx().kernels().get(detail::io_kernel("conv2d_bwd_bias", texel), 2, {}, texel ? binding_bits({0}) : 0);
+  g.rec().dispatch("conv2d_bwd_bias", k1, {detail::io_input(dy, texel), {part, Access::Write}}, push,
                    {uint32_t(std::clamp<int64_t>(div_up(int64_t(push.splits) * c.OC, kLocal), 1, 4096)), 1, 1},
                    {double(dy.numel()), double(dy.bytes() + part.bytes())});
   const Kernel& k2 = g.ctx().kernels().get("conv2d_bwd_weight_reduce", 2);
