@@ -115,7 +115,9 @@ void expect_texel_inputs_agree(const std::vector<HostTensor>& inputs, const Devi
   auto requests = [&] { return ctx().kernels().requests(texel_kernel); };
   size_t before = requests();
   const OpResult texel = run_op(inputs, op, dy);
-  if (expect_texel) EXPECT_EQ(requests() > before, *expect_texel) << what << ": " << texel_kernel << " recorded by default";
+  if (expect_texel) {
+    EXPECT_EQ(requests() > before, *expect_texel) << what << ": " << texel_kernel << " recorded by default";
+  }
   setenv("EPC_TENSOR_IO_SSBO", "1", 1);
   before = requests();
   const OpResult ssbo = run_op(inputs, op, dy);
