@@ -58,7 +58,7 @@ void Adam::record_step(Graph& g) {
     if (n % 4 != 0) throw Error("adam: bucket of " + std::to_string(n) + " floats is not vec4-padded");
     // The gradients through a texel buffer where they fit (ops/tensor_io.hpp).
     const bool texel = ops::detail::texel_inputs(g.ctx(), {buckets[i].grads});
-    const Kernel& k = g.ctx().kernels().get(ops::detail::io_kernel("adam", texel), 5, spec, texel ? binding_bits({1}) : 0);
+    const Kernel& k = ops::detail::io_kernel(g.ctx(), "adam", 5, texel, {1}, spec);
     const AdamPush push{n, options_.beta1, options_.beta2, options_.eps, options_.weight_decay};
     g.rec().dispatch("adam", k,
                      {{buckets[i].values, Access::ReadWrite}, ops::detail::io_input(buckets[i].grads, texel),

@@ -57,6 +57,9 @@ namespace {
 
 using loss_detail::fail;
 using ops::detail::describe;
+using ops::detail::io_input;
+using ops::detail::io_kernel;
+using ops::detail::texel_inputs;
 
 struct MaskedMeanSpec {  // shaders/masked_mean.comp
   bool bcast = false;  // BCAST: an [N,1,H,W] mask for an [N,C,H,W] input
@@ -103,16 +106,15 @@ Tensor masked_mean(Graph& g, const Tensor& x, const Tensor& mask, float eps) {
   const uint32_t n = ops::detail::u32(x.numel(), op);
   const int64_t chunk = (int64_t(ops::detail::div_up(n, std::min<int64_t>(2048, n))) + 15) / 16 * 16;
   const uint32_t parts = ops::detail::div_up(n, chunk);
-  const bool texel = ops::detail::texel_inputs(g.ctx(), {x, mask});
-  const Kernel& k1 = g.ctx().kernels().get(ops::detail::io_kernel("masked_mean", texel), 3,
-                                           MaskedMeanSpec{.bcast = bcast, .vec = !bcast || hw % 4 == 0},
-                                           texel ? binding_bits({0, 1}) : 0);
+  const bool texel = texel_inputs(g.ctx(), {x, mask});
+  const Kernel& k1 = io_kernel(g.ctx(), "masked_mean", 3, texel, {0, 1},
+                               MaskedMeanSpec{.bcast = bcast, .vec = !bcast || hw % 4 == 0});
   const Kernel& k2 = g.ctx().kernels().get("masked_mean_final", 3);
   Tensor part = g.alloc(Shape{int64_t(parts), 2}, "masked_mean.partial");
   Tensor aux = g.alloc(Shape{2}, "masked_mean.sums");
   Tensor y = g.alloc(Shape{1}, "masked_mean(" + x.name() + ", " + mask.name() + ")");
   const MaskedMeanPush p1{n, parts, uint32_t(chunk), chw, hw, reps};
-  g.rec().dispatch(op, k1, {ops::detail::io_input(x, texel), ops::detail::io_input(mask, texel), {part, Access::Write}}, p1,
+  g.rec().dispatch(op, k1, {io_input(x, texel), io_input(mask, texel), {part, Access::Write}}, p1,
                    ops::detail::grid(parts), {2.0 * n, double(x.bytes() + mask.bytes())});
   const MaskedMeanFinalPush p2{parts, eps};
   g.rec().dispatch(op, k2, {{part, Access::Read}, {y, Access::Write}, {aux, Access::Write}}, p2, {1, 1, 1},
@@ -123,13 +125,12 @@ Tensor masked_mean(Graph& g, const Tensor& x, const Tensor& mask, float eps) {
         const Tensor& t = wrt == 0 ? x : mask;
         if (!t.requires_grad()) continue;
         GradTarget d = gg.grad_target(t);
-        const Kernel& kb = gg.ctx().kernels().get(ops::detail::io_kernel("masked_mean_bwd", texel), 5,
-                                                  MaskedMeanBwdSpec{.wrt = wrt, .bcast = bcast},
-                                                  texel ? binding_bits({0, 1}) : 0);
+        const Kernel& kb = io_kernel(gg.ctx(), "masked_mean_bwd", 5, texel, {0, 1},
+                                     MaskedMeanBwdSpec{.wrt = wrt, .bcast = bcast});
         const MaskedMeanBwdPush bp{n, chw, hw, reps, eps, d.accumulate};
         const auto groups = wrt == 0 ? ops::detail::ew_grid(n) : ops::detail::grid(mask.numel());
         gg.rec().dispatch(std::string(op) + "_bwd", kb,
-                          {ops::detail::io_input(x, texel), ops::detail::io_input(mask, texel), {aux, Access::Read},
+                          {io_input(x, texel), io_input(mask, texel), {aux, Access::Read},
                            {gg.grad(y), Access::Read},
                            {d.grad, d.accumulate ? Access::ReadWrite : Access::Write}},
                           bp, groups, {2.0 * n, double(x.bytes() + mask.bytes() + t.bytes())});

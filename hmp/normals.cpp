@@ -18,6 +18,9 @@ namespace {
 
 using detail::check_intrinsics;
 using loss_detail::fail;
+using ops::detail::io_input;
+using ops::detail::io_kernel;
+using ops::detail::texel_inputs;
 using ops::detail::describe;
 
 Access grad_access(const GradTarget& t) { return t.accumulate ? Access::ReadWrite : Access::Write; }
@@ -41,24 +44,24 @@ Tensor normals_from_depth(Graph& g, const Tensor& depth, const Tensor& K) {
   if (d.h < 2 || d.w < 2) fail(op, "depth " + describe(depth) + ": H and W must be at least 2");
   check_intrinsics(op, K, depth, "depth");
   ops::detail::u32(int64_t(d.numel()) * 3, op);
-  const bool texel = ops::detail::texel_inputs(g.ctx(), {depth});
-  const Kernel& k = g.ctx().kernels().get(ops::detail::io_kernel("normals", texel), 4, {}, texel ? binding_bits({0}) : 0);
+  const bool texel = texel_inputs(g.ctx(), {depth});
+  const Kernel& k = io_kernel(g.ctx(), "normals", 4, texel, {0});
   Tensor normals = g.alloc(Shape{int64_t(d.n), 3, int64_t(d.h), int64_t(d.w)}, "normals(" + depth.name() + ")");
   Tensor invlen = g.alloc(depth.shape(), "normals.inverse_length");
   const PlanesPush push{d.n, d.h, d.w};
   const auto groups = loss_detail::pixel_grid(g, d.n, d.h, d.w, op);
-  g.rec().dispatch(op, k, {ops::detail::io_input(depth, texel), {K, Access::Read}, {normals, Access::Write}, {invlen, Access::Write}},
+  g.rec().dispatch(op, k, {io_input(depth, texel), {K, Access::Read}, {normals, Access::Write}, {invlen, Access::Write}},
                    push, groups, {150.0 * double(d.numel()), double(depth.bytes() * 2 + normals.bytes())});
   if (g.needs_grad({depth})) {
     g.record_backward(op, {normals}, [=](Graph& gg) {
       GradTarget dt = gg.grad_target(depth);
       const PlanesBwdPush bp{d.n, d.h, d.w, dt.accumulate};
       const Tensor gn = gg.grad(normals);
-      const bool tb = ops::detail::texel_inputs(gg.ctx(), {depth, normals, invlen, gn});
-      const Kernel& kb = gg.ctx().kernels().get(ops::detail::io_kernel("normals_bwd", tb), 6, {},
-                                                tb ? binding_bits({0, 2, 3, 4}) : 0);
+      const bool tb = texel_inputs(gg.ctx(), {depth, normals, invlen, gn});
+      const Kernel& kb = io_kernel(gg.ctx(), "normals_bwd", 6, tb, {0, 2, 3, 4});
       gg.rec().dispatch(std::string(op) + "_bwd", kb,
-                        {ops::detail::io_input(depth, tb), {K, Access::Read}, ops::detail::io_input(normals, tb), ops::detail::io_input(invlen, tb), ops::detail::io_input(gn, tb),
+                        {io_input(depth, tb), {K, Access::Read}, io_input(normals, tb), io_input(invlen, tb),
+                         io_input(gn, tb),
                          {dt.grad, grad_access(dt)}},
                         bp, groups, {400.0 * double(d.numel()), double(depth.bytes() * 3 + normals.bytes() * 2)});
     });
@@ -79,14 +82,14 @@ Tensor depth_normal_smoothness(Graph& g, const Tensor& depth, const Tensor& norm
   if (dk.n != d.n || dk.c != 2 || dk.h != d.h || dk.w != d.w)
     fail(op, "kappa " + describe(kappa) + " must be [N,2,H,W] for depth " + describe(depth));
   check_intrinsics(op, K, depth, "depth");
-  const bool texel = ops::detail::texel_inputs(g.ctx(), {depth, normals, kappa});
-  const Kernel& k =
-      g.ctx().kernels().get(ops::detail::io_kernel("depth_normal", texel), 5, {}, texel ? binding_bits({0, 1, 3}) : 0);
+  const bool texel = texel_inputs(g.ctx(), {depth, normals, kappa});
+  const Kernel& k = io_kernel(g.ctx(), "depth_normal", 5, texel, {0, 1, 3});
   Tensor out = g.alloc(depth.shape(), "depth_normal_smoothness(" + depth.name() + ")");
   const PlanesPush push{d.n, d.h, d.w};
   const auto groups = loss_detail::pixel_grid(g, d.n, d.h, d.w, op);
   g.rec().dispatch(op, k,
-                   {ops::detail::io_input(depth, texel), ops::detail::io_input(normals, texel), {K, Access::Read}, ops::detail::io_input(kappa, texel), {out, Access::Write}},
+                   {io_input(depth, texel), io_input(normals, texel), {K, Access::Read}, io_input(kappa, texel),
+                    {out, Access::Write}},
                    push, groups, {80.0 * double(d.numel()), double(depth.bytes() * 2 + normals.bytes() + kappa.bytes())});
   if (g.needs_grad({depth, normals, kappa})) {
     g.record_backward(op, {out}, [=](Graph& gg) {
@@ -96,13 +99,13 @@ Tensor depth_normal_smoothness(Graph& g, const Tensor& depth, const Tensor& norm
         const Tensor& t = *targets[wrt];
         if (!t.requires_grad()) continue;
         GradTarget dt = gg.grad_target(t);
-        const bool tb = ops::detail::texel_inputs(gg.ctx(), {depth, normals, kappa, gy});
-        const Kernel& kb = gg.ctx().kernels().get(ops::detail::io_kernel("depth_normal_bwd", tb), 6,
-                                                  DepthNormalBwdSpec{.wrt = wrt}, tb ? binding_bits({0, 1, 3, 4}) : 0);
+        const bool tb = texel_inputs(gg.ctx(), {depth, normals, kappa, gy});
+        const Kernel& kb = io_kernel(gg.ctx(), "depth_normal_bwd", 6, tb, {0, 1, 3, 4}, DepthNormalBwdSpec{.wrt = wrt});
         const PlanesBwdPush bp{d.n, d.h, d.w, dt.accumulate};
         static const char* names[3] = {"_bwd_depth", "_bwd_normals", "_bwd_kappa"};
         gg.rec().dispatch(std::string(op) + names[wrt], kb,
-                          {ops::detail::io_input(depth, tb), ops::detail::io_input(normals, tb), {K, Access::Read}, ops::detail::io_input(kappa, tb), ops::detail::io_input(gy, tb),
+                          {io_input(depth, tb), io_input(normals, tb), {K, Access::Read}, io_input(kappa, tb),
+                           io_input(gy, tb),
                            {dt.grad, grad_access(dt)}},
                           bp, groups,
                           {150.0 * double(d.numel()),

@@ -15,6 +15,9 @@ namespace {
 
 using loss_detail::fail;
 using ops::detail::describe;
+using ops::detail::io_input;
+using ops::detail::io_kernel;
+using ops::detail::texel_inputs;
 
 // MODE of ssim.comp and ssim_bwd.comp.
 enum SsimMode : uint32_t { kSsimLoss = 0, kPhotometric = 1 };
@@ -49,10 +52,8 @@ Tensor ssim_op(Graph& g, const Tensor& x, const Tensor& y, bool photometric, flo
   const bool grad = g.needs_grad({x, y});
   // The images (and in the backward the sensitivities and dy) through texel buffers where they
   // fit (engine/ops/tensor_io.hpp).
-  const bool texel = ops::detail::texel_inputs(g.ctx(), {x, y});
-  const Kernel& k = g.ctx().kernels().get(ops::detail::io_kernel("ssim", texel), 4,
-                                          SsimSpec{.mode = mode, .store = grad, .vec = vec},
-                                          texel ? binding_bits({0, 1}) : 0);
+  const bool texel = texel_inputs(g.ctx(), {x, y});
+  const Kernel& k = io_kernel(g.ctx(), "ssim", 4, texel, {0, 1}, SsimSpec{.mode = mode, .store = grad, .vec = vec});
   const Shape out_shape = photometric ? Shape{int64_t(d.n), 1, int64_t(d.h), int64_t(d.w)} : x.shape();
   Tensor out = g.alloc(out_shape, std::string(op) + "(" + x.name() + ", " + y.name() + ")");
   Tensor sens = grad ? g.alloc(Shape{4, int64_t(d.n * d.c), int64_t(d.h), int64_t(d.w)}, std::string(op) + ".sens")
@@ -66,7 +67,7 @@ Tensor ssim_op(Graph& g, const Tensor& x, const Tensor& y, bool photometric, flo
   // ~40 flops per channel-pixel for the windows and the SSIM; bytes: both images, the map
   // and (when training) the four sensitivity planes.
   g.rec().dispatch(op, k,
-                   {ops::detail::io_input(x, texel), ops::detail::io_input(y, texel), {out, Access::Write},
+                   {io_input(x, texel), io_input(y, texel), {out, Access::Write},
                     {sens, Access::Write}},
                    push, fwd_groups,
                    {45.0 * px, double(x.bytes() + y.bytes() + out.bytes()) + (grad ? double(sens.bytes()) : 0.0)});
@@ -77,15 +78,14 @@ Tensor ssim_op(Graph& g, const Tensor& x, const Tensor& y, bool photometric, flo
         if (!t.requires_grad()) continue;
         GradTarget dt = gg.grad_target(t);
         const Tensor dy = gg.grad(out);
-        const bool tb = ops::detail::texel_inputs(gg.ctx(), {x, y, sens, dy});
-        const Kernel& kb = gg.ctx().kernels().get(ops::detail::io_kernel("ssim_bwd", tb), 5,
-                                                  SsimBwdSpec{.wrt = wrt, .mode = mode, .vec = vec},
-                                                  tb ? binding_bits({0, 1, 2, 3}) : 0);
+        const bool tb = texel_inputs(gg.ctx(), {x, y, sens, dy});
+        const Kernel& kb = io_kernel(gg.ctx(), "ssim_bwd", 5, tb, {0, 1, 2, 3},
+                                     SsimBwdSpec{.wrt = wrt, .mode = mode, .vec = vec});
         const SsimBwdPush bp{d.n, d.c, d.h, d.w, photometric ? beta / float(d.c) : 1.0f,
                              photometric ? 1.0f / float(d.c) : 0.0f, dt.accumulate};
         gg.rec().dispatch(std::string(op) + "_bwd", kb,
-                          {ops::detail::io_input(x, tb), ops::detail::io_input(y, tb), ops::detail::io_input(sens, tb),
-                           ops::detail::io_input(dy, tb), {dt.grad, dt.accumulate ? Access::ReadWrite : Access::Write}},
+                          {io_input(x, tb), io_input(y, tb), io_input(sens, tb),
+                           io_input(dy, tb), {dt.grad, dt.accumulate ? Access::ReadWrite : Access::Write}},
                           bp, bwd_groups,
                           {30.0 * px, double(x.bytes() + y.bytes() + dy.bytes() + t.bytes() * (1 + dt.accumulate)) +
                                           0.75 * double(sens.bytes())});

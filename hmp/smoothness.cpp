@@ -17,6 +17,9 @@ namespace {
 
 using loss_detail::fail;
 using ops::detail::describe;
+using ops::detail::io_input;
+using ops::detail::io_kernel;
+using ops::detail::texel_inputs;
 
 Access grad_access(const GradTarget& t) { return t.accumulate ? Access::ReadWrite : Access::Write; }
 
@@ -82,21 +85,20 @@ Tensor pair_smoothness(Graph& g, const Tensor& M, const Tensor& kappa, const Ten
   const bool masked = S != nullptr;
   // The field, kappa and the mask through texel buffers where they fit (engine/ops/tensor_io.hpp);
   // without a mask, binding 2 (unread) takes the field's view.
-  const bool texel = masked ? ops::detail::texel_inputs(g.ctx(), {M, kappa, *S}) : ops::detail::texel_inputs(g.ctx(), {M, kappa});
+  const bool texel = texel_inputs(g.ctx(), {M, kappa, masked ? *S : M});
   const Tensor mask = masked ? *S : texel ? M : loss_detail::unused_binding(g);
   const PairSmoothnessSpec spec{.masked = masked, .magnitude = magnitude, .vec = d.w % 4 == 0};
-  const Kernel& k = g.ctx().kernels().get(ops::detail::io_kernel("motion_smoothness", texel), 4, spec,
-                                          texel ? binding_bits({0, 1, 2}) : 0);
+  const Kernel& k = io_kernel(g.ctx(), "motion_smoothness", 4, texel, {0, 1, 2}, spec);
   Tensor out = g.alloc(Shape{int64_t(d.n), 1, int64_t(d.h), int64_t(d.w)}, std::string(op) + "(" + M.name() + ")");
   const PairSmoothnessPush push{d.n, d.c, d.h, d.w};
   const auto groups = loss_detail::run_grid(g, d.n, d.h, d.w, op);
-  g.rec().dispatch(op, k, {ops::detail::io_input(M, texel), ops::detail::io_input(kappa, texel), ops::detail::io_input(mask, texel), {out, Access::Write}},
+  g.rec().dispatch(op, k, {io_input(M, texel), io_input(kappa, texel), io_input(mask, texel), {out, Access::Write}},
                    push, groups,
                    {14.0 * double(d.numel()), double(M.bytes() + kappa.bytes() + out.bytes() + (masked ? mask.bytes() : 0))});
   if (g.needs_grad({M, kappa, mask})) {
     g.record_backward(op, {out}, [=](Graph& gg) {
       const Tensor gy = gg.grad(out);
-      const bool tb = texel && ops::detail::texel_inputs(gg.ctx(), {gy});
+      const bool tb = texel && texel_inputs(gg.ctx(), {gy});
       const Tensor mask_b = masked ? mask : tb ? M : loss_detail::unused_binding(gg);
       PairSmoothnessBwdPush bp{d.n, d.c, d.h, d.w, 0};
       for (uint32_t wrt = 0; wrt < 2; ++wrt) {  // the field, then the mask
@@ -105,19 +107,19 @@ Tensor pair_smoothness(Graph& g, const Tensor& M, const Tensor& kappa, const Ten
         GradTarget dt = gg.grad_target(t);
         bp.accumulate = dt.accumulate;
         const Kernel& kb =
-            gg.ctx().kernels().get(ops::detail::io_kernel("motion_smoothness_bwd_motion", tb), 5,
-                                   PairSmoothnessBwdSpec{.pair = spec, .wrt = wrt}, tb ? binding_bits({0, 1, 2, 3}) : 0);
+            io_kernel(gg.ctx(), "motion_smoothness_bwd_motion", 5, tb, {0, 1, 2, 3},
+                      PairSmoothnessBwdSpec{.pair = spec, .wrt = wrt});
         gg.rec().dispatch(std::string(op) + (wrt == 0 ? "_bwd_field" : "_bwd_mask"), kb,
-                          {ops::detail::io_input(M, tb), ops::detail::io_input(kappa, tb), ops::detail::io_input(mask_b, tb), ops::detail::io_input(gy, tb), {dt.grad, grad_access(dt)}},
+                          {io_input(M, tb), io_input(kappa, tb), io_input(mask_b, tb), io_input(gy, tb),
+                           {dt.grad, grad_access(dt)}},
                           bp, groups, {20.0 * double(d.numel()), double(M.bytes() * 2 + kappa.bytes() + gy.bytes())});
       }
       if (kappa.requires_grad()) {
         GradTarget dt = gg.grad_target(kappa);
         bp.accumulate = dt.accumulate;
-        const Kernel& kb = gg.ctx().kernels().get(ops::detail::io_kernel("motion_smoothness_bwd_kappa", tb), 4, spec,
-                                                  tb ? binding_bits({0, 1, 2}) : 0);
+        const Kernel& kb = io_kernel(gg.ctx(), "motion_smoothness_bwd_kappa", 4, tb, {0, 1, 2}, spec);
         gg.rec().dispatch(std::string(op) + "_bwd_kappa", kb,
-                          {ops::detail::io_input(M, tb), ops::detail::io_input(mask_b, tb), ops::detail::io_input(gy, tb), {dt.grad, grad_access(dt)}},
+                          {io_input(M, tb), io_input(mask_b, tb), io_input(gy, tb), {dt.grad, grad_access(dt)}},
                           bp, groups, {8.0 * double(d.numel()), double(M.bytes() + gy.bytes() + kappa.bytes())});
       }
     });
@@ -146,22 +148,21 @@ Tensor smoothness(Graph& g, const Tensor& d, const Tensor& image, int order) {
   const uint32_t parts = ops::detail::u32(int64_t(planes * dd.h * runs), op);
   const auto groups = loss_detail::run_grid(g, planes, dd.h, dd.w, op);
   const SmoothnessSpec spec{.order = uint32_t(order), .vec = vec};
-  const bool texel = ops::detail::texel_inputs(g.ctx(), {d, image});
-  const Kernel& k =
-      g.ctx().kernels().get(ops::detail::io_kernel("smoothness", texel), 3, spec, texel ? binding_bits({0, 1}) : 0);
+  const bool texel = texel_inputs(g.ctx(), {d, image});
+  const Kernel& k = io_kernel(g.ctx(), "smoothness", 3, texel, {0, 1}, spec);
   Tensor part = g.alloc(Shape{int64_t(parts)}, "smoothness.partial");
   const SmoothnessPush push{dd.n, dd.c, di.c, dd.h, dd.w, inv_nx, inv_ny, runs};
-  g.rec().dispatch(op, k, {ops::detail::io_input(d, texel), ops::detail::io_input(image, texel), {part, Access::Write}}, push, groups,
+  g.rec().dispatch(op, k, {io_input(d, texel), io_input(image, texel), {part, Access::Write}}, push, groups,
                    {double(dd.numel()) * (8.0 + 6.0 * di.c), double(d.bytes() + image.bytes() * dd.c + part.bytes())});
   Tensor y = ops::sum(g, part);
   if (g.needs_grad({d})) {
     g.record_backward(op, {y}, [=](Graph& gg) {
       GradTarget dt = gg.grad_target(d);
-      const Kernel& kb =
-          gg.ctx().kernels().get(ops::detail::io_kernel("smoothness_bwd", texel), 4, spec, texel ? binding_bits({0, 1}) : 0);
+      const Kernel& kb = io_kernel(gg.ctx(), "smoothness_bwd", 4, texel, {0, 1}, spec);
       const SmoothnessBwdPush bp{dd.n, dd.c, di.c, dd.h, dd.w, inv_nx, inv_ny, dt.accumulate};
       gg.rec().dispatch(std::string(op) + "_bwd", kb,
-                        {ops::detail::io_input(d, texel), ops::detail::io_input(image, texel), {gg.grad(y), Access::Read}, {dt.grad, grad_access(dt)}},
+                        {io_input(d, texel), io_input(image, texel), {gg.grad(y), Access::Read},
+                         {dt.grad, grad_access(dt)}},
                         bp, groups,
                         {double(dd.numel()) * (16.0 + 12.0 * di.c),
                          double(d.bytes() * (2 + dt.accumulate) + image.bytes() * dd.c)});
@@ -178,25 +179,23 @@ Tensor edge_affinity(Graph& g, const Tensor& E, float alpha, Affinity form) {
   if (!std::isfinite(alpha) || (form == Affinity::Exp && alpha < 0.0f))
     fail(op, "alpha must be finite and >= 0, got " + std::to_string(alpha));
   if (form != Affinity::Exp && form != Affinity::OneMinus) fail(op, "unknown affinity form");
-  const bool texel = ops::detail::texel_inputs(g.ctx(), {E});
-  const Kernel& k = g.ctx().kernels().get(ops::detail::io_kernel("edge_affinity", texel), 2,
-                                          EdgeAffinitySpec{.form = form, .vec = d.w % 4 == 0},
-                                          texel ? binding_bits({0}) : 0);
+  const bool texel = texel_inputs(g.ctx(), {E});
+  const Kernel& k =
+      io_kernel(g.ctx(), "edge_affinity", 2, texel, {0}, EdgeAffinitySpec{.form = form, .vec = d.w % 4 == 0});
   Tensor kappa = g.alloc(Shape{int64_t(d.n), 2, int64_t(d.h), int64_t(d.w)}, "edge_affinity(" + E.name() + ")");
   const EdgeAffinityPush push{d.n, d.h, d.w, alpha};
   const auto groups = loss_detail::run_grid(g, d.n, d.h, d.w, op);
-  g.rec().dispatch(op, k, {ops::detail::io_input(E, texel), {kappa, Access::Write}}, push, groups,
+  g.rec().dispatch(op, k, {io_input(E, texel), {kappa, Access::Write}}, push, groups,
                    {6.0 * double(d.numel()), double(E.bytes() + kappa.bytes())});
   if (g.needs_grad({E})) {
     g.record_backward(op, {kappa}, [=](Graph& gg) {
       GradTarget dt = gg.grad_target(E);
       const Tensor dk = gg.grad(kappa);
-      const bool tb = ops::detail::texel_inputs(gg.ctx(), {E, kappa, dk});
-      const Kernel& kb = gg.ctx().kernels().get(ops::detail::io_kernel("edge_affinity_bwd", tb), 4,
-                                                EdgeAffinityBwdSpec{.form = form}, tb ? binding_bits({0, 1, 2}) : 0);
+      const bool tb = texel_inputs(gg.ctx(), {E, kappa, dk});
+      const Kernel& kb = io_kernel(gg.ctx(), "edge_affinity_bwd", 4, tb, {0, 1, 2}, EdgeAffinityBwdSpec{.form = form});
       const EdgeAffinityBwdPush bp{d.n, d.h, d.w, alpha, dt.accumulate};
       gg.rec().dispatch(std::string(op) + "_bwd", kb,
-                        {ops::detail::io_input(E, tb), ops::detail::io_input(kappa, tb), ops::detail::io_input(dk, tb), {dt.grad, grad_access(dt)}},
+                        {io_input(E, tb), io_input(kappa, tb), io_input(dk, tb), {dt.grad, grad_access(dt)}},
                         bp, groups, {12.0 * double(d.numel()), double(E.bytes() * 2 + kappa.bytes() * 2)});
     });
   }

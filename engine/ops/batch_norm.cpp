@@ -73,11 +73,10 @@ Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool train
   // x (and in the backward dy and y) through texel buffers where they fit (tensor_io.hpp).
   const bool texel = detail::texel_inputs(g.ctx(), {x});
   KernelCache& kc = g.ctx().kernels();
-  const Kernel& k_stats = kc.get(detail::io_kernel("batch_norm_stats", texel), 2, {}, texel ? binding_bits({0}) : 0);
+  const Kernel& k_stats = detail::io_kernel(g.ctx(), "batch_norm_stats", 2, texel, {0});
   // Training: the batch statistics and the running update; inference: the running averages.
   const Kernel& k_final = training ? kc.get("batch_norm_finalize", 4) : kc.get("batch_norm_running", 3);
-  const Kernel& k_apply =
-      kc.get(detail::io_kernel("batch_norm", texel), 5, BnApplySpec{.relu = relu}, texel ? binding_bits({0}) : 0);
+  const Kernel& k_apply = detail::io_kernel(g.ctx(), "batch_norm", 5, texel, {0}, BnApplySpec{.relu = relu});
   const Kernel& k_bwd_params = kc.get("batch_norm_bwd_params", 4);
 
   Tensor stats = g.alloc(Shape{C, 2}, "batch_norm2d.stats");
@@ -105,12 +104,10 @@ Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool train
     g.record_backward("batch_norm2d", {y}, [=](Graph& gg) {
       Tensor dy = gg.grad(y);
       const bool tb = detail::texel_inputs(gg.ctx(), {x, dy, y});
-      const uint32_t tbits = tb ? binding_bits({0, 1, 4}) : 0;
-      KernelCache& kk = gg.ctx().kernels();
       const Kernel& k_bwd_reduce =
-          kk.get(detail::io_kernel("batch_norm_bwd_reduce", tb), 5, BnBwdReduceSpec{.relu = relu}, tbits);
-      const Kernel& k_bwd_data = kk.get(detail::io_kernel("batch_norm_bwd_data", tb), 7,
-                                        BnBwdDataSpec{.training = training, .relu = relu}, tb ? binding_bits({0, 1, 6}) : 0);
+          detail::io_kernel(gg.ctx(), "batch_norm_bwd_reduce", 5, tb, {0, 1, 4}, BnBwdReduceSpec{.relu = relu});
+      const Kernel& k_bwd_data = detail::io_kernel(gg.ctx(), "batch_norm_bwd_data", 7, tb, {0, 1, 6},
+                                                   BnBwdDataSpec{.training = training, .relu = relu});
       Tensor part = gg.alloc(Shape{int64_t(chunks), 2}, "batch_norm2d.bwd_partials");
       Tensor coef = gg.alloc(Shape{C, 2}, "batch_norm2d.bwd_coef");
       gg.rec().dispatch("batch_norm2d_bwd", k_bwd_reduce,

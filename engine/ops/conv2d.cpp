@@ -942,8 +942,7 @@ void record_backward_weight(Graph& g, const ConvPush& c, const Tensor& dy, const
   }
   Tensor part = g.alloc(Shape{int64_t(plan.splits) * total}, dw.name() + ".partial");
   const bool texel_part = detail::texel_inputs(g.ctx(), {part});
-  const Kernel& reduce = g.ctx().kernels().get(detail::io_kernel("conv2d_bwd_weight_reduce", texel_part), 2, {},
-                                               texel_part ? binding_bits({0}) : 0);
+  const Kernel& reduce = detail::io_kernel(g.ctx(), "conv2d_bwd_weight_reduce", 2, texel_part, {0});
   ConvPush push = c;
   push.flags = accumulate ? kAccumulate : 0;  // read by the reduction only
   push.split_rows = plan.split_rows;
@@ -975,8 +974,7 @@ void record_backward_bias(Graph& g, const ConvPush& c, const Tensor& dy, const T
   push.count = c.OC;
   Tensor part = g.alloc(Shape{int64_t(push.splits) * c.OC}, db.name() + ".partial");
   const bool texel = detail::texel_inputs(g.ctx(), {dy});
-  const Kernel& k1 =
-      g.ctx().kernels().get(detail::io_kernel("conv2d_bwd_bias", texel), 2, {}, texel ? binding_bits({0}) : 0);
+  const Kernel& k1 = detail::io_kernel(g.ctx(), "conv2d_bwd_bias", 2, texel, {0});
   g.rec().dispatch("conv2d_bwd_bias", k1, {detail::io_input(dy, texel), {part, Access::Write}}, push,
                    {uint32_t(std::clamp<int64_t>(div_up(int64_t(push.splits) * c.OC, kLocal), 1, 4096)), 1, 1},
                    {double(dy.numel()), double(dy.bytes() + part.bytes())});

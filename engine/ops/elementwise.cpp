@@ -107,8 +107,7 @@ Tensor unary(Graph& g, Unary op, const Tensor& x, float a, float b) {
     throw Error(std::string("clamp: lower bound ") + std::to_string(a) + " above upper bound " + std::to_string(b));
   const uint32_t n = u32(x.numel(), name);
   const bool texel = detail::texel_inputs(g.ctx(), {x});
-  const Kernel& fwd =
-      g.ctx().kernels().get(detail::io_kernel("unary", texel), 2, UnarySpec{.op = op}, texel ? binding_bits({0}) : 0);
+  const Kernel& fwd = detail::io_kernel(g.ctx(), "unary", 2, texel, {0}, UnarySpec{.op = op});
   Tensor y = g.alloc(x.shape(), std::string(name) + "(" + x.name() + ")");
   const UnaryPush push{n, a, b};
   g.rec().dispatch(name, fwd, {detail::io_input(x, texel), {y, Access::Write}}, push, detail::ew_grid(n),
@@ -138,9 +137,8 @@ Tensor binary(Graph& g, Binary op, const Tensor& a, const Tensor& b) {
   // Rows a multiple of the chunk long: each chunk lies in one row of a and of b.
   const bool row_chunks = broadcast && push.dims[3] % detail::kChunk == 0;
   const bool texel = detail::texel_inputs(g.ctx(), {a, b});
-  const Kernel& fwd = g.ctx().kernels().get(detail::io_kernel("binary", texel), 3,
-                                            BinarySpec{.op = op, .broadcast = broadcast, .row_chunks = row_chunks},
-                                            texel ? binding_bits({0, 1}) : 0);
+  const Kernel& fwd = detail::io_kernel(g.ctx(), "binary", 3, texel, {0, 1},
+                                        BinarySpec{.op = op, .broadcast = broadcast, .row_chunks = row_chunks});
   Tensor y = g.alloc(out, std::string(name) + "(" + a.name() + ", " + b.name() + ")");
   g.rec().dispatch(name, fwd, {detail::io_input(a, texel), detail::io_input(b, texel), {y, Access::Write}}, push,
                    detail::ew_grid(n),
@@ -163,10 +161,8 @@ Tensor binary(Graph& g, Binary op, const Tensor& a, const Tensor& b) {
         const bool target_rows = row_chunks && bp.tdims[3] == bp.dims[3];
         const Tensor dy = gg.grad(y);
         const bool tb = detail::texel_inputs(gg.ctx(), {a, b, dy});
-        const Kernel& bwd = gg.ctx().kernels().get(
-            detail::io_kernel("binary_bwd", tb), 4,
-            BinaryBwdSpec{.op = op, .wrt = wrt, .broadcast = broadcast, .row_chunks = target_rows},
-            tb ? binding_bits({0, 1, 2}) : 0);
+        const BinaryBwdSpec spec{.op = op, .wrt = wrt, .broadcast = broadcast, .row_chunks = target_rows};
+        const Kernel& bwd = detail::io_kernel(gg.ctx(), "binary_bwd", 4, tb, {0, 1, 2}, spec);
         gg.rec().dispatch(std::string(name) + "_bwd", bwd,
                           {detail::io_input(a, tb), detail::io_input(b, tb), detail::io_input(dy, tb),
                            {dx.grad, dx.accumulate ? Access::ReadWrite : Access::Write}},
@@ -191,7 +187,7 @@ void copy_or_add(Graph& g, const char* op, const Tensor& src, const Tensor& dst,
 }
 
 const Kernel& unary_bwd_kernel(Context& ctx, Unary op, bool texel) {
-  return ctx.kernels().get(io_kernel("unary_bwd", texel), 4, UnaryBwdSpec{.op = op}, texel ? binding_bits({0, 1, 2}) : 0);
+  return io_kernel(ctx, "unary_bwd", 4, texel, {0, 1, 2}, UnaryBwdSpec{.op = op});
 }
 
 void record_unary_bwd(Graph& g, const std::string& name, Unary op, float a, float b, const Tensor& x, const Tensor& y,

@@ -36,7 +36,7 @@ Tensor scaled_sum(Graph& g, const Tensor& x, bool average, const char* name) {
   const uint32_t parts = detail::div_up(n, chunk);
   const float scale = average ? 1.0f / float(n) : 1.0f;
   const bool texel = detail::texel_inputs(g.ctx(), {x});
-  const Kernel& k1 = g.ctx().kernels().get(detail::io_kernel("sum_partial", texel), 2, {}, texel ? binding_bits({0}) : 0);
+  const Kernel& k1 = detail::io_kernel(g.ctx(), "sum_partial", 2, texel, {0});
   const Kernel& k2 = g.ctx().kernels().get("sum_final", 2);
   Tensor partial = g.alloc(Shape{parts}, std::string(name) + ".partial");
   Tensor y = g.alloc(Shape{1}, std::string(name) + "(" + x.name() + ")");

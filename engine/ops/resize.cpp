@@ -55,8 +55,7 @@ Tensor resize(Graph& g, const Tensor& x, int64_t H2, int64_t W2, Mode mode) {
   push.sw = float(s[3]) / float(W2);
   push.runs = div_up(W2, 4);
   const bool texel = detail::texel_inputs(g.ctx(), {x});
-  const Kernel& fwd = g.ctx().kernels().get(detail::io_kernel("resize", texel), 2,
-                                            ResizeSpec{.mode = mode, .vec4 = W2 % 4 == 0}, texel ? binding_bits({0}) : 0);
+  const Kernel& fwd = detail::io_kernel(g.ctx(), "resize", 2, texel, {0}, ResizeSpec{.mode = mode, .vec4 = W2 % 4 == 0});
   Tensor y = g.alloc(out, std::string(op) + "(" + x.name() + ")");
   const double taps = mode == kBilinear ? 4.0 : 1.0;
   g.rec().dispatch(op, fwd, {detail::io_input(x, texel), {y, Access::Write}}, push,
@@ -70,8 +69,7 @@ Tensor resize(Graph& g, const Tensor& x, int64_t H2, int64_t W2, Mode mode) {
       bp.runs = div_up(push.W, 4);
       const Tensor dy = gg.grad(y);
       const bool tb = detail::texel_inputs(gg.ctx(), {dy});
-      const Kernel& k = gg.ctx().kernels().get(detail::io_kernel("resize_bwd", tb), 2, ResizeBwdSpec{.mode = mode},
-                                               tb ? binding_bits({0}) : 0);
+      const Kernel& k = detail::io_kernel(gg.ctx(), "resize_bwd", 2, tb, {0}, ResizeBwdSpec{.mode = mode});
       gg.rec().dispatch(std::string(op) + "_bwd", k,
                         {detail::io_input(dy, tb), {dx.grad, dx.accumulate ? Access::ReadWrite : Access::Write}}, bp,
                         detail::grid(int64_t(bp.runs) * bp.planes * bp.H),

@@ -4,8 +4,10 @@
 // RGBA32F uniform texel buffers.
 #include <initializer_list>
 #include <string>
+#include <vector>
 
 #include "engine/context.hpp"
+#include "engine/kernel.hpp"
 #include "engine/recorder.hpp"
 
 namespace epc::ops::detail {
@@ -16,8 +18,17 @@ namespace epc::ops::detail {
 // view (texel_buffer_fits), unless EPC_TENSOR_IO_SSBO is set (A/B runs and the tests).
 bool texel_inputs(const Context& ctx, std::initializer_list<Tensor> inputs);
 
-// The kernel of that choice: `name` or `name`_texel.
-inline std::string io_kernel(const char* name, bool texel) { return texel ? std::string(name) + "_texel" : name; }
+// The kernel of that choice: `shader` with `bindings` bindings, or its _texel variant, whose
+// bindings `inputs` are the texel buffers.
+inline const Kernel& io_kernel(Context& ctx, const char* shader, uint32_t bindings, bool texel,
+                               std::initializer_list<uint32_t> inputs, const std::vector<uint32_t>& spec = {}) {
+  return ctx.kernels().get(texel ? std::string(shader) + "_texel" : std::string(shader), bindings, spec,
+                           texel ? binding_bits(inputs) : 0);
+}
+inline const Kernel& io_kernel(Context& ctx, const char* shader, uint32_t bindings, bool texel,
+                               std::initializer_list<uint32_t> inputs, const KernelSpec auto& spec) {
+  return io_kernel(ctx, shader, bindings, texel, inputs, spec.constants());
+}
 
 // The read binding of an input in that form.
 inline Binding io_input(const Tensor& t, bool texel) {

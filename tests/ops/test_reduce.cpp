@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "engine/kernel.hpp"
 #include "engine/ops/reduce.hpp"
 #include "tests/support/kernel_variants.hpp"
 #include "tests/support/op_harness.hpp"
@@ -77,7 +78,8 @@ TEST(Reduce, MeanSpatialAndItsGradient) {
 }
 
 // sum and mean through texel buffers (lavapipe's default) and storage buffers: the same bits
-// (the harness's own loss sums too, so which kernel the op took is not checked here).
+// (the harness's own loss sums too, so which kernel the op took is checked on a graph of its
+// own, at the end).
 TEST(Reduce, TexelAndStorageBufferPathsAgreeBitwise) {
   if (!test::supports_variant(KernelVariant::Lanes8)) GTEST_SKIP() << "no lanes8 on this device";
   for (const Shape& s : {Shape{3, 5, 64}, Shape{7, 13}}) {
@@ -87,6 +89,13 @@ TEST(Reduce, TexelAndStorageBufferPathsAgreeBitwise) {
                                     &dy, "sum_partial_texel", std::nullopt, "sum " + s.str());
     test::expect_texel_inputs_agree({x}, [](Graph& g, const std::vector<Tensor>& in) { return ops::mean(g, in[0]); },
                                     &dy, "sum_partial_texel", std::nullopt, "mean " + s.str());
+  }
+  test::ScopedKernelVariant lanes8(KernelVariant::Lanes8);
+  for (const Shape& s : {Shape{3, 5, 64}, Shape{7, 13}}) {
+    Graph g(test::ctx());
+    const size_t before = test::ctx().kernels().requests("sum_partial_texel");
+    ops::sum(g, g.input(s, "x"));
+    EXPECT_EQ(test::ctx().kernels().requests("sum_partial_texel") > before, s.numel() % 4 == 0) << s.str();
   }
 }
 
