@@ -234,9 +234,13 @@ HmpLoss hmp_loss(Graph& g, const Tensor& depth_t, const Tensor& edges_t, const h
       } else {
         // (1 - p)^gamma and p^gamma over half their sum: gamma < 1 weighs the rare class less
         // than HED does, so S passes 0.5 only where the label is further above its mean.
-        const Tensor pc = clamp(g, p_mean, 1e-6f, 1.0f - 1e-6f);
-        const Tensor a = exp(g, scale(g, log(g, affine(g, pc, -1.0f, 1.0f)), gamma));
-        const Tensor b = exp(g, scale(g, log(g, pc), gamma));
+        // v^gamma, exactly 0 at v = 0 (where log is undefined), so that a batch of one class
+        // still gets no L_seg.
+        auto power = [&](const Tensor& v) {
+          return mul(g, exp(g, scale(g, log(g, clamp(g, v, 1e-30f, 1.0f)), gamma)),
+                     clamp(g, scale(g, v, 1e30f), 0.0f, 1.0f));
+        };
+        const Tensor a = power(affine(g, p_mean, -1.0f, 1.0f)), b = power(p_mean);
         const Tensor norm = reciprocal(g, scale(g, add(g, a, b), 0.5f));
         pos = mul(g, pos, mul(g, a, norm));
         neg = mul(g, neg, mul(g, b, norm));

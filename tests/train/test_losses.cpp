@@ -455,6 +455,9 @@ TEST(Losses, MaskLabelLossTrainsTheMaskOnly) {
   for (const float v : G) ASSERT_EQ(v, 1.0f);
   l.seg_balance = true;
   EXPECT_EQ(test::run_op(in, seg).output[0], 0.0f);
+  l.seg_balance_power = 0.5f;  // the same with the power form of the weights
+  EXPECT_EQ(test::run_op(in, seg).output[0], 0.0f);
+  l.seg_balance_power = 1.0f;
   for (const char* label : {"residual_flow", "rigid_error", "rigid_minus_flow"}) {
     for (const bool balance : {false, true}) {
       if (balance && std::string(label) == "rigid_error") continue;  // one class: above
