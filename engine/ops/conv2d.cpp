@@ -154,6 +154,13 @@ std::string conv_desc(const Shape& x, const Shape& w, const Conv2dParams& p) {
 
 int64_t pmod(int64_t a, int64_t m) { return ((a % m) + m) % m; }
 
+// Workgroups of conv2d_bwd_weight_reduce over `count` sums: one invocation per vec4 of them
+// where count is a multiple of 4 (the shader's vec4 path), else per element.
+uint32_t reduce_groups(int64_t count) {
+  const int64_t invocations = count % 4 == 0 ? count / 4 : count;
+  return uint32_t(std::clamp<int64_t>((invocations + kLocal - 1) / kLocal, 1, 4096));
+}
+
 ConvPush make_push(const Shape& x, const Shape& w, const Shape& y, const Conv2dParams& p) {
   ConvPush push{};
   push.N = u32(x[0], "conv2d");
@@ -953,7 +960,7 @@ void record_backward_weight(Graph& g, const ConvPush& c, const Tensor& dy, const
                    groups, {2 * conv_macs(c), double(dy.bytes() + x.bytes() + part.bytes())});
   g.rec().dispatch("conv2d_bwd_weight_reduce", reduce,
                    {detail::io_input(part, texel_part), {dw, accumulate ? Access::ReadWrite : Access::Write}}, push,
-                   {uint32_t(std::clamp<int64_t>((total + kLocal - 1) / kLocal, 1, 4096)), 1, 1},
+                   {reduce_groups(total), 1, 1},
                    {double(plan.splits) * double(total), double(part.bytes() + dw.bytes() * (accumulate ? 2 : 1))});
 }
 
@@ -978,10 +985,11 @@ void record_backward_bias(Graph& g, const ConvPush& c, const Tensor& dy, const T
   g.rec().dispatch("conv2d_bwd_bias", k1, {detail::io_input(dy, texel), {part, Access::Write}}, push,
                    {uint32_t(std::clamp<int64_t>(div_up(int64_t(push.splits) * c.OC, kLocal), 1, 4096)), 1, 1},
                    {double(dy.numel()), double(dy.bytes() + part.bytes())});
-  const Kernel& k2 = g.ctx().kernels().get("conv2d_bwd_weight_reduce", 2);
+  const bool texel_part = detail::texel_inputs(g.ctx(), {part});
+  const Kernel& k2 = detail::io_kernel(g.ctx(), "conv2d_bwd_weight_reduce", 2, texel_part, {0});
   g.rec().dispatch("conv2d_bwd_bias_reduce", k2,
-                   {{part, Access::Read}, {db, accumulate ? Access::ReadWrite : Access::Write}}, push,
-                   {uint32_t(std::clamp<int64_t>(div_up(c.OC, kLocal), 1, 4096)), 1, 1},
+                   {detail::io_input(part, texel_part), {db, accumulate ? Access::ReadWrite : Access::Write}}, push,
+                   {reduce_groups(c.OC), 1, 1},
                    {double(part.numel()), double(part.bytes() + db.bytes() * (accumulate ? 2 : 1))});
 }
 
