@@ -4,7 +4,8 @@
 #extension GL_EXT_control_flow_attributes : require
 // Gradient of y = a (op) b for one input (WRT 0: a, 1: b). Without broadcasting it is
 // element-wise; with it, each element of that input sums dy over the broadcast dims in a fixed
-// order (no atomics, so the result is the same run to run): one invocation per element, or,
+// order (no atomics, so the result is the same run to run): one invocation per element (and
+// chunk of its terms, for sums longer than lavapipe's loop limit allows), or,
 // with ROW_CHUNKS (rows a multiple of EW_CHUNK long and not broadcast in the target), one
 // invocation per EW_CHUNK elements of a row with vec4 loads, in the same order of terms.
 #include "epc.glsl"
@@ -21,7 +22,8 @@ EPC_INPUT(2, dy)
 layout(std430, binding = 3) buffer DX { float dx[]; };
 layout(std430, binding = 3) buffer DX4 { vec4 dx4[]; };
 layout(push_constant) uniform P {
-  uint n; uint accumulate; uint reduce_count; uint pad;
+  uint n; uint accumulate; uint reduce_count;
+  uint chunk;   // broadcast path: terms per invocation (reduce_count, or chunks of it)
   uvec4 dims;   // output dims
   uvec4 tdims;  // dims of the input receiving the gradient (1 where broadcast)
   uvec4 sa; uvec4 sb;
@@ -81,10 +83,32 @@ void main() {
     }
     return;
   }
-  uint i = flat_invocation(EPC_LOCAL);
-  if (i >= p.n) return;
+  // One invocation per element and chunk of its terms: dx[j * n + i] is chunk j of element i
+  // (one chunk: dx itself; more: partials that sum_splits adds in order).
+  const uint f = flat_invocation(EPC_LOCAL);
+  if (f >= p.n * ((p.reduce_count + p.chunk - 1u) / p.chunk)) return;
+  const uint i = f % p.n, r0 = (f / p.n) * p.chunk, r1 = min(r0 + p.chunk, p.reduce_count);
   uvec4 t = unflatten(i, p.tdims);
   float g = 0.0;
-  for (uint r = 0u; r < p.reduce_count; ++r) g += term(t, rdims, r);
-  dx[i] = p.accumulate != 0u ? dx[i] + g : g;
+  if (p.tdims.w == 1u && p.dims.w % 4u == 0u) {
+    // Broadcast along whole rows of 4-multiples (the per-image and global sums): the same
+    // terms added one by one in the same order, read 4 at a time and indexed once per row
+    // (chunks are whole rows).
+    for (uint r = r0; r < r1; r += p.dims.w) {
+      uvec4 c = t + unflatten(r, rdims);
+      uint io = ((c.x * p.dims.y + c.y) * p.dims.z + c.z) * p.dims.w;
+      uint ia = c.x * p.sa.x + c.y * p.sa.y + c.z * p.sa.z;
+      uint ib = c.x * p.sb.x + c.y * p.sb.y + c.z * p.sb.z;
+      for (uint k = 0u; k < p.dims.w / 4u; ++k) {
+        vec4 d = READ4(dy, io / 4u + k), q = part4(row_a(ia, k), row_b(ib, k));
+        g += d.x * q.x;
+        g += d.y * q.y;
+        g += d.z * q.z;
+        g += d.w * q.w;
+      }
+    }
+  } else {
+    for (uint r = r0; r < r1; ++r) g += term(t, rdims, r);
+  }
+  dx[f] = p.accumulate != 0u ? dx[f] + g : g;
 }

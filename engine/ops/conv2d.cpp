@@ -13,6 +13,7 @@
 #include "engine/ops/conv2d_winograd.hpp"
 #include "engine/ops/elementwise.hpp"
 #include "engine/ops/op_common.hpp"
+#include "engine/ops/reduce.hpp"
 #include "engine/ops/tensor_io.hpp"
 
 // Kernels (shaders/conv2d*.comp; see docs in each shader), by kernel variant
@@ -24,8 +25,8 @@
 //   backward data   conv2d_direct (MODE 1, transposed)    conv2d_tiled_bwd_data         conv2d_bwd_data
 //                   conv2d_column_quads_bwd_data (C <= 16, rows of 4-multiples)
 //   backward weight conv2d_bwd_weight_direct (split-K)    conv2d_tiled_bwd_weight       conv2d_bwd_weight
-//                   all three + conv2d_bwd_weight_reduce (partial slices summed in split order)
-//   backward bias   conv2d_bwd_bias + conv2d_bwd_weight_reduce (every variant)
+//                   all three + sum_splits (partial slices summed in split order)
+//   backward bias   conv2d_bwd_bias + sum_splits (every variant)
 // lanes8: register-blocked kernels built on 8-lane subgroup shuffles (lavapipe); shapes whose
 // tiles do not fit their register budget take the generic kernels. tiled: shared-memory tiled
 // implicit GEMM without subgroup operations (GPUs), every legal shape. generic: one output
@@ -44,10 +45,10 @@ struct ConvPush {  // ConvPush of shaders/common/conv2d_push.glsl
   uint32_t N, C, H, W, OC, OH, OW, KH, KW, SH, SW;
   int32_t PH, PW;
   uint32_t DH, DW, flags;
-  uint32_t split_rows, splits, n0, count;
+  uint32_t split_rows, splits, n0;
   float slope;
 };
-static_assert(sizeof(ConvPush) == 84);
+static_assert(sizeof(ConvPush) == 80);
 // Bits of ConvPush::flags: CONV_HAS_BIAS, CONV_ACCUMULATE, CONV_LEAKY_RELU, CONV_RELU.
 constexpr uint32_t kHasBias = 1, kAccumulate = 2, kLeakyRelu = 4, kRelu = 8;
 
@@ -154,12 +155,6 @@ std::string conv_desc(const Shape& x, const Shape& w, const Conv2dParams& p) {
 
 int64_t pmod(int64_t a, int64_t m) { return ((a % m) + m) % m; }
 
-// Workgroups of conv2d_bwd_weight_reduce over `count` sums: one invocation per vec4 of them
-// where count is a multiple of 4 (the shader's vec4 path), else per element.
-uint32_t reduce_groups(int64_t count) {
-  const int64_t invocations = count % 4 == 0 ? count / 4 : count;
-  return uint32_t(std::clamp<int64_t>((invocations + kLocal - 1) / kLocal, 1, 4096));
-}
 
 ConvPush make_push(const Shape& x, const Shape& w, const Shape& y, const Conv2dParams& p) {
   ConvPush push{};
@@ -914,7 +909,7 @@ void record_backward_data(Graph& g, const ConvPush& c, const Tensor& dy, const T
 }
 
 // Every variant writes one slice per split of a partial buffer (also for a single split: the
-// epilogues stay plain stores), which conv2d_bwd_weight_reduce sums into dw in split order.
+// epilogues stay plain stores), which sum_splits (reduce.hpp) adds into dw in split order.
 void record_backward_weight(Graph& g, const ConvPush& c, const Tensor& dy, const Tensor& x, const Tensor& dw,
                             bool accumulate) {
   if (const uint32_t per = images_per_slice(g.ctx(), c.N, {&dy, &x}, "conv2d_bwd_weight"); per < c.N) {
@@ -948,20 +943,14 @@ void record_backward_weight(Graph& g, const ConvPush& c, const Tensor& dy, const
     groups = {uint32_t(std::clamp<int64_t>((total + kLocal - 1) / kLocal, 1, 65535)), 1, plan.splits};
   }
   Tensor part = g.alloc(Shape{int64_t(plan.splits) * total}, dw.name() + ".partial");
-  const bool texel_part = detail::texel_inputs(g.ctx(), {part});
-  const Kernel& reduce = detail::io_kernel(g.ctx(), "conv2d_bwd_weight_reduce", 2, texel_part, {0});
   ConvPush push = c;
-  push.flags = accumulate ? kAccumulate : 0;  // read by the reduction only
+  push.flags = 0;
   push.split_rows = plan.split_rows;
   push.splits = plan.splits;
-  push.count = uint32_t(total);
   g.rec().dispatch(profile_name("conv2d_bwd_weight", c), *k,
                    {{dy, Access::Read, f}, {x, Access::Read, f}, {part, Access::Write}}, push,
                    groups, {2 * conv_macs(c), double(dy.bytes() + x.bytes() + part.bytes())});
-  g.rec().dispatch("conv2d_bwd_weight_reduce", reduce,
-                   {detail::io_input(part, texel_part), {dw, accumulate ? Access::ReadWrite : Access::Write}}, push,
-                   {reduce_groups(total), 1, 1},
-                   {double(plan.splits) * double(total), double(part.bytes() + dw.bytes() * (accumulate ? 2 : 1))});
+  detail::sum_splits(g, "conv2d_bwd_weight_reduce", part, plan.splits, dw, accumulate);
 }
 
 // Partial sums over splits of the output rows, then the split-K reduction kernel.
@@ -975,22 +964,16 @@ void record_backward_bias(Graph& g, const ConvPush& c, const Tensor& dy, const T
   const uint32_t rows = c.N * c.OH;
   const uint32_t splits = std::clamp<uint32_t>(div_up(kTargetBiasInvocations, c.OC), 1, std::max<uint32_t>(1, rows / 2));
   ConvPush push = c;
-  push.flags = accumulate ? kAccumulate : 0;
+  push.flags = 0;
   push.split_rows = div_up(rows, splits);
   push.splits = div_up(rows, push.split_rows);
-  push.count = c.OC;
   Tensor part = g.alloc(Shape{int64_t(push.splits) * c.OC}, db.name() + ".partial");
   const bool texel = detail::texel_inputs(g.ctx(), {dy});
   const Kernel& k1 = detail::io_kernel(g.ctx(), "conv2d_bwd_bias", 2, texel, {0});
   g.rec().dispatch("conv2d_bwd_bias", k1, {detail::io_input(dy, texel), {part, Access::Write}}, push,
                    {uint32_t(std::clamp<int64_t>(div_up(int64_t(push.splits) * c.OC, kLocal), 1, 4096)), 1, 1},
                    {double(dy.numel()), double(dy.bytes() + part.bytes())});
-  const bool texel_part = detail::texel_inputs(g.ctx(), {part});
-  const Kernel& k2 = detail::io_kernel(g.ctx(), "conv2d_bwd_weight_reduce", 2, texel_part, {0});
-  g.rec().dispatch("conv2d_bwd_bias_reduce", k2,
-                   {detail::io_input(part, texel_part), {db, accumulate ? Access::ReadWrite : Access::Write}}, push,
-                   {reduce_groups(c.OC), 1, 1},
-                   {double(part.numel()), double(part.bytes() + db.bytes() * (accumulate ? 2 : 1))});
+  detail::sum_splits(g, "conv2d_bwd_bias_reduce", part, push.splits, db, accumulate);
 }
 
 void check_bias(const Tensor& b, const Shape& x, const Shape& w, const Conv2dParams& p) {

@@ -5,6 +5,7 @@
 #include "engine/context.hpp"
 #include "engine/kernel.hpp"
 #include "engine/ops/op_common.hpp"
+#include "engine/ops/reduce.hpp"
 #include "engine/ops/tensor_io.hpp"
 
 namespace epc::ops {
@@ -45,10 +46,16 @@ static_assert(sizeof(UnaryBwdPush) == 16);
 struct BinaryPush { uint32_t n, pad[3]; uint32_t dims[4], sa[4], sb[4]; };
 static_assert(sizeof(BinaryPush) == 64 && offsetof(BinaryPush, dims) == 16 && offsetof(BinaryPush, sb) == 48);
 struct BinaryBwdPush {  // P of binary_bwd.comp
-  uint32_t n, accumulate, reduce_count, pad;
+  uint32_t n, accumulate, reduce_count, chunk;
   uint32_t dims[4], tdims[4], sa[4], sb[4];
 };
 static_assert(sizeof(BinaryBwdPush) == 80 && offsetof(BinaryBwdPush, dims) == 16 && offsetof(BinaryBwdPush, sb) == 64);
+
+// Terms one invocation of binary_bwd's broadcast path adds in sequence. lavapipe ends every
+// loop of an invocation after 65,535 iterations in all (gallivm's loop limiter), so a longer
+// sum goes in chunks of this many terms (whole rows where the rows are read 4 at a time), one
+// invocation each, whose partials sum_splits adds in order (docs/kernels.md, "Loop limit").
+constexpr uint32_t kSerialTerms = 8192;
 
 const char* unary_name(Unary op) {
   static const char* names[] = {"relu", "leaky_relu", "sigmoid", "exp",   "log",  "abs",
@@ -153,22 +160,36 @@ Tensor binary(Graph& g, Binary op, const Tensor& a, const Tensor& b) {
         bp.n = uint32_t(target.numel());
         bp.accumulate = dx.accumulate;
         bp.reduce_count = uint32_t(out.numel() / target.numel());
+        bp.chunk = bp.reduce_count;
         std::copy(push.dims, push.dims + 4, bp.dims);
         dims4(target.shape(), bp.tdims);
         std::copy(push.sa, push.sa + 4, bp.sa);
         std::copy(push.sb, push.sb + 4, bp.sb);
-        // Targets with whole rows sum chunks of rows (the same terms in the same order).
-        const bool target_rows = row_chunks && bp.tdims[3] == bp.dims[3];
+        // Long broadcast sums in chunks (kSerialTerms); targets with whole rows otherwise sum
+        // chunks of rows (the same terms in the same order).
+        const bool chunked = broadcast && bp.reduce_count > kSerialTerms;
+        if (chunked) {
+          const bool rows4 = bp.tdims[3] == 1 && bp.dims[3] % 4 == 0;  // the shader's row path
+          bp.chunk = rows4 ? std::max<uint32_t>(1, kSerialTerms / bp.dims[3]) * bp.dims[3] : kSerialTerms;
+        }
+        const uint32_t chunks = detail::div_up(bp.reduce_count, bp.chunk);
+        const bool target_rows = row_chunks && !chunked && bp.tdims[3] == bp.dims[3];
         const Tensor dy = gg.grad(y);
         const bool tb = detail::texel_inputs(gg.ctx(), {a, b, dy});
         const BinaryBwdSpec spec{.op = op, .wrt = wrt, .broadcast = broadcast, .row_chunks = target_rows};
         const Kernel& bwd = detail::io_kernel(gg.ctx(), "binary_bwd", 4, tb, {0, 1, 2}, spec);
-        gg.rec().dispatch(std::string(name) + "_bwd", bwd,
+        static const bool by_shape = std::getenv("EPC_PROFILE_SHAPES") != nullptr;
+        std::string row = std::string(name) + "_bwd";  // the profile's row; with EPC_PROFILE_SHAPES by shape
+        if (by_shape) row.append(" ").append(target.shape().str()).append(" of ").append(out.str());
+        Tensor part = chunked ? gg.alloc(Shape{int64_t(chunks) * target.numel()}, dx.grad.name() + ".partial") : dx.grad;
+        if (chunked) bp.accumulate = 0;
+        gg.rec().dispatch(row, bwd,
                           {detail::io_input(a, tb), detail::io_input(b, tb), detail::io_input(dy, tb),
-                           {dx.grad, dx.accumulate ? Access::ReadWrite : Access::Write}},
+                           {part, bp.accumulate ? Access::ReadWrite : Access::Write}},
                           bp,
-                          broadcast && !target_rows ? grid(bp.n) : detail::ew_grid(bp.n),
+                          broadcast && !target_rows ? grid(int64_t(bp.n) * chunks) : detail::ew_grid(bp.n),
                           {2.0 * n, 4.0 * double(y.bytes())});
+        if (chunked) detail::sum_splits(gg, row, part, chunks, dx.grad, dx.accumulate);
       }
     });
   }

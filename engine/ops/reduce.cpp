@@ -26,6 +26,8 @@ struct MeanSpatialPush { uint32_t planes, hw; };  // P of shaders/mean_spatial.c
 static_assert(sizeof(MeanSpatialPush) == 8);
 struct MeanSpatialBwdPush { uint32_t n, hw, accumulate; };  // P of shaders/mean_spatial_bwd.comp
 static_assert(sizeof(MeanSpatialBwdPush) == 12);
+struct SumSplitsPush { uint32_t count, splits, accumulate; };  // pc of shaders/sum_splits.comp
+static_assert(sizeof(SumSplitsPush) == 12);
 
 Tensor scaled_sum(Graph& g, const Tensor& x, bool average, const char* name) {
   Graph::OpScope scope(g, name);
@@ -88,5 +90,25 @@ Tensor mean_spatial(Graph& g, const Tensor& x) {
   return y;
 }
 Tensor mean(Graph& g, const Tensor& x) { return scaled_sum(g, x, true, "mean"); }
+
+namespace detail {
+
+void sum_splits(Graph& g, const std::string& op, const Tensor& part, uint32_t splits, const Tensor& out,
+                bool accumulate) {
+  const int64_t count = out.numel();
+  if (part.numel() != int64_t(splits) * count)
+    throw Error(op + ": " + std::to_string(splits) + " splits of " + std::to_string(count) + " sums need " +
+                std::to_string(int64_t(splits) * count) + " partials, got " + describe(part));
+  const bool texel = texel_inputs(g.ctx(), {part});
+  const Kernel& k = io_kernel(g.ctx(), "sum_splits", 2, texel, {0});
+  // One invocation per vec4 of sums where count is a multiple of 4 (the shader's vec4 path).
+  const int64_t invocations = count % 4 == 0 ? count / 4 : count;
+  const SumSplitsPush push{u32(count, op.c_str()), splits, accumulate ? 1u : 0u};
+  g.rec().dispatch(op, k, {io_input(part, texel), {out, accumulate ? Access::ReadWrite : Access::Write}}, push,
+                   {uint32_t(std::clamp<int64_t>(div_up(invocations, kLocal), 1, 4096)), 1, 1},
+                   {double(part.numel()), double(part.bytes() + out.bytes() * (accumulate ? 2 : 1))});
+}
+
+}  // namespace detail
 
 }  // namespace epc::ops

@@ -12,7 +12,6 @@ layout(push_constant) uniform ConvPush {
   uint split_rows;          // weight and bias gradients: output rows (n, oy) per split
   uint splits;              // weight and bias gradients: number of splits (partial sums)
   uint n0;                  // first batch image of this dispatch (forward, backward data)
-  uint count;               // elements per split (conv2d_bwd_weight_reduce)
   float slope;              // CONV_LEAKY_RELU's negative slope
 } pc;
 const uint CONV_HAS_BIAS = 1u;    // add bias[oc] (forward)

@@ -715,7 +715,7 @@ TEST(Conv2d, WeightReductionTexelAndStorageBufferPathsAgreeBitwise) {
   test::expect_texel_inputs_agree(
       {x, w, b},
       [](Graph& g, const std::vector<Tensor>& in) { return ops::conv2d(g, in[0], in[1], in[2], ops::Conv2dParams::square(1, 1)); },
-      &dy.data, "conv2d_bwd_weight_reduce_texel", true, "conv2d 3x3 8->8");
+      &dy.data, "sum_splits_texel", true, "conv2d 3x3 8->8");
 }
 
 }  // namespace

@@ -234,4 +234,48 @@ TEST(Elementwise, BadInputsThrowAndRecordNothing) {
 }
 
 }  // namespace
+// A broadcast operand's gradient is a sum over the broadcast dims. lavapipe stops every loop
+// of an invocation after 65,535 iterations in all, which once cut these sums short (the mean
+// depth's gradient summed about half of its 131,072 terms): sums past that length, in rows
+// read 4 at a time and element by element, against the double-precision sum.
+TEST(Elementwise, BroadcastGradientsPastTheLoopLimitSumEveryTerm) {
+  struct Case { Shape full, small; };
+  const Case cases[] = {{Shape{4, 3, 128, 256}, Shape{1, 1, 1, 1}},   // rows of 4-multiples, one sum
+                        {Shape{4, 1, 128, 255}, Shape{1, 1, 1, 1}},   // element by element
+                        {Shape{4, 3, 128, 256}, Shape{4, 1, 1, 1}},   // one sum per image
+                        {Shape{2, 3, 96, 300}, Shape{1, 3, 1, 300}}}; // whole rows in the target
+  for (const Case& c : cases) {
+    HostTensor x = random_tensor(c.full, 41, 0.5f, 2.0f), s = random_tensor(c.small, 42, 0.5f, 2.0f);
+    HostTensor dy = random_tensor(c.full, 43);
+    auto r = test::run_op({x, s}, [](Graph& g, const std::vector<Tensor>& in) { return ops::binary(g, ops::Binary::Mul, in[0], in[1]); },
+                          &dy.data);
+    // d/ds of sum(dy * x * s): each element of s sums dy * x over the positions it multiplies.
+    std::vector<double> expect(s.data.size(), 0.0);
+    const int64_t N = c.full[0], C = c.full[1], H = c.full[2], W = c.full[3];
+    for (int64_t n = 0; n < N; ++n)
+      for (int64_t ch = 0; ch < C; ++ch)
+        for (int64_t h = 0; h < H; ++h)
+          for (int64_t w = 0; w < W; ++w) {
+            const int64_t i = ((n * C + ch) * H + h) * W + w;
+            const int64_t j = (((c.small[0] == 1 ? 0 : n) * c.small[1] + (c.small[1] == 1 ? 0 : ch)) * c.small[2] +
+                               (c.small[2] == 1 ? 0 : h)) * c.small[3] + (c.small[3] == 1 ? 0 : w);
+            expect[size_t(j)] += double(dy.data[size_t(i)]) * x.data[size_t(i)];
+          }
+    test::expect_close(r.grads[1], expect, 1e-3, 1e-5, c.full.str() + " -> " + c.small.str());
+  }
+}
+
+// Sums within one invocation's length add the terms one by one in index order: the float sum.
+TEST(Elementwise, ShortBroadcastGradientsAreTheSequentialFloatSum) {
+  for (const Shape& full : {Shape{2, 1, 16, 256}, Shape{2, 1, 16, 255}}) {
+    HostTensor x = random_tensor(full, 51, 0.5f, 2.0f), s = random_tensor(Shape{1, 1, 1, 1}, 52, 0.5f, 2.0f);
+    HostTensor dy = random_tensor(full, 53);
+    auto r = test::run_op({x, s}, [](Graph& g, const std::vector<Tensor>& in) { return ops::binary(g, ops::Binary::Mul, in[0], in[1]); },
+                          &dy.data);
+    float sum = 0.0f;
+    for (size_t i = 0; i < x.data.size(); ++i) sum += dy.data[i] * x.data[i];
+    EXPECT_EQ(float(r.grads[1][0]), sum) << full.str();
+  }
+}
+
 }  // namespace epc
