@@ -139,6 +139,9 @@ constexpr uint32_t kMaxWeightOcBlock = 32;
 constexpr uint32_t kTargetWorkgroups = 64;
 constexpr uint32_t kMinSplitRows = 4;
 constexpr int64_t kMaxPartialFloats = int64_t(8) << 20;
+// Loop iterations one invocation of the lanes8 and generic weight-gradient kernels may run:
+// a quarter of lavapipe's limit of 65,535 (docs/kernels.md, "Loop limit").
+constexpr uint32_t kMaxLoopTicks = 16384;
 // Tiled kernels (GPUs): K step, and split-K of the weight gradient sized for a GPU (about two
 // waves of workgroups on ~100 compute units), each split at least this many output pixels.
 constexpr uint32_t kTiledBK = 8;
@@ -520,14 +523,23 @@ WeightTile weight_tile(const ConvPush& c) {
 }
 
 // Rows (n, oy) per split and the number of splits of the K = N*OH*OW reduction: enough
-// workgroups (`target`), each split at least `min_rows` rows long, the partial buffer bounded.
+// workgroups (`target`), each split at least `min_rows` rows long, the partial buffer bounded;
+// and, where one invocation loops `row_ticks` times per row (the lanes8 and generic kernels),
+// at most kMaxLoopTicks loop iterations per invocation, past the partial bound if need be
+// (lavapipe ends an invocation's loops after 65,535 iterations: docs/kernels.md).
 std::pair<uint32_t, uint32_t> weight_splits(const ConvPush& c, uint32_t tiles, int64_t total, uint32_t target,
-                                            uint32_t min_rows) {
+                                            uint32_t min_rows, uint32_t row_ticks) {
   const uint32_t rows = c.N * c.OH;
   uint32_t splits = div_up(target, std::max<uint32_t>(1, tiles));
   splits = std::min(splits, std::max<uint32_t>(1, rows / std::max<uint32_t>(1, min_rows)));
   splits = uint32_t(std::min<int64_t>(splits, std::max<int64_t>(1, kMaxPartialFloats / total)));
-  splits = std::clamp<uint32_t>(splits, 1, 65535);
+  if (row_ticks > 0) {
+    if (row_ticks > kMaxLoopTicks)
+      throw Error("conv2d_bwd_weight: output rows of " + std::to_string(c.OW) +
+                  " pixels are longer than one invocation may loop over on every device");
+    splits = std::max(splits, div_up(int64_t(rows) * row_ticks, kMaxLoopTicks));
+  }
+  splits = std::clamp<uint32_t>(splits, 1, std::min<uint32_t>(65535, std::max<uint32_t>(1, rows)));
   const uint32_t split_rows = div_up(rows, splits);
   return {split_rows, div_up(rows, split_rows)};
 }
@@ -669,7 +681,7 @@ bool plan_tiled(Context& ctx, Conv2dPass pass, const ConvPush& c, Plan& plan) {
       gx = div_up(c.C * kk, t.BN);
       gy = div_up(c.OC, t.BM);
       const auto [rows, splits] = weight_splits(c, gx * gy, int64_t(c.OC) * c.C * kk, kTiledTargetWorkgroups,
-                                                std::max(kMinSplitRows, div_up(kTiledMinSplitPixels, c.OW)));
+                                                std::max(kMinSplitRows, div_up(kTiledMinSplitPixels, c.OW)), 0);
       plan.split_rows = rows;
       plan.splits = gz = splits;
       break;
@@ -745,7 +757,10 @@ Plan plan_pass(Context& ctx, Conv2dPass pass, const ConvPush& c) {
     const int64_t total = int64_t(c.OC) * c.C * c.KH * c.KW;
     const uint32_t tiles = plan.impl == Impl::Direct ? plan.weight.groups_x * plan.weight.groups_y
                                                       : uint32_t(std::clamp<int64_t>((total + 63) / 64, 1, 65535));
-    std::tie(plan.split_rows, plan.splits) = weight_splits(c, tiles, total, kTargetWorkgroups, kMinSplitRows);
+    // Per output row an invocation loops over its column steps (lanes8: P columns each; generic: one).
+    const uint32_t row_ticks = plan.impl == Impl::Direct ? 1 + div_up(c.OW, plan.weight.P) : 1 + c.OW;
+    std::tie(plan.split_rows, plan.splits) =
+        weight_splits(c, tiles, total, kTargetWorkgroups, kMinSplitRows, row_ticks);
   }
   if (pass == Conv2dPass::BackwardWeight) plan.name += " splits" + std::to_string(plan.splits);
   return plan;

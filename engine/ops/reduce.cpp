@@ -22,8 +22,11 @@ struct SumFinalPush { uint32_t parts; float scale; };  // P of shaders/sum_final
 static_assert(sizeof(SumFinalPush) == 8);
 struct SumBwdPush { uint32_t n; float scale; uint32_t accumulate; };  // P of shaders/sum_bwd.comp
 static_assert(sizeof(SumBwdPush) == 12);
-struct MeanSpatialPush { uint32_t planes, hw; };  // P of shaders/mean_spatial.comp
-static_assert(sizeof(MeanSpatialPush) == 8);
+struct MeanSpatialPush { uint32_t planes, hw, chunk; };  // P of shaders/mean_spatial.comp
+static_assert(sizeof(MeanSpatialPush) == 12);
+// Values one invocation of mean_spatial adds in sequence; longer planes go in chunks of this
+// many (lavapipe ends an invocation's loops after 65,535 iterations: docs/kernels.md).
+constexpr uint32_t kSerialValues = 8192;
 struct MeanSpatialBwdPush { uint32_t n, hw, accumulate; };  // P of shaders/mean_spatial_bwd.comp
 static_assert(sizeof(MeanSpatialBwdPush) == 12);
 struct SumSplitsPush { uint32_t count, splits, accumulate; };  // pc of shaders/sum_splits.comp
@@ -75,9 +78,13 @@ Tensor mean_spatial(Graph& g, const Tensor& x) {
   const Kernel& fwd = g.ctx().kernels().get("mean_spatial", 2);
   const Kernel& bwd = g.ctx().kernels().get("mean_spatial_bwd", 2);
   Tensor y = g.alloc(Shape{s[0], s[1], 1, 1}, "mean_spatial(" + x.name() + ")");
-  const MeanSpatialPush push{planes, hw};
-  g.rec().dispatch("mean_spatial", fwd, {{x, Access::Read}, {y, Access::Write}}, push, grid(planes),
-                   {double(n), double(x.bytes())});
+  const MeanSpatialPush push{planes, hw, std::min(hw, kSerialValues)};
+  const uint32_t chunks = detail::div_up(hw, push.chunk);
+  // Each chunk's sum over H*W, added in chunk order: the mean itself when there is one chunk.
+  const Tensor part = chunks > 1 ? g.alloc(Shape{int64_t(chunks) * planes}, y.name() + ".partial") : y;
+  g.rec().dispatch("mean_spatial", fwd, {{x, Access::Read}, {part, Access::Write}}, push,
+                   grid(int64_t(planes) * chunks), {double(n), double(x.bytes())});
+  if (chunks > 1) detail::sum_splits(g, "mean_spatial", part, chunks, y, false);
   if (g.needs_grad({x})) {
     g.record_backward("mean_spatial", {y}, [=](Graph& gg) {
       GradTarget dx = gg.grad_target(x);

@@ -635,6 +635,26 @@ TEST(Conv2dAutograd, ProfilerCostsAreTwiceTheMacs) {
   }
 }
 
+// Rows (n, oy) long enough that one split of the weight gradient would loop more than lavapipe
+// allows an invocation (65,535 iterations: the generic kernel once summed a third of this
+// layer's terms): the splits bound the loop, every variant matches the reference.
+TEST(Conv2dAutograd, WeightGradientPastTheLoopLimitSumsEveryTerm) {
+  ref::ConvGeometry geo;
+  geo.N = 1, geo.C = 16, geo.H = 96, geo.W = 832, geo.OC = 32, geo.KH = geo.KW = 3, geo.PH = geo.PW = 1;
+  const Shape xs{geo.N, geo.C, geo.H, geo.W}, ws{geo.OC, geo.C, 3, 3}, ys{geo.N, geo.OC, geo.H, geo.W};
+  HostTensor x = random_tensor(xs, 61), w = random_tensor(ws, 62), dy = random_tensor(ys, 63);
+  const auto expect = ref::conv2d_backward_weight<double>(geo, test::to_double(dy.data), test::to_double(x.data));
+  for (KernelVariant v : kernel_variants()) {
+    ScopedKernelVariant use(v);
+    auto r = test::run_op({x, w},
+                          [](Graph& g, const std::vector<Tensor>& in) {
+                            return ops::conv2d(g, in[0], in[1], Tensor(), ops::Conv2dParams::square(1, 1));
+                          },
+                          &dy.data, {false, true});
+    test::expect_close(r.grads[1], expect, 1e-3, 1e-4, "dw" + variant_tag(v));
+  }
+}
+
 // ---- bad input ---------------------------------------------------------------------------
 
 void expect_conv_error(const Shape& xs, const Shape& ws, const Shape* bs, const Conv2dParams& p,

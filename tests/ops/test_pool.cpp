@@ -78,6 +78,7 @@ TEST(AvgPool, BadInputsThrowAndRecordNothing) {
   Graph g(test::ctx());
   Tensor x = g.input(Shape{2, 3, 4, 6}, "x");
   Tensor r3 = g.input(Shape{3, 4, 6}, "r3");
+  Tensor big = g.input(Shape{1, 1, 140, 140}, "big");
   const size_t before = g.rec().command_count();
   auto expect_error = [&](int k, int s, int p, const Tensor& t, const std::string& shape) {
     try {
@@ -93,6 +94,8 @@ TEST(AvgPool, BadInputsThrowAndRecordNothing) {
   expect_error(3, 0, 1, x, "[2, 3, 4, 6]");  // stride 0
   expect_error(0, 1, 0, x, "[2, 3, 4, 6]");  // kernel 0
   expect_error(2, 2, 0, r3, "[3, 4, 6]");    // rank 3
+  // Past what one invocation may loop over (lavapipe's loop limit): k = 129 at stride 1.
+  expect_error(129, 1, 0, big, "[1, 1, 140, 140]");
   EXPECT_THROW(ops::avg_pool2d(g, Tensor(), 2, 2, 0), Error);
   EXPECT_EQ(g.rec().command_count(), before);
   EXPECT_FALSE(g.rec().poisoned());

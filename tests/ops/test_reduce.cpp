@@ -77,6 +77,21 @@ TEST(Reduce, MeanSpatialAndItsGradient) {
   EXPECT_THROW(ops::mean_spatial(g, g.alloc(Shape{3, 4}, "flat")), Error);
 }
 
+// Planes past lavapipe's loop limit (65,535 iterations per invocation) sum in chunks: the mean
+// of a full-resolution 832x256 map (the translation search's photometric error) once read
+// 65,535 of its 212,992 values.
+TEST(Reduce, MeanSpatialOfPlanesPastTheLoopLimit) {
+  const Shape s{2, 1, 256, 832};
+  HostTensor x = test::random_tensor(s, 56, 0.0f, 1.0f);
+  auto r = test::run_op({x}, [](Graph& g, const std::vector<Tensor>& in) { return ops::mean_spatial(g, in[0]); });
+  const int64_t hw = s[2] * s[3];
+  for (int64_t j = 0; j < 2; ++j) {
+    double t = 0;
+    for (int64_t i = 0; i < hw; ++i) t += x.data[size_t(j * hw + i)];
+    EXPECT_NEAR(r.output[size_t(j)], t / double(hw), 1e-6) << "plane " << j;
+  }
+}
+
 // sum and mean through texel buffers (lavapipe's default) and storage buffers: the same bits
 // (the harness's own loss sums too, so which kernel the op took is checked on a graph of its
 // own, at the end).

@@ -111,6 +111,8 @@ TEST(Resize, BadInputsThrowAndRecordNothing) {
   Graph g(test::ctx());
   Tensor x = g.input(Shape{2, 3, 8, 8}, "x");
   Tensor r3 = g.input(Shape{3, 8, 8}, "r3");
+  Tensor p = g.input(Shape{1, 1, 2, 2}, "p"), q = g.input(Shape{1, 1, 2, 2}, "q");
+  p.set_requires_grad(true);
   const size_t before = g.rec().command_count();
   for (bool bilinear : {true, false}) {
     const std::string name = bilinear ? "resize_bilinear" : "resize_nearest";
@@ -129,7 +131,16 @@ TEST(Resize, BadInputsThrowAndRecordNothing) {
     EXPECT_THROW(run(r3, 4, 4), Error);
     EXPECT_THROW(run(Tensor(), 4, 4), Error);
   }
+  // A gradient that would gather over more outputs per invocation than lavapipe's loop limit
+  // lets it (x64 bilinear): refused; the same resize without a gradient is fine.
+  try {
+    ops::resize_bilinear(g, p, 128, 128);
+    ADD_FAILURE() << "accepted the gradient of a x64 upsampling";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("resize in steps"), std::string::npos) << e.what();
+  }
   EXPECT_EQ(g.rec().command_count(), before);
+  EXPECT_NO_THROW(ops::resize_bilinear(g, q, 128, 128));
   EXPECT_FALSE(g.rec().poisoned());
 }
 
