@@ -46,7 +46,7 @@ struct TileSpec {  // shaders/common/grid_sample_tile.glsl: grid_sample_tile.com
   bool bwd = false;  // BWD: the coordinate gradient
   std::vector<uint32_t> constants() const { return spec_words(flow, valid, block.L, block.RB, bwd); }
 };
-struct CoordsBwdSpec {  // shaders/grid_sample_bwd_coords.comp
+struct CoordsBwdSpec {  // shaders/common/grid_sample_bwd_coords.glsl
   bool flow = false, vec4 = false, list = false;
   SampleTile block;  // L, RB: LIST's blocks
   bool pix1 = false;
@@ -130,6 +130,16 @@ SampleKernel general_kernel(Graph& g, const Tensor& image, const Tensor& coords,
     return {&g.ctx().kernels().get("grid_sample_texel", 5, spec, binding_bits({0, 1})), {image, Access::Read, fi},
             {coords, Access::Read, fc}};
   return {&g.ctx().kernels().get("grid_sample", 5, spec), {image, Access::Read}, {coords, Access::Read}};
+}
+
+// The coordinate gradient's general kernel: grid_sample_bwd_coords_texel.comp (image and
+// coordinates R32F) or grid_sample_bwd_coords.comp.
+SampleKernel coords_bwd_kernel(Graph& g, const Tensor& image, const Tensor& coords, const CoordsBwdSpec& spec) {
+  const TexelFormat f = TexelFormat::R32F;
+  if (use_texel(g.ctx(), image, f, coords, f))
+    return {&g.ctx().kernels().get("grid_sample_bwd_coords_texel", 5, spec, binding_bits({0, 1})),
+            {image, Access::Read, f}, {coords, Access::Read, f}};
+  return {&g.ctx().kernels().get("grid_sample_bwd_coords", 5, spec), {image, Access::Read}, {coords, Access::Read}};
 }
 
 Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid, bool flow) {
@@ -233,18 +243,16 @@ Tensor sample(Graph& g, const Tensor& image, const Tensor& coords, Tensor* valid
           gg.rec().dispatch(name, *kt.kernel,
                             {kt.image, kt.coords, {dy, Access::ReadWrite}, {dc.grad, dc_access}, {list, Access::ReadWrite}},
                             bp, detail::grid(blocks), ccost);
-          const Kernel& kr = gg.ctx().kernels().get(
-              "grid_sample_bwd_coords", 5, CoordsBwdSpec{.flow = flow, .vec4 = true, .list = true, .block = t});
-          gg.rec().dispatch(name + "_fallback", kr,
-                            {{image, Access::Read}, {coords, Access::Read}, {dy, Access::Read},
-                             {dc.grad, Access::ReadWrite}, {list, Access::Read}},
+          const SampleKernel kr =
+              coords_bwd_kernel(gg, image, coords, CoordsBwdSpec{.flow = flow, .vec4 = true, .list = true, .block = t});
+          gg.rec().dispatch(name + "_fallback", *kr.kernel,
+                            {kr.image, kr.coords, {dy, Access::Read}, {dc.grad, Access::ReadWrite}, {list, Access::Read}},
                             bp, detail::grid(blocks), {0, 0});
         } else {
-          const Kernel& k = gg.ctx().kernels().get("grid_sample_bwd_coords", 5,
-                                                   CoordsBwdSpec{.flow = flow, .vec4 = vec4, .pix1 = per_pixel});
-          gg.rec().dispatch(name, k,
-                            {{image, Access::Read}, {coords, Access::Read}, {dy, Access::Read}, {dc.grad, dc_access},
-                             {coords, Access::Read}},
+          const SampleKernel k =
+              coords_bwd_kernel(gg, image, coords, CoordsBwdSpec{.flow = flow, .vec4 = vec4, .pix1 = per_pixel});
+          gg.rec().dispatch(name, *k.kernel,
+                            {k.image, k.coords, {dy, Access::Read}, {dc.grad, dc_access}, {coords, Access::Read}},
                             bp, groups, ccost);
         }
       }

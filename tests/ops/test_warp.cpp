@@ -292,7 +292,8 @@ TEST(FlowWarp, TexelAndStorageBufferPathsAgreeBitwise) {
       ScopedKernelVariant use(v);
       const std::string what = std::string(k.flow ? "flow_warp " : "grid_sample ") + image.shape.str() + variant_tag(v);
       auto texel_requests = [] {
-        return test::ctx().kernels().requests("grid_sample_tile_texel") + test::ctx().kernels().requests("grid_sample_texel");
+        return test::ctx().kernels().requests("grid_sample_tile_texel") + test::ctx().kernels().requests("grid_sample_texel") +
+               test::ctx().kernels().requests("grid_sample_bwd_coords_texel");
       };
       const size_t before = texel_requests();
       auto fwd = run_with_valid(image, coords, k.flow);
@@ -518,7 +519,7 @@ TEST(FlowWarp, VariantsRecordTheirKernels) {
   const std::vector<std::string> lanes8 = {"grid_sample_tile_texel", "grid_sample_bwd_count", "grid_sample_bwd_scan",
                                            "grid_sample_bwd_transpose", "grid_sample_bwd_gather"};
   const std::vector<std::string> gpu = {"grid_sample_bwd_prep", "grid_sample_bwd_image", "grid_sample_bwd_convert"};
-  const std::vector<std::string> both = {"grid_sample_texel", "grid_sample_bwd_coords"};
+  const std::vector<std::string> both = {"grid_sample_texel", "grid_sample_bwd_coords_texel"};
   const SampleCase c{1, 3, 8, 16, 8, 16};
   HostTensor image = random_tensor(Shape{c.N, c.C, c.H, c.W}, 160);
   HostTensor flow = smooth_flow(c.N, c.H, c.W, 0.4f, false);
