@@ -139,9 +139,6 @@ constexpr uint32_t kMaxWeightOcBlock = 32;
 constexpr uint32_t kTargetWorkgroups = 64;
 constexpr uint32_t kMinSplitRows = 4;
 constexpr int64_t kMaxPartialFloats = int64_t(8) << 20;
-// Loop iterations one invocation of the lanes8 and generic weight-gradient kernels may run:
-// a quarter of lavapipe's limit of 65,535 (docs/kernels.md, "Loop limit").
-constexpr uint32_t kMaxLoopTicks = 16384;
 // Tiled kernels (GPUs): K step, and split-K of the weight gradient sized for a GPU (about two
 // waves of workgroups on ~100 compute units), each split at least this many output pixels.
 constexpr uint32_t kTiledBK = 8;
@@ -157,7 +154,6 @@ std::string conv_desc(const Shape& x, const Shape& w, const Conv2dParams& p) {
 }
 
 int64_t pmod(int64_t a, int64_t m) { return ((a % m) + m) % m; }
-
 
 ConvPush make_push(const Shape& x, const Shape& w, const Shape& y, const Conv2dParams& p) {
   ConvPush push{};
@@ -525,7 +521,7 @@ WeightTile weight_tile(const ConvPush& c) {
 // Rows (n, oy) per split and the number of splits of the K = N*OH*OW reduction: enough
 // workgroups (`target`), each split at least `min_rows` rows long, the partial buffer bounded;
 // and, where one invocation loops `row_ticks` times per row (the lanes8 and generic kernels),
-// at most kMaxLoopTicks loop iterations per invocation, past the partial bound if need be
+// at most kMaxLoopIterations loop iterations per invocation, past the partial bound if need be
 // (lavapipe ends an invocation's loops after 65,535 iterations: docs/kernels.md).
 std::pair<uint32_t, uint32_t> weight_splits(const ConvPush& c, uint32_t tiles, int64_t total, uint32_t target,
                                             uint32_t min_rows, uint32_t row_ticks) {
@@ -534,10 +530,10 @@ std::pair<uint32_t, uint32_t> weight_splits(const ConvPush& c, uint32_t tiles, i
   splits = std::min(splits, std::max<uint32_t>(1, rows / std::max<uint32_t>(1, min_rows)));
   splits = uint32_t(std::min<int64_t>(splits, std::max<int64_t>(1, kMaxPartialFloats / total)));
   if (row_ticks > 0) {
-    if (row_ticks > kMaxLoopTicks)
+    if (row_ticks > detail::kMaxLoopIterations)
       throw Error("conv2d_bwd_weight: output rows of " + std::to_string(c.OW) +
                   " pixels are longer than one invocation may loop over on every device");
-    splits = std::max(splits, div_up(int64_t(rows) * row_ticks, kMaxLoopTicks));
+    splits = std::max(splits, div_up(int64_t(rows) * row_ticks, detail::kMaxLoopIterations));
   }
   splits = std::clamp<uint32_t>(splits, 1, std::min<uint32_t>(65535, std::max<uint32_t>(1, rows)));
   const uint32_t split_rows = div_up(rows, splits);
@@ -833,8 +829,7 @@ void for_each_slice(const ConvPush& c, uint32_t per, Pass pass) {
 // The profiler's row name of a pass: the op, and with EPC_PROFILE_SHAPES set also the layer
 // shape, so that `--profile` tables break the convolutions down by layer.
 std::string profile_name(const char* op, const ConvPush& c) {
-  static const bool by_shape = std::getenv("EPC_PROFILE_SHAPES") != nullptr;
-  if (!by_shape) return op;
+  if (!detail::profile_shapes()) return op;
   char s[128];
   std::snprintf(s, sizeof s, "%s %ux%us%u %u->%u %ux%u", op, c.KH, c.KW, c.SH, c.C, c.OC, c.OH, c.OW);
   return s;

@@ -51,12 +51,6 @@ struct BinaryBwdPush {  // P of binary_bwd.comp
 };
 static_assert(sizeof(BinaryBwdPush) == 80 && offsetof(BinaryBwdPush, dims) == 16 && offsetof(BinaryBwdPush, sb) == 64);
 
-// Terms one invocation of binary_bwd's broadcast path adds in sequence. lavapipe ends every
-// loop of an invocation after 65,535 iterations in all (gallivm's loop limiter), so a longer
-// sum goes in chunks of this many terms (whole rows where the rows are read 4 at a time), one
-// invocation each, whose partials sum_splits adds in order (docs/kernels.md, "Loop limit").
-constexpr uint32_t kSerialTerms = 8192;
-
 const char* unary_name(Unary op) {
   static const char* names[] = {"relu", "leaky_relu", "sigmoid", "exp",   "log",  "abs",
                                 "sqrt", "square",     "affine",  "clamp", "tanh", "reciprocal"};
@@ -165,12 +159,14 @@ Tensor binary(Graph& g, Binary op, const Tensor& a, const Tensor& b) {
         dims4(target.shape(), bp.tdims);
         std::copy(push.sa, push.sa + 4, bp.sa);
         std::copy(push.sb, push.sb + 4, bp.sb);
-        // Long broadcast sums in chunks (kSerialTerms); targets with whole rows otherwise sum
-        // chunks of rows (the same terms in the same order).
-        const bool chunked = broadcast && bp.reduce_count > kSerialTerms;
+        // Broadcast sums past the loop budget in chunks of kSerialTerms (whole rows where the
+        // shader reads rows 4 at a time), one invocation each, whose partials sum_splits adds
+        // in order; targets with whole rows otherwise sum chunks of rows (the same terms in the
+        // same order).
+        const bool chunked = broadcast && bp.reduce_count > detail::kSerialTerms;
         if (chunked) {
           const bool rows4 = bp.tdims[3] == 1 && bp.dims[3] % 4 == 0;  // the shader's row path
-          bp.chunk = rows4 ? std::max<uint32_t>(1, kSerialTerms / bp.dims[3]) * bp.dims[3] : kSerialTerms;
+          bp.chunk = rows4 ? std::max<uint32_t>(1, detail::kSerialTerms / bp.dims[3]) * bp.dims[3] : detail::kSerialTerms;
         }
         const uint32_t chunks = detail::div_up(bp.reduce_count, bp.chunk);
         const bool target_rows = row_chunks && !chunked && bp.tdims[3] == bp.dims[3];
@@ -178,18 +174,17 @@ Tensor binary(Graph& g, Binary op, const Tensor& a, const Tensor& b) {
         const bool tb = detail::texel_inputs(gg.ctx(), {a, b, dy});
         const BinaryBwdSpec spec{.op = op, .wrt = wrt, .broadcast = broadcast, .row_chunks = target_rows};
         const Kernel& bwd = detail::io_kernel(gg.ctx(), "binary_bwd", 4, tb, {0, 1, 2}, spec);
-        static const bool by_shape = std::getenv("EPC_PROFILE_SHAPES") != nullptr;
-        std::string row = std::string(name) + "_bwd";  // the profile's row; with EPC_PROFILE_SHAPES by shape
-        if (by_shape) row.append(" ").append(target.shape().str()).append(" of ").append(out.str());
-        Tensor part = chunked ? gg.alloc(Shape{int64_t(chunks) * target.numel()}, dx.grad.name() + ".partial") : dx.grad;
+        std::string row = std::string(name) + "_bwd";  // the profile's row
+        if (detail::profile_shapes()) row.append(" ").append(target.shape().str()).append(" of ").append(out.str());
+        const Tensor sums = chunked ? gg.alloc(Shape{int64_t(chunks) * target.numel()}, dx.grad.name() + ".partial") : dx.grad;
         if (chunked) bp.accumulate = 0;
         gg.rec().dispatch(row, bwd,
                           {detail::io_input(a, tb), detail::io_input(b, tb), detail::io_input(dy, tb),
-                           {part, bp.accumulate ? Access::ReadWrite : Access::Write}},
+                           {sums, bp.accumulate ? Access::ReadWrite : Access::Write}},
                           bp,
                           broadcast && !target_rows ? grid(int64_t(bp.n) * chunks) : detail::ew_grid(bp.n),
                           {2.0 * n, 4.0 * double(y.bytes())});
-        if (chunked) detail::sum_splits(gg, row, part, chunks, dx.grad, dx.accumulate);
+        if (chunked) detail::sum_splits(gg, row, sums, chunks, dx.grad, dx.accumulate);
       }
     });
   }

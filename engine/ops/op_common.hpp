@@ -15,6 +15,13 @@ namespace epc::ops::detail {
 
 constexpr uint32_t kLocal = EPC_LOCAL;  // local size of the shaders' 1-D workgroups
 constexpr uint32_t kChunk = EW_CHUNK;   // floats per invocation of element-wise shaders
+// Loop iterations one shader invocation may run in all: a quarter of lavapipe's 65,535, after
+// which gallivm ends every loop silently (docs/kernels.md, "Loop limit"). Kernels whose loops
+// scale with the data size their work (chunks, splits) by it or refuse what would pass it.
+constexpr uint32_t kMaxLoopIterations = 16384;
+// Terms one invocation adds in sequence where a long sum goes in chunks (binary_bwd's
+// broadcast path, mean_spatial): within kMaxLoopIterations also where a chunk is read 4 at a time.
+constexpr uint32_t kSerialTerms = kMaxLoopIterations / 2;
 
 inline uint32_t u32(int64_t v, const char* op) {
   if (v < 0 || v > int64_t(std::numeric_limits<uint32_t>::max()))
@@ -29,6 +36,12 @@ inline bool env_flag(const char* name) {
 }
 
 inline uint32_t div_up(int64_t a, int64_t b) { return uint32_t((a + b - 1) / b); }
+
+// EPC_PROFILE_SHAPES set: profiler rows carry the op's shapes (conv layers, broadcast gradients).
+inline bool profile_shapes() {
+  static const bool on = std::getenv("EPC_PROFILE_SHAPES") != nullptr;
+  return on;
+}
 
 // Workgroups for `invocations` flat invocations of `local` each, wrapped into y past 65535
 // groups (shaders index them with flat_invocation()).

@@ -24,9 +24,6 @@ struct AvgPoolSpec {  // shaders/avg_pool.comp
 
 }  // namespace
 
-// Loop iterations one invocation may run: a quarter of lavapipe's limit of 65,535.
-constexpr int64_t kMaxLoopTicks = 16384;
-
 Tensor avg_pool2d(Graph& g, const Tensor& x, int kernel, int stride, int padding) {
   const char* op = "avg_pool2d";
   Graph::OpScope scope(g, op);
@@ -40,9 +37,9 @@ Tensor avg_pool2d(Graph& g, const Tensor& x, int kernel, int stride, int padding
   if (kernel > s[2] + 2 * padding || kernel > s[3] + 2 * padding)
     throw Error(std::string(op) + ": kernel larger than the padded input (" + desc + ")");
   // Loop iterations of one invocation: the forward's window rows and columns, the backward's
-  // outputs over 4 inputs. lavapipe ends an invocation's loops after 65,535 (docs/kernels.md).
-  const int64_t per_input = (kernel + stride - 1) / stride;
-  if (int64_t(kernel) * (1 + kernel + 3 * stride) > kMaxLoopTicks || 4 * per_input * (1 + per_input) > kMaxLoopTicks)
+  // outputs over 4 inputs (op_common.hpp, kMaxLoopIterations).
+  const int64_t per_input = (kernel + stride - 1) / stride, budget = detail::kMaxLoopIterations;
+  if (int64_t(kernel) * (1 + kernel + 3 * stride) > budget || 4 * per_input * (1 + per_input) > budget)
     throw Error(std::string(op) + ": kernel " + std::to_string(kernel) + " with stride " + std::to_string(stride) +
                 " is more than one invocation may loop over on every device (" + desc + ")");
   const int64_t OH = (s[2] + 2 * padding - kernel) / stride + 1;

@@ -24,9 +24,6 @@ struct SumBwdPush { uint32_t n; float scale; uint32_t accumulate; };  // P of sh
 static_assert(sizeof(SumBwdPush) == 12);
 struct MeanSpatialPush { uint32_t planes, hw, chunk; };  // P of shaders/mean_spatial.comp
 static_assert(sizeof(MeanSpatialPush) == 12);
-// Values one invocation of mean_spatial adds in sequence; longer planes go in chunks of this
-// many (lavapipe ends an invocation's loops after 65,535 iterations: docs/kernels.md).
-constexpr uint32_t kSerialValues = 8192;
 struct MeanSpatialBwdPush { uint32_t n, hw, accumulate; };  // P of shaders/mean_spatial_bwd.comp
 static_assert(sizeof(MeanSpatialBwdPush) == 12);
 struct SumSplitsPush { uint32_t count, splits, accumulate; };  // pc of shaders/sum_splits.comp
@@ -78,9 +75,10 @@ Tensor mean_spatial(Graph& g, const Tensor& x) {
   const Kernel& fwd = g.ctx().kernels().get("mean_spatial", 2);
   const Kernel& bwd = g.ctx().kernels().get("mean_spatial_bwd", 2);
   Tensor y = g.alloc(Shape{s[0], s[1], 1, 1}, "mean_spatial(" + x.name() + ")");
-  const MeanSpatialPush push{planes, hw, std::min(hw, kSerialValues)};
+  const MeanSpatialPush push{planes, hw, std::min(hw, detail::kSerialTerms)};
   const uint32_t chunks = detail::div_up(hw, push.chunk);
-  // Each chunk's sum over H*W, added in chunk order: the mean itself when there is one chunk.
+  // Planes past the loop budget in chunks of kSerialTerms values (op_common.hpp): each chunk's
+  // sum over H*W, added in chunk order by sum_splits; the mean itself when there is one chunk.
   const Tensor part = chunks > 1 ? g.alloc(Shape{int64_t(chunks) * planes}, y.name() + ".partial") : y;
   g.rec().dispatch("mean_spatial", fwd, {{x, Access::Read}, {part, Access::Write}}, push,
                    grid(int64_t(planes) * chunks), {double(n), double(x.bytes())});

@@ -57,10 +57,10 @@ Tensor resize(Graph& g, const Tensor& x, int64_t H2, int64_t W2, Mode mode) {
   push.sw = float(s[3]) / float(W2);
   push.runs = div_up(W2, 4);
   // The backward gathers, per run of 4 inputs, over the outputs that read each: about 2f + 3
-  // rows and columns for an upsampling by f (f + 3 nearest). lavapipe ends an invocation's
-  // loops after 65,535 iterations (docs/kernels.md): refuse what would come near.
+  // rows and columns for an upsampling by f (f + 3 nearest): refuse what would pass the loop
+  // budget (op_common.hpp, kMaxLoopIterations).
   const double fy = double(H2) / double(s[2]), fx = double(W2) / double(s[3]), taps_f = mode == kBilinear ? 2.0 : 1.0;
-  if (g.needs_grad({x}) && 4.0 * (taps_f * std::ceil(fy) + 4.0) * (taps_f * std::ceil(fx) + 5.0) > 16384.0)
+  if (g.needs_grad({x}) && 4.0 * (taps_f * std::ceil(fy) + 4.0) * (taps_f * std::ceil(fx) + 5.0) > double(detail::kMaxLoopIterations))
     throw Error(std::string(op) + ": the gradient of an upsampling from " + s.str() + " to " + std::to_string(H2) + "x" +
                 std::to_string(W2) + " is more than one invocation may loop over on every device; resize in steps");
   const bool texel = detail::texel_inputs(g.ctx(), {x});

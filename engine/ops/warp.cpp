@@ -71,7 +71,6 @@ struct ScanSpec {  // shaders/grid_sample_bwd_scan.comp
   std::vector<uint32_t> constants() const { return spec_words(phase); }
 };
 constexpr uint32_t kScanChunk = 64;  // SCAN_CHUNK: counts per chunk of grid_sample_bwd_scan.comp
-constexpr uint32_t kMaxScanChunks = 16384;  // chunks phase 1 of the scan may loop over
 struct TransposeSpec {  // shaders/grid_sample_bwd_transpose.comp
   bool vec4 = false;  // VEC4: P % 4 == 0
   std::vector<uint32_t> constants() const { return spec_words(vec4); }
@@ -95,8 +94,8 @@ bool use_scatter(const Tensor& image, const Tensor& coords) {
   const int64_t pixels = image.shape()[0] * image.shape()[2] * image.shape()[3];
   if (2 * taps + 1 > int64_t(UINT32_MAX) || pixels + 1 > int64_t(UINT32_MAX)) return true;
   // The gather's scan adds its chunk counts in one invocation (grid_sample_bwd_scan.comp, phase
-  // 1): past kMaxScanChunks of them that loop would pass lavapipe's loop limit (docs/kernels.md).
-  if (div_up(pixels + 1, kScanChunk) > kMaxScanChunks) return true;
+  // 1): past the loop budget (op_common.hpp, kMaxLoopIterations) it takes the scatter instead.
+  if (div_up(pixels + 1, kScanChunk) > detail::kMaxLoopIterations) return true;
   return detail::env_flag("EPC_WARP_SCATTER");
 }
 

@@ -23,20 +23,7 @@ layout(constant_id = 4) const uint L = 16u;        // LIST: block width (multipl
 layout(constant_id = 5) const uint RB = 2u;        // LIST: block height
 layout(constant_id = 6) const bool PIX1 = false;   // one pixel per invocation (not with VEC4, LIST)
 const uint R = PIX1 ? 1u : 4u;                     // pixels per run
-#ifdef SAMPLE_TEXEL
-layout(binding = 0) uniform samplerBuffer img_t;  // R32F view
-layout(binding = 1) uniform samplerBuffer crd_t;  // RGBA32F view when VEC4, else R32F
-#define IMG(i) texelFetch(img_t, int(i)).x
-#define CRD(i) texelFetch(crd_t, int(i)).x
-#define CRD4(i) texelFetch(crd_t, int(i))
-#else
-layout(std430, binding = 0) readonly buffer Img { float img[]; };
-layout(std430, binding = 1) readonly buffer Crd { float crd[]; };
-layout(std430, binding = 1) readonly buffer Crd4 { vec4 crd4[]; };
-#define IMG(i) img[i]
-#define CRD(i) crd[i]
-#define CRD4(i) crd4[i]
-#endif
+#include "sample_inputs.glsl"  // image and coordinates; coordinates RGBA32F texels when VEC4
 layout(std430, binding = 2) writeonly buffer Out { float o[]; };
 layout(std430, binding = 2) writeonly buffer Out4 { vec4 o4[]; };
 layout(std430, binding = 3) writeonly buffer Valid { float valid[]; };

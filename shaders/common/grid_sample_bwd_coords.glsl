@@ -21,17 +21,7 @@ layout(constant_id = 4) const uint RB = 2u;
 // 4 (lanes8; see common/grid_sample.glsl). Same arithmetic per pixel.
 layout(constant_id = 5) const bool PIX1 = false;
 const uint R = PIX1 ? 1u : 4u;
-#ifdef SAMPLE_TEXEL
-layout(binding = 0) uniform samplerBuffer img_t;  // R32F view
-layout(binding = 1) uniform samplerBuffer crd_t;  // R32F view
-#define IMG(i) texelFetch(img_t, int(i)).x
-#define CRD(i) texelFetch(crd_t, int(i)).x
-#else
-layout(std430, binding = 0) readonly buffer Img { float img[]; };
-layout(std430, binding = 1) readonly buffer Crd { float crd[]; };
-#define IMG(i) img[i]
-#define CRD(i) crd[i]
-#endif
+#include "sample_inputs.glsl"  // image and coordinates (R32F texels)
 layout(std430, binding = 2) readonly buffer DY { float dy[]; };
 layout(std430, binding = 2) readonly buffer DY4 { vec4 dy4[]; };
 layout(std430, binding = 3) buffer DC { float dc[]; };

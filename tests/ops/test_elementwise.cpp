@@ -243,7 +243,7 @@ TEST(Elementwise, BroadcastGradientsPastTheLoopLimitSumEveryTerm) {
   const Case cases[] = {{Shape{4, 3, 128, 256}, Shape{1, 1, 1, 1}},   // rows of 4-multiples, one sum
                         {Shape{4, 1, 128, 255}, Shape{1, 1, 1, 1}},   // element by element
                         {Shape{4, 3, 128, 256}, Shape{4, 1, 1, 1}},   // one sum per image
-                        {Shape{2, 3, 96, 300}, Shape{1, 3, 1, 300}}}; // whole rows in the target
+                        {Shape{1, 1, 70000, 4}, Shape{1, 1, 1, 4}}};  // whole rows in the target: 70,000 terms each
   for (const Case& c : cases) {
     HostTensor x = random_tensor(c.full, 41, 0.5f, 2.0f), s = random_tensor(c.small, 42, 0.5f, 2.0f);
     HostTensor dy = random_tensor(c.full, 43);
