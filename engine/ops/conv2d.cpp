@@ -840,6 +840,12 @@ bool is_winograd_shape(const ConvPush& c) {
   return c.KH == 3 && c.KW == 3 && c.SH == 1 && c.SW == 1 && c.DH == 1 && c.DW == 1 && c.PH <= 2 && c.PW <= 2;
 }
 
+// The forward pass, or the input gradient as the conv of dy with the turned kernel (padding 2 - P).
+detail::WinogradPass winograd_pass(const ConvPush& c, bool input_gradient, uint32_t flags) {
+  if (!input_gradient) return {c.N, c.C, c.H, c.W, c.OC, c.OH, c.OW, c.PH, c.PW, false, flags, c.slope};
+  return {c.N, c.OC, c.OH, c.OW, c.C, c.H, c.W, 2 - c.PH, 2 - c.PW, true, flags, 0.0f};
+}
+
 // activation: kLeakyRelu (y = leaky_relu(conv + b) with c.slope), kRelu or 0; not with accumulate.
 void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& w, const Tensor& b,
                     const Tensor& y, bool accumulate, uint32_t activation = 0) {
@@ -853,7 +859,7 @@ void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& 
                                              (b.defined() ? b.bytes() : 0))};
   const uint32_t flags = (b.defined() ? kHasBias : 0) | (accumulate ? kAccumulate : 0) | activation;
   if (is_winograd_shape(c) && use_texel(g.ctx(), x, x)) {
-    const detail::WinogradPass wp{c.N, c.C, c.H, c.W, c.OC, c.OH, c.OW, c.PH, c.PW, false, flags, c.slope};
+    const detail::WinogradPass wp = winograd_pass(c, false, flags);
     if (const uint32_t m = detail::winograd_tile(g.ctx(), wp)) {
       detail::record_winograd(g, wp, m, x, w, b, y, profile_name("conv2d", c).c_str(), cost.flops);
       return;
@@ -892,7 +898,7 @@ void record_backward_data(Graph& g, const ConvPush& c, const Tensor& dy, const T
   const OpCost cost{2 * conv_macs(c), double(dy.bytes() + w.bytes() + dx.bytes() * (accumulate ? 2 : 1))};
   const uint32_t flags = accumulate ? kAccumulate : 0;
   if (is_winograd_shape(c) && use_texel(g.ctx(), dy, dy)) {
-    const detail::WinogradPass wp{c.N, c.OC, c.OH, c.OW, c.C, c.H, c.W, 2 - c.PH, 2 - c.PW, true, flags, 0.0f};
+    const detail::WinogradPass wp = winograd_pass(c, true, flags);
     if (const uint32_t m = detail::winograd_tile(g.ctx(), wp)) {
       detail::record_winograd(g, wp, m, dy, w, Tensor(), dx, profile_name("conv2d_bwd_data", c).c_str(), cost.flops);
       return;
@@ -1056,7 +1062,12 @@ void conv2d_pass(Graph& g, Conv2dPass pass, const Shape& xs, const Shape& ws, co
 
 std::string conv2d_variant(Context& ctx, Conv2dPass pass, const Shape& xs, const Shape& ws, const Conv2dParams& p) {
   const Shape ys = conv2d_output_shape(xs, ws, p);
-  return plan_pass(ctx, pass, make_push(xs, ws, ys, p)).name;
+  const ConvPush c = make_push(xs, ws, ys, p);
+  if ((pass == Conv2dPass::Forward || pass == Conv2dPass::BackwardData) && is_winograd_shape(c) &&
+      !env_flag("EPC_CONV_SSBO"))  // the tensors' texel-view fit is assumed, as at the benchmark sizes
+    if (const uint32_t m = winograd_tile(ctx, winograd_pass(c, pass == Conv2dPass::BackwardData, 0)))
+      return "winograd F(" + std::to_string(m) + "x" + std::to_string(m) + ")";
+  return plan_pass(ctx, pass, c).name;
 }
 
 }  // namespace detail

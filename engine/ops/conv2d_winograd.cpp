@@ -6,6 +6,7 @@
 
 #include "engine/context.hpp"
 #include "engine/kernel.hpp"
+#include "engine/kernel_variant.hpp"
 #include "engine/ops/op_common.hpp"
 
 namespace epc::ops::detail {
@@ -23,6 +24,11 @@ struct WeightsSpec {  // shaders/conv2d_winograd_weights.comp
 struct TileSpec {  // conv2d_winograd_input.comp
   uint32_t m;
   std::vector<uint32_t> constants() const { return {0, m}; }
+};
+struct RowsSpec {  // conv2d_winograd_input_rows.comp
+  uint32_t m;
+  int32_t pw;
+  std::vector<uint32_t> constants() const { return {0, m, uint32_t(pw)}; }
 };
 struct GemmSpec {  // conv2d_winograd_gemm.comp
   uint32_t rq, ocb, cu;
@@ -55,10 +61,21 @@ Layout layout_of(const WinogradPass& p, uint32_t m) {
 
 }  // namespace
 
+// Where F(4x4) measured faster than the direct kernels on lavapipe (docs/kernels.md, Winograd):
+// planes of at least 32x64 with 24 or more channels on both sides. Smaller planes pay the four
+// dispatches and the transforms' stores for little product; few channels on either side leave
+// the product too short to gain.
+bool winograd_pays(const WinogradPass& p) { return p.IN >= 24 && p.OUT >= 24 && uint64_t(p.OH) * p.OW >= 2048; }
+
 uint32_t winograd_tile(Context& ctx, const WinogradPass& p) {
   const char* env = std::getenv("EPC_CONV_WINOGRAD");
-  if (env == nullptr || *env == '\0' || *env == '0') return 0;
-  const uint32_t m = std::atoi(env) == 4 ? 4 : 2;
+  uint32_t m = 4;
+  if (env != nullptr && *env != '\0') {
+    if (*env == '0') return 0;
+    m = std::atoi(env) == 4 ? 4 : 2;
+  } else if (ctx.kernel_variant() != KernelVariant::Lanes8 || !winograd_pays(p)) {
+    return 0;
+  }
   const Layout l = layout_of(p, m);
   const uint64_t aa = uint64_t(l.alpha) * l.alpha;
   // The transformed tensors are bound whole, as texel buffers (vec4s) and as storage buffers.
@@ -84,8 +101,14 @@ void record_winograd(Graph& g, const WinogradPass& p, uint32_t m, const Tensor& 
 
   Tensor u = g.alloc(Shape{int64_t(aa) * p.IN * l.TQ * 4}, "conv2d.winograd_input");
   const InputPush ip{p.N, p.IN, p.H, p.W, l.TH, l.TW, l.T, l.TQ, p.PH, p.PW};
-  g.rec().dispatch(name + "_wino_input", kc.get("conv2d_winograd_input", 2, TileSpec{m}, binding_bits({0})),
-                   {{src, Access::Read, TexelFormat::R32F}, {u, Access::Write}}, ip,
+  // Whole tile quads in each tile row and vec4-aligned image rows: the row-segment kernel
+  // (same U; EPC_WINOGRAD_TAPS=1 forces the per-tap one).
+  const bool rows = l.TW % 4 == 0 && p.W % 4 == 0 && p.PW >= 0 && p.PW <= 4 &&
+                    texel_buffer_fits(g.ctx(), src, TexelFormat::RGBA32F) && !env_flag("EPC_WINOGRAD_TAPS");
+  const Kernel& ki = rows ? kc.get("conv2d_winograd_input_rows", 2, RowsSpec{m, p.PW}, binding_bits({0}))
+                          : kc.get("conv2d_winograd_input", 2, TileSpec{m}, binding_bits({0}));
+  g.rec().dispatch(name + "_wino_input", ki,
+                   {{src, Access::Read, rows ? TexelFormat::RGBA32F : TexelFormat::R32F}, {u, Access::Write}}, ip,
                    {div_up(l.TQ, kLocal), p.IN, 1}, {0.0, double(src.bytes() + u.bytes())});
 
   Tensor mt = g.alloc(Shape{int64_t(aa) * l.OUTP * l.TQ * 4}, "conv2d.winograd_product");

@@ -18,10 +18,10 @@ struct WinogradPass {
   float slope;
 };
 
-// The tile size M (2 or 4) for this pass, or 0 for the direct kernels. Opt-in for now
-// (EPC_CONV_WINOGRAD=2 or 4): on lavapipe the transforms' memory traffic has so far cost
-// about what the product saves (docs/kernels.md). 0 also where a transformed tensor would not
-// fit one texel or storage binding.
+// The tile size M (2 or 4) for this pass, or 0 for the direct kernels: by default F(4x4) on the
+// lanes8 variant where it measured faster (planes of 32x64 and more, 24 channels and more on
+// both sides; docs/kernels.md, Winograd); EPC_CONV_WINOGRAD=0 never, =2 or =4 on every stride-1
+// 3x3 pass. 0 also where a transformed tensor would not fit one texel or storage binding.
 uint32_t winograd_tile(Context& ctx, const WinogradPass& p);
 
 void record_winograd(Graph& g, const WinogradPass& p, uint32_t m, const Tensor& src, const Tensor& w,

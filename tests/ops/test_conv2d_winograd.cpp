@@ -1,4 +1,5 @@
-// conv2d's Winograd passes (engine/ops/conv2d_winograd.*, opt-in with EPC_CONV_WINOGRAD=2|4):
+// conv2d's Winograd passes (engine/ops/conv2d_winograd.*; the tests force the tile size with
+// EPC_CONV_WINOGRAD=2|4, the default takes F(4x4) only on large planes):
 // forward (bias, activation, accumulation) and input gradient against the double-precision CPU
 // reference, for both tile sizes, on shapes with tile and channel-block tails and paddings 0-2.
 //
@@ -10,10 +11,12 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <cstring>
 #include <ostream>
 #include <string>
 
 #include "engine/kernel.hpp"
+#include "engine/kernel_variant.hpp"
 #include "engine/ops/conv2d.hpp"
 #include "tests/reference/conv2d_ref.hpp"
 #include "tests/support/op_harness.hpp"
@@ -49,6 +52,8 @@ const WinoCase kCases[] = {
     {"pad0_3to8", 2, 3, 9, 11, 8, 0},
     {"pad2_4to5", 1, 4, 6, 6, 5, 2},
     {"many_tiles_16to32", 3, 16, 16, 24, 32, 1},  // tiles across images, quads across rows
+    {"rows_6to8", 2, 6, 8, 32, 8, 1},        // W % 4 == 0, tile rows of 4-multiples: the row-segment input transform
+    {"rows_pad2_3to4", 1, 3, 5, 12, 4, 2},   // OW 14: F(4x4) forward only (7 tiles a row for F(2x2), dy rows of 14)
 };
 
 // Sets EPC_CONV_WINOGRAD for the scope (record time reads it).
@@ -116,6 +121,54 @@ TEST_P(Conv2dWinograd, ForwardAndInputGradientMatchReference) {
   expect_close(run_pass(k, Conv2dPass::BackwardData, {&dy, &w}, k.x(), &base_x.data), plus(want_dx, base_x.data),
                tolerance(m, k.OC * 9), 1e-5, tag + " dx accumulate");
   EXPECT_GE(kc.requests("conv2d_winograd_gemm"), before + 4) << tag << ": the Winograd passes were not taken";
+}
+
+// The row-segment input transform (whole tile quads per tile row, rows of 4-multiples) reads
+// the same values as the per-tap one and transforms them alike: the same output bits.
+TEST(Conv2dWinogradInput, RowSegmentsAndTapsAgreeBitwise) {
+  for (const WinoCase& k : {kCases[5], kCases[6]})
+    for (int m : {2, 4}) {
+      if (k.pad == 2 && m == 2) continue;
+      ScopedWinograd use(m);
+      const HostTensor x = random_tensor(k.x(), 81), w = random_tensor(k.w(), 82), b = random_tensor(Shape{k.OC}, 83);
+      const HostTensor dy = random_tensor(k.y(), 84);
+      KernelCache& kc = ctx().kernels();
+      const size_t before = kc.requests("conv2d_winograd_input_rows");
+      const auto y_rows = run_pass(k, Conv2dPass::Forward, {&x, &w, &b}, k.y(), nullptr);
+      const auto dx_rows = run_pass(k, Conv2dPass::BackwardData, {&dy, &w}, k.x(), nullptr);
+      EXPECT_GT(kc.requests("conv2d_winograd_input_rows"), before) << k.name << ": the row-segment kernel was not taken";
+      setenv("EPC_WINOGRAD_TAPS", "1", 1);
+      const auto y_taps = run_pass(k, Conv2dPass::Forward, {&x, &w, &b}, k.y(), nullptr);
+      const auto dx_taps = run_pass(k, Conv2dPass::BackwardData, {&dy, &w}, k.x(), nullptr);
+      unsetenv("EPC_WINOGRAD_TAPS");
+      const std::string tag = std::string(k.name) + " F(" + std::to_string(m) + "x" + std::to_string(m) + ")";
+      ASSERT_EQ(y_rows.size(), y_taps.size());
+      EXPECT_EQ(std::memcmp(y_rows.data(), y_taps.data(), y_rows.size() * sizeof(float)), 0) << tag << " y";
+      ASSERT_EQ(dx_rows.size(), dx_taps.size());
+      EXPECT_EQ(std::memcmp(dx_rows.data(), dx_taps.data(), dx_rows.size() * sizeof(float)), 0) << tag << " dx";
+    }
+}
+
+// By default F(4x4) serves lanes8 passes of 32x64 planes and more with 24 channels or more on
+// both sides, and nothing else; EPC_CONV_WINOGRAD=0 turns it off.
+TEST(Conv2dWinogradPolicy, TakenForLargePlanesOnlyAndSwitchedOffByZero) {
+  unsetenv("EPC_CONV_WINOGRAD");
+  const bool lanes8 = ctx().kernel_variant() == KernelVariant::Lanes8;
+  auto taken = [](const WinoCase& k) {
+    KernelCache& kc = ctx().kernels();
+    const size_t before = kc.requests("conv2d_winograd_gemm");
+    const HostTensor x = random_tensor(k.x(), 91), w = random_tensor(k.w(), 92);
+    run_pass(k, Conv2dPass::Forward, {&x, &w, nullptr}, k.y(), nullptr);
+    return kc.requests("conv2d_winograd_gemm") > before;
+  };
+  const WinoCase large{"large_24to24", 1, 24, 32, 64, 24, 1}, narrow{"narrow_24to16", 1, 24, 32, 64, 16, 1},
+      small{"small_32to32", 1, 32, 16, 32, 32, 1};
+  EXPECT_EQ(taken(large), lanes8);
+  EXPECT_FALSE(taken(narrow));
+  EXPECT_FALSE(taken(small));
+  setenv("EPC_CONV_WINOGRAD", "0", 1);
+  EXPECT_FALSE(taken(large));
+  unsetenv("EPC_CONV_WINOGRAD");
 }
 
 // The fused activation is applied after the bias, on the transformed sum.
