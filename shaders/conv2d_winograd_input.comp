@@ -29,19 +29,7 @@ void main() {
         const float val = texelFetch(x_t, int(ok ? base + uint(iy) * pc.W + uint(ix) : 0u)).x;
         d[a * ALPHA + b] = ok ? val : 0.0;
       }
-    float bd[AA];  // B^T d
-    [[unroll]] for (uint a = 0u; a < ALPHA; ++a)
-      [[unroll]] for (uint b = 0u; b < ALPHA; ++b) {
-        float s = 0.0;
-        [[unroll]] for (uint k = 0u; k < ALPHA; ++k) s += bt(a, k) * d[k * ALPHA + b];
-        bd[a * ALPHA + b] = s;
-      }
-    [[unroll]] for (uint a = 0u; a < ALPHA; ++a)
-      [[unroll]] for (uint b = 0u; b < ALPHA; ++b) {
-        float s = 0.0;
-        [[unroll]] for (uint k = 0u; k < ALPHA; ++k) s += bd[a * ALPHA + k] * bt(b, k);
-        r[a * ALPHA + b][j] = s;
-      }
+    transform_input_tile(d, r, j);
   }
   [[unroll]] for (uint xi = 0u; xi < AA; ++xi) u[(xi * pc.IN + c) * pc.TQ + q] = r[xi];
 }

@@ -40,19 +40,7 @@ void main() {
         const uint e = 4u + M * j - uint(PW) + b;
         d[a * ALPHA + b] = row[a * SEG + e / 4u][e % 4u];
       }
-    float bd[AA];  // B^T d
-    [[unroll]] for (uint a = 0u; a < ALPHA; ++a)
-      [[unroll]] for (uint b = 0u; b < ALPHA; ++b) {
-        float s = 0.0;
-        [[unroll]] for (uint k = 0u; k < ALPHA; ++k) s += bt(a, k) * d[k * ALPHA + b];
-        bd[a * ALPHA + b] = s;
-      }
-    [[unroll]] for (uint a = 0u; a < ALPHA; ++a)
-      [[unroll]] for (uint b = 0u; b < ALPHA; ++b) {
-        float s = 0.0;
-        [[unroll]] for (uint k = 0u; k < ALPHA; ++k) s += bd[a * ALPHA + k] * bt(b, k);
-        r[a * ALPHA + b][j] = s;
-      }
+    transform_input_tile(d, r, j);
   }
   [[unroll]] for (uint xi = 0u; xi < AA; ++xi) u[(xi * pc.IN + c) * pc.TQ + q] = r[xi];
 }

@@ -35,4 +35,22 @@ float at(uint i, uint j) {
   const float a[24] = float[24](1, 1, 1, 1, 1, 0,  0, 1, -1, 2, -2, 0,  0, 1, 1, 4, 4, 0,  0, 1, -1, 8, -8, 1);
   return a[i * 6u + j];
 }
+
+// r[xi][j] = (B^T d B)[xi] of one ALPHA x ALPHA input tile d: the arithmetic (and so the bits)
+// every input transform shares.
+void transform_input_tile(const float d[AA], inout vec4 r[AA], uint j) {
+  float bd[AA];  // B^T d
+  [[unroll]] for (uint a = 0u; a < ALPHA; ++a)
+    [[unroll]] for (uint b = 0u; b < ALPHA; ++b) {
+      float s = 0.0;
+      [[unroll]] for (uint k = 0u; k < ALPHA; ++k) s += bt(a, k) * d[k * ALPHA + b];
+      bd[a * ALPHA + b] = s;
+    }
+  [[unroll]] for (uint a = 0u; a < ALPHA; ++a)
+    [[unroll]] for (uint b = 0u; b < ALPHA; ++b) {
+      float s = 0.0;
+      [[unroll]] for (uint k = 0u; k < ALPHA; ++k) s += bd[a * ALPHA + k] * bt(b, k);
+      r[a * ALPHA + b][j] = s;
+    }
+}
 #endif
