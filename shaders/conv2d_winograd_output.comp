@@ -11,6 +11,7 @@ layout(push_constant) uniform OutputPush { uint OUT, OH, OW, TH, TW, T, TQ, OUTP
 layout(binding = 0) uniform samplerBuffer m_t;  // [AA, OUTP, TQ] vec4
 layout(std430, binding = 1) readonly buffer Bias { float bias[]; };
 layout(std430, binding = 2) buffer Y { float y[]; };  // [N, OUT, OH, OW]
+layout(binding = 3) uniform samplerBuffer y_t;  // binding 2's tensor: the accumulating reads, one gather each
 const uint HAS_BIAS = 1u, LEAKY = 4u, RELU = 8u;  // CONV_* of conv2d_push.glsl
 void main() {
   const uint q = gl_GlobalInvocationID.x, o = gl_GlobalInvocationID.y;
@@ -39,7 +40,7 @@ void main() {
         float s = 0.0;
         [[unroll]] for (uint k = 0u; k < ALPHA; ++k) s += am[a * ALPHA + k] * at(e, k);
         float v = s + b;
-        if (ACCUMULATE != 0u) v += y[row + ox];
+        if (ACCUMULATE != 0u) v += texelFetch(y_t, int(row + ox)).x;
         if ((pc.flags & RELU) != 0u) v = max(v, 0.0);
         else if ((pc.flags & LEAKY) != 0u) v = v > 0.0 ? v : pc.slope * v;
         y[row + ox] = v;

@@ -401,14 +401,15 @@ void record_direct(Graph& g, const DirectTile& t, const ConvPush& c, bool transp
   const DirectSpec spec{.local = 8 * t.SG, .Q = t.Q, .R = t.R, .P = t.P, .window = window_of(c), .SG = t.SG,
                         .transposed = transposed, .IR = t.IR, .IC = t.IC, .E0H = t.E0H, .E0W = t.E0W,
                         .accumulate = (flags & kAccumulate) != 0};
-  const bool texel = use_texel(g.ctx(), src, w);
+  const bool texel = use_texel(g.ctx(), src, w) && use_texel(g.ctx(), dst, dst);
   const TexelFormat f = texel ? TexelFormat::R32F : TexelFormat::None;
-  const Kernel& k = texel ? g.ctx().kernels().get("conv2d_direct_texel", 4, spec, binding_bits({0, 1}))
+  const Kernel& k = texel ? g.ctx().kernels().get("conv2d_direct_texel", 5, spec, binding_bits({0, 1, 4}))
                           : g.ctx().kernels().get("conv2d_direct", 4, spec);
-  const std::vector<Binding> bindings = {{src, Access::Read, f},
-                                         {w, Access::Read, f},
-                                         {bias.defined() ? bias : w, Access::Read},
-                                         {dst, (flags & kAccumulate) ? Access::ReadWrite : Access::Write}};
+  std::vector<Binding> bindings = {{src, Access::Read, f},
+                                   {w, Access::Read, f},
+                                   {bias.defined() ? bias : w, Access::Read},
+                                   {dst, (flags & kAccumulate) ? Access::ReadWrite : Access::Write}};
+  if (texel) bindings.push_back({dst, Access::Read, f});  // the accumulating epilogue's reads
   record_image_grid(g, op, k, bindings, c, flags, {t.groups_x, t.groups_y}, cost, t.ocwgs);
 }
 
@@ -858,7 +859,7 @@ void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& 
   const OpCost cost{2 * conv_macs(c), double(x.bytes() + w.bytes() + y.bytes() * (accumulate ? 2 : 1) +
                                              (b.defined() ? b.bytes() : 0))};
   const uint32_t flags = (b.defined() ? kHasBias : 0) | (accumulate ? kAccumulate : 0) | activation;
-  if (is_winograd_shape(c) && use_texel(g.ctx(), x, x)) {
+  if (is_winograd_shape(c) && use_texel(g.ctx(), x, y)) {  // y: the accumulating reads' view
     const detail::WinogradPass wp = winograd_pass(c, false, flags);
     if (const uint32_t m = detail::winograd_tile(g.ctx(), wp)) {
       detail::record_winograd(g, wp, m, x, w, b, y, profile_name("conv2d", c).c_str(), cost.flops);
@@ -897,7 +898,7 @@ void record_backward_data(Graph& g, const ConvPush& c, const Tensor& dy, const T
   }
   const OpCost cost{2 * conv_macs(c), double(dy.bytes() + w.bytes() + dx.bytes() * (accumulate ? 2 : 1))};
   const uint32_t flags = accumulate ? kAccumulate : 0;
-  if (is_winograd_shape(c) && use_texel(g.ctx(), dy, dy)) {
+  if (is_winograd_shape(c) && use_texel(g.ctx(), dy, dx)) {
     const detail::WinogradPass wp = winograd_pass(c, true, flags);
     if (const uint32_t m = detail::winograd_tile(g.ctx(), wp)) {
       detail::record_winograd(g, wp, m, dy, w, Tensor(), dx, profile_name("conv2d_bwd_data", c).c_str(), cost.flops);

@@ -82,7 +82,7 @@ uint32_t winograd_tile(Context& ctx, const WinogradPass& p) {
   const uint64_t texels = ctx.limits().maxTexelBufferElements, bytes = max_storage_binding(ctx);
   const uint64_t u_vec4 = aa * p.IN * l.TQ, m_vec4 = aa * l.OUTP * l.TQ, v_vec4 = aa * p.IN * l.OUTP / 4;
   if (std::max({u_vec4, m_vec4, v_vec4}) > texels || std::max({u_vec4, m_vec4, v_vec4}) * 16 > bytes) return 0;
-  if (uint64_t(p.N) * p.IN * p.H * p.W > texels) return 0;
+  if (uint64_t(p.N) * p.IN * p.H * p.W > texels || uint64_t(p.N) * p.OUT * p.OH * p.OW > texels) return 0;
   return m;
 }
 
@@ -121,10 +121,11 @@ void record_winograd(Graph& g, const WinogradPass& p, uint32_t m, const Tensor& 
 
   const bool accumulate = (p.flags & 2u) != 0;
   const OutputPush op_push{p.OUT, p.OH, p.OW, l.TH, l.TW, l.T, l.TQ, l.OUTP, p.flags, p.slope};
-  g.rec().dispatch(name, kc.get("conv2d_winograd_output", 3, OutputSpec{m, accumulate}, binding_bits({0})),
+  g.rec().dispatch(name, kc.get("conv2d_winograd_output", 4, OutputSpec{m, accumulate}, binding_bits({0, 3})),
                    {{mt, Access::Read, TexelFormat::RGBA32F},
                     {bias.defined() ? bias : w, Access::Read},
-                    {dst, accumulate ? Access::ReadWrite : Access::Write}},
+                    {dst, accumulate ? Access::ReadWrite : Access::Write},
+                    {dst, Access::Read, TexelFormat::R32F}},
                    op_push, {div_up(l.TQ, kLocal), p.OUT, 1}, {flops, double(mt.bytes() + dst.bytes())});
 }
 

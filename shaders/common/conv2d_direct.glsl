@@ -1,5 +1,6 @@
 // The body of conv2d_direct.comp and conv2d_direct_texel.comp (see there); the including shader
-// declares bindings 0 (x or dy) and 1 (weights) and the loads LOAD_SRC(i), LOAD_W(i).
+// declares bindings 0 (x or dy) and 1 (weights) and the loads LOAD_SRC(i), LOAD_W(i), and may
+// define LOAD_DST(i), the accumulating epilogue's read of the output (default: binding 3).
 #include "conv2d_push.glsl"
 layout(local_size_x_id = 0) in;
 layout(constant_id = 1) const uint Q = 2;    // groups of 8 output channels per invocation
@@ -26,6 +27,9 @@ const uint NS = (IC + 7u) / 8u;  // 8-pixel segments per input tile row
 
 layout(std430, binding = 2) readonly buffer Bias { float bias[]; };
 layout(std430, binding = 3) buffer Out { float dst[]; };          // y (MODE 0) or dx (MODE 1)
+#ifndef LOAD_DST
+#define LOAD_DST(i) dst[i]
+#endif
 
 // Input tile row (column) that output row r (column p) reads through tap k, or -1.
 int tap_row(uint r, uint k) {
@@ -113,7 +117,7 @@ void main() {
         const uint ox = ox0 + p;
         if (ox >= out_w) continue;
         float v = acc[(q * R + r) * P + p] + b;
-        if (ACCUMULATE != 0u) v += dst[base + ox];
+        if (ACCUMULATE != 0u) v += LOAD_DST(base + ox);
         dst[base + ox] = conv_activate(v);
       }
     }

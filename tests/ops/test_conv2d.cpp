@@ -182,8 +182,13 @@ TEST(Conv2dVariants, Lanes8PathsAreTaken) {
   if (!supports(KernelVariant::Lanes8)) GTEST_SKIP() << "device has no 8-lane subgroups: no lanes8 kernels";
   ScopedKernelVariant use(KernelVariant::Lanes8);
   const Case big{"", 4, 64, 64, 208, 64, 3, 3, params(1, 1, 1, 1)};
+  // A 3x3 stride-1 layer of this size takes Winograd (conv2d_winograd.hpp) unless it is off.
+  EXPECT_EQ(variant(Conv2dPass::Forward, big), "winograd F(4x4)");
+  EXPECT_EQ(variant(Conv2dPass::BackwardData, big), "winograd F(4x4)");
+  setenv("EPC_CONV_WINOGRAD", "0", 1);
   EXPECT_EQ(variant(Conv2dPass::Forward, big), "direct q2 r4 p16 sg4");
   EXPECT_EQ(variant(Conv2dPass::BackwardData, big), "direct-t q2 r4 p16 sg4");
+  unsetenv("EPC_CONV_WINOGRAD");
   EXPECT_EQ(variant(Conv2dPass::BackwardWeight, big).rfind("direct ocb32 p8 splits", 0), 0u)
       << variant(Conv2dPass::BackwardWeight, big);
   for (const Case& k : kForwardCases) {
