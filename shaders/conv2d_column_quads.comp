@@ -33,6 +33,7 @@ layout(binding = 0) uniform samplerBuffer src4;  // x [N,C,H,W] as RGBA32F (W a 
 layout(binding = 1) uniform samplerBuffer w4;    // packed weights as RGBA32F: [OC / OCN][C][WQ]
 layout(std430, binding = 2) readonly buffer Bias { float bias[]; };
 layout(std430, binding = 3) buffer Out { vec4 dst4[]; };  // y [N,OC,OH,OW] (OW a multiple of 4)
+layout(binding = 4) uniform samplerBuffer dst4_t;  // binding 3's tensor: the accumulating reads
 
 int out_row(uint ir, uint ky) {  // the output row of the tile input row ir reaches through ky, or -1
   const int t = int(ir) - int(ky);
@@ -98,7 +99,7 @@ void main() {
       const uint at = ((n * pc.OC + oc) * pc.OH + oy) * quads + g;
       vec4 v = vec4(acc[(o * R + r) * 4u], acc[(o * R + r) * 4u + 1u], acc[(o * R + r) * 4u + 2u],
                     acc[(o * R + r) * 4u + 3u]) + b;
-      if (ACCUMULATE != 0u) v += dst4[at];
+      if (ACCUMULATE != 0u) v += texelFetch(dst4_t, int(at));
       dst4[at] = vec4(conv_activate(v.x), conv_activate(v.y), conv_activate(v.z), conv_activate(v.w));
     }
   }

@@ -36,6 +36,7 @@ const int SHIFT = 64;                           // keeps the operands of % and /
 layout(binding = 0) uniform samplerBuffer src4;  // dy [N,OC,OH,OW] as RGBA32F (OW a multiple of 4)
 layout(binding = 1) uniform samplerBuffer w4;    // packed weights as RGBA32F
 layout(std430, binding = 2) buffer Out { vec4 dst4[]; };  // dx [N,C,H,W] (W a multiple of 4)
+layout(binding = 3) uniform samplerBuffer dst4_t;  // binding 2's tensor: the accumulating reads
 
 // The tile's dy row (column) that dx row r (column j) reads through tap k, or -1.
 int dy_row(uint r, uint k) {
@@ -109,7 +110,7 @@ void main() {
         const uint at = ((n * pc.C + c) * pc.H + iy) * (pc.W / 4u) + g * (BW / 4u) + b;
         vec4 v = vec4(acc[(o * R + r) * BW + 4u * b], acc[(o * R + r) * BW + 4u * b + 1u],
                       acc[(o * R + r) * BW + 4u * b + 2u], acc[(o * R + r) * BW + 4u * b + 3u]);
-        if (ACCUMULATE != 0u) v += dst4[at];
+        if (ACCUMULATE != 0u) v += texelFetch(dst4_t, int(at));
         dst4[at] = v;
       }
     }

@@ -35,6 +35,7 @@ layout(binding = 0) uniform samplerBuffer src_t;  // x [N,C,H,W]
 layout(binding = 1) uniform samplerBuffer w_t;    // w [OC,C,KH,KW]
 layout(std430, binding = 2) readonly buffer Bias { float bias[]; };
 layout(std430, binding = 3) buffer Out { float dst[]; };  // y [N,OC,OH,OW]
+layout(binding = 4) uniform samplerBuffer dst_t;  // binding 3's tensor: the accumulating reads
 
 // The output row of the tile that input row ir reaches through tap row ky, or -1.
 int out_row(uint ir, uint ky) {
@@ -97,7 +98,7 @@ void main() {
         const uint ox = ox0 + 8u * j;
         if (ox >= pc.OW) continue;
         float v = acc[(o * R + r) * PJ + j] + b;
-        if (ACCUMULATE != 0u) v += dst[base + ox];
+        if (ACCUMULATE != 0u) v += texelFetch(dst_t, int(base + ox)).x;
         dst[base + ox] = conv_activate(v);
       }
     }

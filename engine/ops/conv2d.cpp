@@ -418,18 +418,19 @@ void record_pixel_lanes(Graph& g, const PixelTile& t, const ConvPush& c, const T
                         const Tensor& bias, const Tensor& y, uint32_t flags, const char* op, OpCost cost) {
   const PixelLanesSpec spec{.local = 8 * t.SG, .OCN = c.OC, .R = t.R, .PJ = t.PJ, .window = window_of(c),
                             .SG = t.SG, .IR = t.IR, .accumulate = (flags & kAccumulate) != 0};
-  const Kernel& k = g.ctx().kernels().get("conv2d_pixel_lanes", 4, spec, binding_bits({0, 1}));
+  const Kernel& k = g.ctx().kernels().get("conv2d_pixel_lanes", 5, spec, binding_bits({0, 1, 4}));
   const std::vector<Binding> bindings = {{x, Access::Read, TexelFormat::R32F},
                                          {w, Access::Read, TexelFormat::R32F},
                                          {bias.defined() ? bias : w, Access::Read},
-                                         {y, (flags & kAccumulate) ? Access::ReadWrite : Access::Write}};
+                                         {y, (flags & kAccumulate) ? Access::ReadWrite : Access::Write},
+                                         {y, Access::Read, TexelFormat::R32F}};
   record_image_grid(g, op, k, bindings, c, flags, {t.groups_x, t.groups_y}, cost);
 }
 
 // Forward through conv2d_column_quads (input as an RGBA32F texel buffer, output as vec4s).
 bool column_quads_fit(Context& ctx, const Tensor& x, const Tensor& y) {
   return !detail::env_flag("EPC_CONV_SSBO") && texel_buffer_fits(ctx, x, TexelFormat::RGBA32F) &&
-         y.offset_in_storage() % 16 == 0;
+         texel_buffer_fits(ctx, y, TexelFormat::RGBA32F) && y.offset_in_storage() % 16 == 0;
 }
 
 struct PackPush {  // PackPush of shaders/conv2d_pack_weights.comp
@@ -456,11 +457,12 @@ void record_column_quads(Graph& g, const QuadTile& t, const ConvPush& c, const T
   const ColumnQuadsSpec spec{.local = 8 * t.SG, .OCN = t.OCN, .R = t.R, .KH = c.KH, .KW = c.KW, .SH = c.SH,
                              .SW = c.SW, .IR = t.IR, .E = t.E, .QB = t.QB,
                              .accumulate = (flags & kAccumulate) != 0};
-  const Kernel& k = g.ctx().kernels().get("conv2d_column_quads", 4, spec, binding_bits({0, 1}));
+  const Kernel& k = g.ctx().kernels().get("conv2d_column_quads", 5, spec, binding_bits({0, 1, 4}));
   const std::vector<Binding> bindings = {{x, Access::Read, TexelFormat::RGBA32F},
                                          {packed, Access::Read, TexelFormat::RGBA32F},
                                          {bias.defined() ? bias : w, Access::Read},
-                                         {y, (flags & kAccumulate) ? Access::ReadWrite : Access::Write}};
+                                         {y, (flags & kAccumulate) ? Access::ReadWrite : Access::Write},
+                                         {y, Access::Read, TexelFormat::RGBA32F}};
   record_image_grid(g, op, k, bindings, c, flags, {t.groups_x, t.groups_y}, cost, t.oc_groups);
 }
 
@@ -472,10 +474,11 @@ void record_column_quads_t(Graph& g, const QuadTileT& t, const ConvPush& c, cons
                               .SW = c.SW, .OFFH = t.OFFH, .IR = t.IR, .OFFW = t.OFFW, .QB = t.QB,
                               .accumulate = (flags & kAccumulate) != 0, .PH = uint32_t(c.PH),
                               .PW = uint32_t(c.PW), .EW = t.EW, .QOFF = t.QOFF};
-  const Kernel& k = g.ctx().kernels().get("conv2d_column_quads_bwd_data", 3, spec, binding_bits({0, 1}));
+  const Kernel& k = g.ctx().kernels().get("conv2d_column_quads_bwd_data", 4, spec, binding_bits({0, 1, 3}));
   const std::vector<Binding> bindings = {{dy, Access::Read, TexelFormat::RGBA32F},
                                          {packed, Access::Read, TexelFormat::RGBA32F},
-                                         {dx, (flags & kAccumulate) ? Access::ReadWrite : Access::Write}};
+                                         {dx, (flags & kAccumulate) ? Access::ReadWrite : Access::Write},
+                                         {dx, Access::Read, TexelFormat::RGBA32F}};
   record_image_grid(g, op, k, bindings, c, flags, {t.groups_x, t.groups_y}, cost, t.c_groups);
 }
 
@@ -870,7 +873,7 @@ void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& 
   if (plan.impl == Impl::Direct) {
     if (plan.quads.ok && column_quads_fit(g.ctx(), x, y))
       record_column_quads(g, plan.quads, c, x, w, b, y, flags, profile_name("conv2d", c).c_str(), cost);
-    else if (plan.pixel.ok && use_texel(g.ctx(), x, w))
+    else if (plan.pixel.ok && use_texel(g.ctx(), x, w) && use_texel(g.ctx(), y, y))
       record_pixel_lanes(g, plan.pixel, c, x, w, b, y, flags, profile_name("conv2d", c).c_str(), cost);
     else
       record_direct(g, plan.direct, c, false, x, w, b, y, flags, profile_name("conv2d", c).c_str(), cost);
