@@ -377,6 +377,18 @@ bool use_texel(Context& ctx, const Tensor& a, const Tensor& b) {
          texel_buffer_fits(ctx, b, TexelFormat::R32F);
 }
 
+// The texel kernels' accumulating epilogues read the outputs they add to through a texel view
+// of dst (one gather per 8 lanes on lavapipe, where a storage-buffer load is a per-lane loop;
+// each element is read, then written, by one invocation). Without accumulation the kernel never
+// reads that binding and `stand_in`, a view the pass binds anyway, fills it: only an
+// accumulating pass needs dst to fit a view.
+bool accumulate_view_fits(Context& ctx, const Tensor& dst, uint32_t flags, TexelFormat f) {
+  return (flags & kAccumulate) == 0 || texel_buffer_fits(ctx, dst, f);
+}
+Binding accumulate_view(const Tensor& dst, uint32_t flags, const Tensor& stand_in, TexelFormat f) {
+  return {(flags & kAccumulate) != 0 ? dst : stand_in, Access::Read, f};
+}
+
 // A grid of workgroups per image (generic kernels: x pixels, y channel groups; pixel lanes and
 // column quads: x column groups, y row groups; per_image z groups each, e.g. channel groups),
 // once per batch of images that fits the z limit of the grid.
@@ -401,7 +413,7 @@ void record_direct(Graph& g, const DirectTile& t, const ConvPush& c, bool transp
   const DirectSpec spec{.local = 8 * t.SG, .Q = t.Q, .R = t.R, .P = t.P, .window = window_of(c), .SG = t.SG,
                         .transposed = transposed, .IR = t.IR, .IC = t.IC, .E0H = t.E0H, .E0W = t.E0W,
                         .accumulate = (flags & kAccumulate) != 0};
-  const bool texel = use_texel(g.ctx(), src, w) && use_texel(g.ctx(), dst, dst);
+  const bool texel = use_texel(g.ctx(), src, w) && accumulate_view_fits(g.ctx(), dst, flags, TexelFormat::R32F);
   const TexelFormat f = texel ? TexelFormat::R32F : TexelFormat::None;
   const Kernel& k = texel ? g.ctx().kernels().get("conv2d_direct_texel", 5, spec, binding_bits({0, 1, 4}))
                           : g.ctx().kernels().get("conv2d_direct", 4, spec);
@@ -409,7 +421,7 @@ void record_direct(Graph& g, const DirectTile& t, const ConvPush& c, bool transp
                                    {w, Access::Read, f},
                                    {bias.defined() ? bias : w, Access::Read},
                                    {dst, (flags & kAccumulate) ? Access::ReadWrite : Access::Write}};
-  if (texel) bindings.push_back({dst, Access::Read, f});  // the accumulating epilogue's reads
+  if (texel) bindings.push_back(accumulate_view(dst, flags, src, f));
   record_image_grid(g, op, k, bindings, c, flags, {t.groups_x, t.groups_y}, cost, t.ocwgs);
 }
 
@@ -423,14 +435,14 @@ void record_pixel_lanes(Graph& g, const PixelTile& t, const ConvPush& c, const T
                                          {w, Access::Read, TexelFormat::R32F},
                                          {bias.defined() ? bias : w, Access::Read},
                                          {y, (flags & kAccumulate) ? Access::ReadWrite : Access::Write},
-                                         {y, Access::Read, TexelFormat::R32F}};
+                                         accumulate_view(y, flags, x, TexelFormat::R32F)};
   record_image_grid(g, op, k, bindings, c, flags, {t.groups_x, t.groups_y}, cost);
 }
 
 // Forward through conv2d_column_quads (input as an RGBA32F texel buffer, output as vec4s).
 bool column_quads_fit(Context& ctx, const Tensor& x, const Tensor& y) {
   return !detail::env_flag("EPC_CONV_SSBO") && texel_buffer_fits(ctx, x, TexelFormat::RGBA32F) &&
-         texel_buffer_fits(ctx, y, TexelFormat::RGBA32F) && y.offset_in_storage() % 16 == 0;
+         y.offset_in_storage() % 16 == 0;
 }
 
 struct PackPush {  // PackPush of shaders/conv2d_pack_weights.comp
@@ -462,7 +474,7 @@ void record_column_quads(Graph& g, const QuadTile& t, const ConvPush& c, const T
                                          {packed, Access::Read, TexelFormat::RGBA32F},
                                          {bias.defined() ? bias : w, Access::Read},
                                          {y, (flags & kAccumulate) ? Access::ReadWrite : Access::Write},
-                                         {y, Access::Read, TexelFormat::RGBA32F}};
+                                         accumulate_view(y, flags, x, TexelFormat::RGBA32F)};
   record_image_grid(g, op, k, bindings, c, flags, {t.groups_x, t.groups_y}, cost, t.oc_groups);
 }
 
@@ -478,7 +490,7 @@ void record_column_quads_t(Graph& g, const QuadTileT& t, const ConvPush& c, cons
   const std::vector<Binding> bindings = {{dy, Access::Read, TexelFormat::RGBA32F},
                                          {packed, Access::Read, TexelFormat::RGBA32F},
                                          {dx, (flags & kAccumulate) ? Access::ReadWrite : Access::Write},
-                                         {dx, Access::Read, TexelFormat::RGBA32F}};
+                                         accumulate_view(dx, flags, dy, TexelFormat::RGBA32F)};
   record_image_grid(g, op, k, bindings, c, flags, {t.groups_x, t.groups_y}, cost, t.c_groups);
 }
 
@@ -862,7 +874,7 @@ void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& 
   const OpCost cost{2 * conv_macs(c), double(x.bytes() + w.bytes() + y.bytes() * (accumulate ? 2 : 1) +
                                              (b.defined() ? b.bytes() : 0))};
   const uint32_t flags = (b.defined() ? kHasBias : 0) | (accumulate ? kAccumulate : 0) | activation;
-  if (is_winograd_shape(c) && use_texel(g.ctx(), x, y)) {  // y: the accumulating reads' view
+  if (is_winograd_shape(c) && use_texel(g.ctx(), x, x) && accumulate_view_fits(g.ctx(), y, flags, TexelFormat::R32F)) {
     const detail::WinogradPass wp = winograd_pass(c, false, flags);
     if (const uint32_t m = detail::winograd_tile(g.ctx(), wp)) {
       detail::record_winograd(g, wp, m, x, w, b, y, profile_name("conv2d", c).c_str(), cost.flops);
@@ -871,9 +883,9 @@ void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& 
   }
   const Plan plan = plan_pass(g.ctx(), Conv2dPass::Forward, c);
   if (plan.impl == Impl::Direct) {
-    if (plan.quads.ok && column_quads_fit(g.ctx(), x, y))
+    if (plan.quads.ok && column_quads_fit(g.ctx(), x, y) && accumulate_view_fits(g.ctx(), y, flags, TexelFormat::RGBA32F))
       record_column_quads(g, plan.quads, c, x, w, b, y, flags, profile_name("conv2d", c).c_str(), cost);
-    else if (plan.pixel.ok && use_texel(g.ctx(), x, w) && use_texel(g.ctx(), y, y))
+    else if (plan.pixel.ok && use_texel(g.ctx(), x, w) && accumulate_view_fits(g.ctx(), y, flags, TexelFormat::R32F))
       record_pixel_lanes(g, plan.pixel, c, x, w, b, y, flags, profile_name("conv2d", c).c_str(), cost);
     else
       record_direct(g, plan.direct, c, false, x, w, b, y, flags, profile_name("conv2d", c).c_str(), cost);
@@ -901,7 +913,7 @@ void record_backward_data(Graph& g, const ConvPush& c, const Tensor& dy, const T
   }
   const OpCost cost{2 * conv_macs(c), double(dy.bytes() + w.bytes() + dx.bytes() * (accumulate ? 2 : 1))};
   const uint32_t flags = accumulate ? kAccumulate : 0;
-  if (is_winograd_shape(c) && use_texel(g.ctx(), dy, dx)) {
+  if (is_winograd_shape(c) && use_texel(g.ctx(), dy, dy) && accumulate_view_fits(g.ctx(), dx, flags, TexelFormat::R32F)) {
     const detail::WinogradPass wp = winograd_pass(c, true, flags);
     if (const uint32_t m = detail::winograd_tile(g.ctx(), wp)) {
       detail::record_winograd(g, wp, m, dy, w, Tensor(), dx, profile_name("conv2d_bwd_data", c).c_str(), cost.flops);
@@ -910,7 +922,8 @@ void record_backward_data(Graph& g, const ConvPush& c, const Tensor& dy, const T
   }
   const Plan plan = plan_pass(g.ctx(), Conv2dPass::BackwardData, c);
   if (plan.impl == Impl::Direct) {
-    if (plan.quads_t.ok && column_quads_fit(g.ctx(), dy, dx))
+    if (plan.quads_t.ok && column_quads_fit(g.ctx(), dy, dx) &&
+        accumulate_view_fits(g.ctx(), dx, flags, TexelFormat::RGBA32F))
       record_column_quads_t(g, plan.quads_t, c, dy, w, dx, flags, profile_name("conv2d_bwd_data", c).c_str(), cost);
     else
       record_direct(g, plan.direct, c, true, dy, w, Tensor(), dx, flags, profile_name("conv2d_bwd_data", c).c_str(),

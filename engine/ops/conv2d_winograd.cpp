@@ -82,7 +82,7 @@ uint32_t winograd_tile(Context& ctx, const WinogradPass& p) {
   const uint64_t texels = ctx.limits().maxTexelBufferElements, bytes = max_storage_binding(ctx);
   const uint64_t u_vec4 = aa * p.IN * l.TQ, m_vec4 = aa * l.OUTP * l.TQ, v_vec4 = aa * p.IN * l.OUTP / 4;
   if (std::max({u_vec4, m_vec4, v_vec4}) > texels || std::max({u_vec4, m_vec4, v_vec4}) * 16 > bytes) return 0;
-  if (uint64_t(p.N) * p.IN * p.H * p.W > texels || uint64_t(p.N) * p.OUT * p.OH * p.OW > texels) return 0;
+  if (uint64_t(p.N) * p.IN * p.H * p.W > texels) return 0;
   return m;
 }
 
@@ -125,7 +125,8 @@ void record_winograd(Graph& g, const WinogradPass& p, uint32_t m, const Tensor& 
                    {{mt, Access::Read, TexelFormat::RGBA32F},
                     {bias.defined() ? bias : w, Access::Read},
                     {dst, accumulate ? Access::ReadWrite : Access::Write},
-                    {dst, Access::Read, TexelFormat::R32F}},
+                    // the accumulating reads' view (a view bound anyway stands in otherwise)
+                    accumulate ? Binding{dst, Access::Read, TexelFormat::R32F} : Binding{mt, Access::Read, TexelFormat::RGBA32F}},
                    op_push, {div_up(l.TQ, kLocal), p.OUT, 1}, {flops, double(mt.bytes() + dst.bytes())});
 }
 

@@ -137,10 +137,12 @@ TEST(Conv2dWinogradInput, RowSegmentsAndTapsAgreeBitwise) {
       const auto y_rows = run_pass(k, Conv2dPass::Forward, {&x, &w, &b}, k.y(), nullptr);
       const auto dx_rows = run_pass(k, Conv2dPass::BackwardData, {&dy, &w}, k.x(), nullptr);
       EXPECT_GT(kc.requests("conv2d_winograd_input_rows"), before) << k.name << ": the row-segment kernel was not taken";
+      const size_t taps_before = kc.requests("conv2d_winograd_input");
       setenv("EPC_WINOGRAD_TAPS", "1", 1);
       const auto y_taps = run_pass(k, Conv2dPass::Forward, {&x, &w, &b}, k.y(), nullptr);
       const auto dx_taps = run_pass(k, Conv2dPass::BackwardData, {&dy, &w}, k.x(), nullptr);
       unsetenv("EPC_WINOGRAD_TAPS");
+      EXPECT_GE(kc.requests("conv2d_winograd_input"), taps_before + 2) << k.name << ": the per-tap kernel was not taken";
       const std::string tag = std::string(k.name) + " F(" + std::to_string(m) + "x" + std::to_string(m) + ")";
       ASSERT_EQ(y_rows.size(), y_taps.size());
       EXPECT_EQ(std::memcmp(y_rows.data(), y_taps.data(), y_rows.size() * sizeof(float)), 0) << tag << " y";
