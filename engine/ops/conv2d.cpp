@@ -862,24 +862,28 @@ detail::WinogradPass winograd_pass(const ConvPush& c, bool input_gradient, uint3
   return {c.N, c.OC, c.OH, c.OW, c.C, c.H, c.W, 2 - c.PH, 2 - c.PW, true, flags, 0.0f};
 }
 
+// The input transform a Winograd forward pass made, which its weight gradient can read again.
+struct WinogradInput {
+  Tensor u;
+  uint32_t m = 0;
+};
+
 // activation: kLeakyRelu (y = leaky_relu(conv + b) with c.slope), kRelu or 0; not with accumulate.
-void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& w, const Tensor& b,
-                    const Tensor& y, bool accumulate, uint32_t activation = 0) {
+WinogradInput record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& w, const Tensor& b,
+                             const Tensor& y, bool accumulate, uint32_t activation = 0) {
   if (const uint32_t per = images_per_slice(g.ctx(), c.N, {&x, &y}, "conv2d"); per < c.N) {
     for_each_slice(c, per, [&](const ConvPush& cs, uint32_t n0, uint32_t n) {
       record_forward(g, cs, images(x, c.N, n0, n), w, b, images(y, c.N, n0, n), accumulate, activation);
     });
-    return;
+    return {};
   }
   const OpCost cost{2 * conv_macs(c), double(x.bytes() + w.bytes() + y.bytes() * (accumulate ? 2 : 1) +
                                              (b.defined() ? b.bytes() : 0))};
   const uint32_t flags = (b.defined() ? kHasBias : 0) | (accumulate ? kAccumulate : 0) | activation;
   if (is_winograd_shape(c) && use_texel(g.ctx(), x, x) && accumulate_view_fits(g.ctx(), y, flags, TexelFormat::R32F)) {
     const detail::WinogradPass wp = winograd_pass(c, false, flags);
-    if (const uint32_t m = detail::winograd_tile(g.ctx(), wp)) {
-      detail::record_winograd(g, wp, m, x, w, b, y, profile_name("conv2d", c).c_str(), cost.flops);
-      return;
-    }
+    if (const uint32_t m = detail::winograd_tile(g.ctx(), wp))
+      return {detail::record_winograd(g, wp, m, x, w, b, y, profile_name("conv2d", c).c_str(), cost.flops), m};
   }
   const Plan plan = plan_pass(g.ctx(), Conv2dPass::Forward, c);
   if (plan.impl == Impl::Direct) {
@@ -889,18 +893,19 @@ void record_forward(Graph& g, const ConvPush& c, const Tensor& x, const Tensor& 
       record_pixel_lanes(g, plan.pixel, c, x, w, b, y, flags, profile_name("conv2d", c).c_str(), cost);
     else
       record_direct(g, plan.direct, c, false, x, w, b, y, flags, profile_name("conv2d", c).c_str(), cost);
-    return;
+    return {};
   }
   const std::vector<Binding> bindings = {{x, Access::Read}, {w, Access::Read}, {b.defined() ? b : w, Access::Read},
                                          {y, accumulate ? Access::ReadWrite : Access::Write}};
   if (plan.impl == Impl::Tiled) {
     record_tiled(g, plan, "conv2d_tiled", "conv2d", c, flags, bindings, cost);
-    return;
+    return {};
   }
   const uint32_t gy = div_up(c.OC, kGenericOcBlock);
   check_generic_grid(g.ctx(), gy, "conv2d");
   const Kernel& k = g.ctx().kernels().get("conv2d", 4, GenericSpec{.OCB = kGenericOcBlock});
   record_image_grid(g, "conv2d", k, bindings, c, flags, {generic_groups_x(int64_t(c.OH) * c.OW), gy}, cost);
+  return {};
 }
 
 void record_backward_data(Graph& g, const ConvPush& c, const Tensor& dy, const Tensor& w, const Tensor& dx,
@@ -941,15 +946,25 @@ void record_backward_data(Graph& g, const ConvPush& c, const Tensor& dy, const T
   record_image_grid(g, "conv2d_bwd_data", k, bindings, c, flags, {generic_groups_x(int64_t(c.H) * c.W), c.C}, cost);
 }
 
-// Every variant writes one slice per split of a partial buffer (also for a single split: the
-// epilogues stay plain stores), which sum_splits (reduce.hpp) adds into dw in split order.
+// Winograd where it pays (reading the forward's input transform `fwd` when it has the same
+// tile); otherwise every variant writes one slice per split of a partial buffer (also for a
+// single split: the epilogues stay plain stores), which sum_splits (reduce.hpp) adds into dw in
+// split order.
 void record_backward_weight(Graph& g, const ConvPush& c, const Tensor& dy, const Tensor& x, const Tensor& dw,
-                            bool accumulate) {
+                            bool accumulate, const WinogradInput& fwd = {}) {
   if (const uint32_t per = images_per_slice(g.ctx(), c.N, {&dy, &x}, "conv2d_bwd_weight"); per < c.N) {
     for_each_slice(c, per, [&](const ConvPush& cs, uint32_t n0, uint32_t n) {
       record_backward_weight(g, cs, images(dy, c.N, n0, n), images(x, c.N, n0, n), dw, accumulate || n0 > 0);
     });
     return;
+  }
+  if (is_winograd_shape(c) && use_texel(g.ctx(), dy, x)) {
+    const detail::WinogradPass wp = winograd_pass(c, false, 0);
+    if (const uint32_t m = detail::winograd_weight_tile(g.ctx(), wp)) {
+      detail::record_winograd_weight_grad(g, wp, m, dy, x, fwd.m == m ? fwd.u : Tensor(), dw, accumulate,
+                                          profile_name("conv2d_bwd_weight", c).c_str(), 2 * conv_macs(c));
+      return;
+    }
   }
   const int64_t total = int64_t(c.OC) * c.C * c.KH * c.KW;
   const Plan plan = plan_pass(g.ctx(), Conv2dPass::BackwardWeight, c);
@@ -1080,10 +1095,12 @@ void conv2d_pass(Graph& g, Conv2dPass pass, const Shape& xs, const Shape& ws, co
 std::string conv2d_variant(Context& ctx, Conv2dPass pass, const Shape& xs, const Shape& ws, const Conv2dParams& p) {
   const Shape ys = conv2d_output_shape(xs, ws, p);
   const ConvPush c = make_push(xs, ws, ys, p);
-  if ((pass == Conv2dPass::Forward || pass == Conv2dPass::BackwardData) && is_winograd_shape(c) &&
-      !env_flag("EPC_CONV_SSBO"))  // the tensors' texel-view fit is assumed, as at the benchmark sizes
-    if (const uint32_t m = winograd_tile(ctx, winograd_pass(c, pass == Conv2dPass::BackwardData, 0)))
+  if (pass != Conv2dPass::BackwardBias && is_winograd_shape(c) &&
+      !env_flag("EPC_CONV_SSBO")) {  // the tensors' texel-view fit is assumed, as at the benchmark sizes
+    const WinogradPass wp = winograd_pass(c, pass == Conv2dPass::BackwardData, 0);
+    if (const uint32_t m = pass == Conv2dPass::BackwardWeight ? winograd_weight_tile(ctx, wp) : winograd_tile(ctx, wp))
       return "winograd F(" + std::to_string(m) + "x" + std::to_string(m) + ")";
+  }
   return plan_pass(ctx, pass, c).name;
 }
 
@@ -1113,7 +1130,8 @@ Tensor conv2d_impl(Graph& g, const Tensor& x, const Tensor& w, const Tensor& b, 
   c.slope = leaky ? act->slope : 0.0f;
   if (act) detail::unary_bwd_kernel(g.ctx(), act->kind);  // before recording
   Tensor y = g.alloc(out, std::string(op) + "(" + x.name() + ")");
-  record_forward(g, c, x, w, b, y, false, !act ? 0 : leaky ? kLeakyRelu : kRelu);
+  WinogradInput wino = record_forward(g, c, x, w, b, y, false, !act ? 0 : leaky ? kLeakyRelu : kRelu);
+  if (!w.requires_grad()) wino = {};  // kept alive only for the weight gradient
   if (g.needs_grad({x, w, b})) {
     g.record_backward(op, {y}, [=](Graph& gg) {
       Tensor dy = gg.grad(y);
@@ -1129,7 +1147,7 @@ Tensor conv2d_impl(Graph& g, const Tensor& x, const Tensor& w, const Tensor& b, 
       }
       if (w.requires_grad()) {
         const GradTarget dw = gg.grad_target(w);
-        record_backward_weight(gg, c, dy, x, dw.grad, dw.accumulate);
+        record_backward_weight(gg, c, dy, x, dw.grad, dw.accumulate, wino);
       }
       if (b.defined() && b.requires_grad()) {
         const GradTarget db = gg.grad_target(b);

@@ -1,8 +1,10 @@
 #pragma once
-// Winograd F(MxM, 3x3) for the stride-1 3x3 convolutions (forward and input gradient):
-// four passes (weight transform, input transform, batched product, output transform) that do
-// 2.25x (M = 2) or 4x (M = 4) fewer multiply-adds than the direct kernels, at the price of the
-// transformed tensors' memory traffic and a different rounding (docs/kernels.md, Winograd).
+// Winograd F(MxM, 3x3) for the stride-1 3x3 convolutions: forward and input gradient in four
+// passes (weight transform, input transform, batched product, output transform), the weight
+// gradient in four (input and output-gradient transforms, the product summed over the tiles,
+// the weight-space transform). They do 2.25x (M = 2) or 4x (M = 4) fewer multiply-adds than the
+// direct kernels, at the price of the transformed tensors' memory traffic and a different
+// rounding (docs/kernels.md, Winograd).
 #include <cstdint>
 
 #include "engine/graph.hpp"
@@ -24,7 +26,17 @@ struct WinogradPass {
 // 3x3 pass. 0 also where a transformed tensor would not fit one texel or storage binding.
 uint32_t winograd_tile(Context& ctx, const WinogradPass& p);
 
-void record_winograd(Graph& g, const WinogradPass& p, uint32_t m, const Tensor& src, const Tensor& w,
-                     const Tensor& bias, const Tensor& dst, const char* op, double flops);
+// Returns the transformed input U (the weight gradient can read it instead of transforming again).
+Tensor record_winograd(Graph& g, const WinogradPass& p, uint32_t m, const Tensor& src, const Tensor& w,
+                       const Tensor& bias, const Tensor& dst, const char* op, double flops);
+
+// The same for the weight gradient of the forward pass p (not transposed): 0 for the direct
+// kernels. Taken by default where it measured faster (docs/kernels.md, Winograd weight gradient).
+uint32_t winograd_weight_tile(Context& ctx, const WinogradPass& p);
+
+// dw (=, +=) the weight gradient of forward pass p from dy and x; u: the forward's U for tile m
+// when it kept one (undefined: transformed here).
+void record_winograd_weight_grad(Graph& g, const WinogradPass& p, uint32_t m, const Tensor& dy, const Tensor& x,
+                                 Tensor u, const Tensor& dw, bool accumulate, const char* op, double flops);
 
 }  // namespace epc::ops::detail

@@ -185,12 +185,13 @@ TEST(Conv2dVariants, Lanes8PathsAreTaken) {
   // A 3x3 stride-1 layer of this size takes Winograd (conv2d_winograd.hpp) unless it is off.
   EXPECT_EQ(variant(Conv2dPass::Forward, big), "winograd F(4x4)");
   EXPECT_EQ(variant(Conv2dPass::BackwardData, big), "winograd F(4x4)");
+  EXPECT_EQ(variant(Conv2dPass::BackwardWeight, big), "winograd F(4x4)");
   setenv("EPC_CONV_WINOGRAD", "0", 1);
   EXPECT_EQ(variant(Conv2dPass::Forward, big), "direct q2 r4 p16 sg4");
   EXPECT_EQ(variant(Conv2dPass::BackwardData, big), "direct-t q2 r4 p16 sg4");
-  unsetenv("EPC_CONV_WINOGRAD");
   EXPECT_EQ(variant(Conv2dPass::BackwardWeight, big).rfind("direct ocb32 p8 splits", 0), 0u)
       << variant(Conv2dPass::BackwardWeight, big);
+  unsetenv("EPC_CONV_WINOGRAD");
   for (const Case& k : kForwardCases) {
     if (std::strncmp(k.name, "pixel_", 6) == 0) {
       EXPECT_EQ(variant(Conv2dPass::Forward, k).rfind("pixel-lanes", 0), 0u) << k.name;

@@ -1,7 +1,8 @@
 // conv2d's Winograd passes (engine/ops/conv2d_winograd.*; the tests force the tile size with
 // EPC_CONV_WINOGRAD=2|4, the default takes F(4x4) only on large planes):
-// forward (bias, activation, accumulation) and input gradient against the double-precision CPU
-// reference, for both tile sizes, on shapes with tile and channel-block tails and paddings 0-2.
+// forward (bias, activation, accumulation), input gradient and weight gradient (accumulation)
+// against the double-precision CPU reference, for both tile sizes, on shapes with tile and
+// channel-block tails and paddings 0-2.
 //
 // Tolerance: the transforms scale the terms before they are summed (B^T of F(4x4, 3x3) has
 // entries up to 5, G down to 1/24, A^T up to 8), so the rounding error grows beyond the direct
@@ -76,9 +77,12 @@ std::vector<float> run_pass(const WinoCase& k, Conv2dPass pass, const std::vecto
     a.x = in(ins[0], "x");
     a.w = in(ins[1], "w");
     a.b = in(ins[2], "b");
-  } else {
+  } else if (pass == Conv2dPass::BackwardData) {
     a.dy = in(ins[0], "dy");
     a.w = in(ins[1], "w");
+  } else {
+    a.dy = in(ins[0], "dy");
+    a.x = in(ins[1], "x");
   }
   a.out = g.input(out_shape, "out");
   a.accumulate = init != nullptr;
@@ -121,6 +125,48 @@ TEST_P(Conv2dWinograd, ForwardAndInputGradientMatchReference) {
   expect_close(run_pass(k, Conv2dPass::BackwardData, {&dy, &w}, k.x(), &base_x.data), plus(want_dx, base_x.data),
                tolerance(m, k.OC * 9), 1e-5, tag + " dx accumulate");
   EXPECT_GE(kc.requests("conv2d_winograd_gemm"), before + 4) << tag << ": the Winograd passes were not taken";
+}
+
+// The weight gradient sums over every output pixel of every image: N OH OW terms per weight.
+TEST_P(Conv2dWinograd, WeightGradientMatchesReference) {
+  const auto& [k, m] = GetParam();
+  const auto geo = k.geometry();
+  const HostTensor x = random_tensor(k.x(), 67), dy = random_tensor(k.y(), 68), base_w = random_tensor(k.w(), 69);
+  const auto want = ref::conv2d_backward_weight<double>(geo, to_double(dy.data), to_double(x.data));
+  const std::string tag = std::string(k.name) + " F(" + std::to_string(m) + "x" + std::to_string(m) + ")";
+  KernelCache& kc = ctx().kernels();
+  const size_t before = kc.requests("conv2d_winograd_wgrad_gemm");
+  ScopedWinograd use(m);
+  const int64_t terms = k.N * geo.OH() * geo.OW();
+  expect_close(run_pass(k, Conv2dPass::BackwardWeight, {&dy, &x}, k.w(), nullptr), want, tolerance(m, terms), 1e-5,
+               tag + " dw");
+  expect_close(run_pass(k, Conv2dPass::BackwardWeight, {&dy, &x}, k.w(), &base_w.data), plus(want, base_w.data),
+               tolerance(m, terms), 1e-5, tag + " dw accumulate");
+  EXPECT_GE(kc.requests("conv2d_winograd_wgrad_gemm"), before + 2) << tag << ": the Winograd passes were not taken";
+}
+
+// In a recorded conv2d with gradients the weight gradient reads the forward's input transform
+// instead of making its own: two input transforms (x for the forward, dy for the input
+// gradient), not three, and the gradients still match the reference.
+TEST(Conv2dWinogradWeightGradient, ReadsTheForwardInputTransform) {
+  const WinoCase k{"reuse_8to12", 2, 8, 9, 16, 12, 1};
+  const auto geo = k.geometry();
+  const HostTensor x = random_tensor(k.x(), 101), w = random_tensor(k.w(), 102), b = random_tensor(Shape{k.OC}, 103);
+  const HostTensor dy = random_tensor(k.y(), 104);
+  KernelCache& kc = ctx().kernels();
+  auto transforms = [&] { return kc.requests("conv2d_winograd_input") + kc.requests("conv2d_winograd_input_rows"); };
+  const size_t before = transforms(), gemm_before = kc.requests("conv2d_winograd_wgrad_gemm");
+  ScopedWinograd use(4);
+  const OpResult r = run_op({x, w, b}, [&](Graph& g, const std::vector<Tensor>& in) {
+    return ops::conv2d(g, in[0], in[1], in[2], k.params());
+  }, &dy.data);
+  EXPECT_EQ(transforms(), before + 2) << "the weight gradient transformed x again";
+  EXPECT_EQ(kc.requests("conv2d_winograd_wgrad_gemm"), gemm_before + 1);
+  const int64_t terms = k.N * geo.OH() * geo.OW();
+  expect_close(r.grads[1], ref::conv2d_backward_weight<double>(geo, to_double(dy.data), to_double(x.data)),
+               tolerance(4, terms), 1e-5, "dw");
+  expect_close(r.grads[0], ref::conv2d_backward_data<double>(geo, to_double(dy.data), to_double(w.data)),
+               tolerance(4, k.OC * 9), 1e-5, "dx");
 }
 
 // The row-segment input transform (whole tile quads per tile row, rows of 4-multiples) reads
