@@ -12,7 +12,7 @@
 // (R + KH - 1) * QB + OCN * KH * KW / 4 fetches for R * KH * KW * OCN * 4 FMAs. (Weights read
 // one float at a time, from a storage or texel buffer, took half the time of the 6->4 layer.)
 // Which element of the quads a tap reads is static: output column 4g + j, tap kx reads span
-// element E + j * SW + kx (E below).
+// element E + j * SW + kx * DW (E below).
 // The sum of an output runs over c, then ky, then kx, as in conv2d_direct: the same bits.
 #include "conv2d_push.glsl"
 layout(local_size_x_id = 0) in;                // 8 * SG
@@ -22,10 +22,12 @@ layout(constant_id = 3) const uint KH_ = 3u;
 layout(constant_id = 4) const uint KW_ = 3u;
 layout(constant_id = 5) const uint SH_ = 1u;
 layout(constant_id = 6) const uint SW_ = 1u;
-layout(constant_id = 7) const uint IR = 6u;    // input rows of the tile: (R - 1) * SH + KH
+layout(constant_id = 7) const uint IR = 6u;    // input rows of the tile: (R - 1) * SH + (KH - 1) * DH + 1
 layout(constant_id = 8) const uint E = 3u;     // (-PW) mod 4: where input column 4g * SW - PW sits in its quad
-layout(constant_id = 9) const uint QB = 3u;    // vec4 texels per input row: ceil((E + 3 * SW + KW) / 4)
+layout(constant_id = 9) const uint QB = 3u;    // vec4 texels per input row: ceil((E + 3 SW + (KW - 1) DW + 1) / 4)
 layout(constant_id = 10) const uint ACCUMULATE = 0u;
+layout(constant_id = 11) const uint DH_ = 1u;
+layout(constant_id = 12) const uint DW_ = 1u;
 const uint KK = KH_ * KW_;
 const uint WQ = (OCN * KK + 3u) / 4u;  // vec4s of weights per input channel
 
@@ -36,7 +38,7 @@ layout(std430, binding = 3) buffer Out { vec4 dst4[]; };  // y [N,OC,OH,OW] (OW 
 layout(binding = 4) uniform samplerBuffer dst4_t;  // binding 3's tensor: the accumulating reads
 
 int out_row(uint ir, uint ky) {  // the output row of the tile input row ir reaches through ky, or -1
-  const int t = int(ir) - int(ky);
+  const int t = int(ir) - int(ky * DH_);
   return t >= 0 && t % int(SH_) == 0 && t / int(SH_) < int(R) ? t / int(SH_) : -1;
 }
 bool row_used(uint ir) {
@@ -84,7 +86,7 @@ void main() {
         [[unroll]] for (uint kx = 0u; kx < KW_; ++kx)
           [[unroll]] for (uint o = 0u; o < OCN; ++o)
             [[unroll]] for (uint j = 0u; j < 4u; ++j)
-              acc[(o * R + uint(r)) * 4u + j] += wv[o * KK + ky * KW_ + kx] * xs[E + j * SW_ + kx];
+              acc[(o * R + uint(r)) * 4u + j] += wv[o * KK + ky * KW_ + kx] * xs[E + j * SW_ + kx * DW_];
       }
     }
   }

@@ -20,12 +20,16 @@
 // (Context::kernel_variant(), engine/kernel_variant.hpp):
 //                   lanes8 (8-lane subgroups)             tiled (any device)            generic
 //   forward         conv2d_direct (MODE 0)                conv2d_tiled                  conv2d
+//                   winograd F(4x4) (3x3 s1, large planes; conv2d_winograd.hpp)
 //                   conv2d_pixel_lanes (OC <= 4)
 //                   conv2d_column_quads (OC <= 16, rows of 4-multiples; + conv2d_pack_weights)
 //   backward data   conv2d_direct (MODE 1, transposed)    conv2d_tiled_bwd_data         conv2d_bwd_data
+//                   winograd F(4x4) (as the forward)
 //                   conv2d_column_quads_bwd_data (C <= 16, rows of 4-multiples)
 //   backward weight conv2d_bwd_weight_direct (split-K)    conv2d_tiled_bwd_weight       conv2d_bwd_weight
-//                   all three + sum_splits (partial slices summed in split order)
+//                   winograd F(4x4) (where the forward takes it, reading its input transform)
+//                   all three + sum_splits (partial slices summed in split order; the direct
+//                   kernel writes dw itself when it has one split)
 //   backward bias   conv2d_bwd_bias + sum_splits (every variant)
 // lanes8: register-blocked kernels built on 8-lane subgroup shuffles (lavapipe); shapes whose
 // tiles do not fit their register budget take the generic kernels. tiled: shared-memory tiled
@@ -91,7 +95,10 @@ struct ColumnQuadsSpec {  // shaders/conv2d_column_quads.comp
   uint32_t KH, KW, SH, SW;
   uint32_t IR, E, QB;      // input rows of the tile, first tap's place in the span, vec4s per row
   bool accumulate;         // ACCUMULATE
-  std::vector<uint32_t> constants() const { return spec_words(local, OCN, R, KH, KW, SH, SW, IR, E, QB, accumulate); }
+  uint32_t DH, DW;
+  std::vector<uint32_t> constants() const {
+    return spec_words(local, OCN, R, KH, KW, SH, SW, IR, E, QB, accumulate, DH, DW);
+  }
 };
 struct ColumnQuadsTSpec {  // shaders/conv2d_column_quads_bwd_data.comp
   uint32_t local;          // local_size_x_id 0: 8 * SG
@@ -298,15 +305,14 @@ struct QuadTile {
 
 QuadTile quad_tile(const ConvPush& c) {
   QuadTile t;
-  if (c.OC > kQuadMaxOc || c.DH != 1 || c.DW != 1 || c.W % 4 != 0 || c.OW % 4 != 0 || c.KH * c.KW > 64 || c.SW > 4)
-    return t;
+  if (c.OC > kQuadMaxOc || c.W % 4 != 0 || c.OW % 4 != 0 || c.KH * c.KW > 64 || c.SW > 4) return t;
   t.OCN = std::min<uint32_t>(c.OC, 4);
   t.R = kQuadAccumulators / (4 * t.OCN);
   while (t.R > 1 && t.R / 2 >= c.OH) t.R /= 2;
-  t.IR = (t.R - 1) * c.SH + c.KH;
-  if (t.IR > kMaxTileRows) return t;
+  t.IR = (t.R - 1) * c.SH + (c.KH - 1) * c.DH + 1;
   t.E = uint32_t(pmod(-int64_t(c.PW), 4));
-  t.QB = div_up(t.E + 3 * c.SW + c.KW, 4);
+  t.QB = div_up(t.E + 3 * c.SW + (c.KW - 1) * c.DW + 1, 4);
+  if (t.IR > kMaxTileRows || t.QB > 16) return t;
   const uint32_t quads = c.OW / 4;
   t.SG = quads >= 32 ? 4 : quads >= 16 ? 2 : 1;
   t.groups_x = div_up(quads, 8 * t.SG);
@@ -468,7 +474,7 @@ void record_column_quads(Graph& g, const QuadTile& t, const ConvPush& c, const T
   const Tensor packed = pack_weights(g, c, w, t.OCN, false);
   const ColumnQuadsSpec spec{.local = 8 * t.SG, .OCN = t.OCN, .R = t.R, .KH = c.KH, .KW = c.KW, .SH = c.SH,
                              .SW = c.SW, .IR = t.IR, .E = t.E, .QB = t.QB,
-                             .accumulate = (flags & kAccumulate) != 0};
+                             .accumulate = (flags & kAccumulate) != 0, .DH = c.DH, .DW = c.DW};
   const Kernel& k = g.ctx().kernels().get("conv2d_column_quads", 5, spec, binding_bits({0, 1, 4}));
   const std::vector<Binding> bindings = {{x, Access::Read, TexelFormat::RGBA32F},
                                          {packed, Access::Read, TexelFormat::RGBA32F},
@@ -947,9 +953,9 @@ void record_backward_data(Graph& g, const ConvPush& c, const Tensor& dy, const T
 }
 
 // Winograd where it pays (reading the forward's input transform `fwd` when it has the same
-// tile); otherwise every variant writes one slice per split of a partial buffer (also for a
-// single split: the epilogues stay plain stores), which sum_splits (reduce.hpp) adds into dw in
-// split order.
+// tile); otherwise every variant writes one slice per split of a partial buffer, which
+// sum_splits (reduce.hpp) adds into dw in split order; the direct kernel with a single split
+// writes dw itself.
 void record_backward_weight(Graph& g, const ConvPush& c, const Tensor& dy, const Tensor& x, const Tensor& dw,
                             bool accumulate, const WinogradInput& fwd = {}) {
   if (const uint32_t per = images_per_slice(g.ctx(), c.N, {&dy, &x}, "conv2d_bwd_weight"); per < c.N) {
@@ -990,15 +996,18 @@ void record_backward_weight(Graph& g, const ConvPush& c, const Tensor& dy, const
     k = &g.ctx().kernels().get("conv2d_bwd_weight", 3);
     groups = {uint32_t(std::clamp<int64_t>((total + kLocal - 1) / kLocal, 1, 65535)), 1, plan.splits};
   }
-  Tensor part = g.alloc(Shape{int64_t(plan.splits) * total}, dw.name() + ".partial");
+  // The direct kernel with one split writes (or adds to) dw itself: the same adds as
+  // sum_splits' copy, one dispatch fewer.
+  const bool into_dw = plan.impl == Impl::Direct && plan.splits == 1;
+  Tensor part = into_dw ? dw : g.alloc(Shape{int64_t(plan.splits) * total}, dw.name() + ".partial");
   ConvPush push = c;
-  push.flags = 0;
+  push.flags = into_dw && accumulate ? kAccumulate : 0;
   push.split_rows = plan.split_rows;
   push.splits = plan.splits;
   g.rec().dispatch(profile_name("conv2d_bwd_weight", c), *k,
-                   {{dy, Access::Read, f}, {x, Access::Read, f}, {part, Access::Write}}, push,
-                   groups, {2 * conv_macs(c), double(dy.bytes() + x.bytes() + part.bytes())});
-  detail::sum_splits(g, "conv2d_bwd_weight_reduce", part, plan.splits, dw, accumulate);
+                   {{dy, Access::Read, f}, {x, Access::Read, f}, {part, push.flags != 0 ? Access::ReadWrite : Access::Write}},
+                   push, groups, {2 * conv_macs(c), double(dy.bytes() + x.bytes() + part.bytes())});
+  if (!into_dw) detail::sum_splits(g, "conv2d_bwd_weight_reduce", part, plan.splits, dw, accumulate);
 }
 
 // Partial sums over splits of the output rows, then the split-K reduction kernel.

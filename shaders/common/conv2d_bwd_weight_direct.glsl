@@ -16,7 +16,9 @@ const uint KHL = KYL != 0u ? KH_ : 1u;  // kernel rows per lane index
 const uint RL = KYL != 0u ? 1u : KH_;   // kernel rows per invocation
 const uint NS = P / 8u;
 
-layout(std430, binding = 2) writeonly buffer Part { float part[]; };  // [splits][OC*C*KH*KW]
+// [splits][OC*C*KH*KW]; with one split the weight gradient itself, added to where
+// CONV_ACCUMULATE is set (each element is read and written by one invocation only).
+layout(std430, binding = 2) buffer Part { float part[]; };
 
 void main() {
   const uint lane = gl_SubgroupInvocationID;
@@ -79,7 +81,11 @@ void main() {
     [[unroll]] for (uint kr = 0u; kr < RL; ++kr) {
       const uint ky = KYL != 0u ? kyl : kr;
       [[unroll]] for (uint kx = 0u; kx < KW_; ++kx)
-        part[out0 + ((oc * pc.C + c) * KH_ + ky) * KW_ + kx] = acc[(o * RL + kr) * KW_ + kx];
+      {
+        const uint i = out0 + ((oc * pc.C + c) * KH_ + ky) * KW_ + kx;
+        const float v = acc[(o * RL + kr) * KW_ + kx];
+        part[i] = (pc.flags & CONV_ACCUMULATE) != 0u ? part[i] + v : v;
+      }
     }
   }
 }

@@ -140,6 +140,8 @@ const Case kForwardCases[] = {
     {"quads_oc1_k5s2", 2, 3, 10, 16, 1, 5, 5, params(2, 2, 2, 2), false},
     {"quads_oc8_1x1", 1, 5, 7, 12, 8, 1, 1, params(1, 1, 0, 0)},
     {"quads_oc3_k5_pad2", 1, 4, 6, 8, 3, 5, 5, params(1, 1, 2, 2)},
+    {"quads_oc8_k7_dilation2", 2, 8, 11, 20, 8, 7, 7, params(1, 1, 6, 6, 2, 2), true, true},  // DepthNet's dilated 7x7
+    {"quads_oc5_k3_dilation3x1", 1, 4, 9, 16, 5, 3, 3, params(1, 1, 3, 1, 3, 1)},
 };
 
 class Conv2dForward : public ::testing::TestWithParam<Case> {};
