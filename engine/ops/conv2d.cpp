@@ -294,6 +294,7 @@ PixelTile pixel_tile(const ConvPush& c) {
 // for 4-10 input channels at full resolution, 0.8-0.9 for 16-34 channels with 8-16 outputs;
 // slower from 32 output channels on (conv2d_direct's lanes are all busy there).
 constexpr uint32_t kQuadMaxOc = 16;
+constexpr uint32_t kQuadTMaxDyChannels = 32;  // the input gradient's other case: few dy channels
 constexpr uint32_t kQuadAccumulators = 128;  // OCN * R * 4 per invocation (64 and 256: no faster)
 
 struct QuadTile {
@@ -327,7 +328,8 @@ int64_t floor_div(int64_t a, int64_t b) { return a >= 0 ? a / b : -((-a + b - 1)
 
 // The input gradient's twin: quads (SW = 2: octets) of dx columns on the lanes, for at most
 // kQuadMaxOc input channels (the decoders' upconvolutions to few channels and the input
-// gradients of the few-channel convs).
+// gradients of the few-channel convs), or more where dy has at most kQuadTMaxDyChannels and
+// the rows are wide (FlowNet's dense layers into 2-32 channels).
 struct QuadTileT {
   bool ok = false;
   uint32_t OCN = 4, R = 8, SG = 1, IR = 0, QB = 0, EW = 0;
@@ -339,7 +341,10 @@ struct QuadTileT {
 QuadTileT quad_tile_transposed(const ConvPush& c) {
   QuadTileT t;
   const uint32_t bw = 4 * c.SW;
-  if (c.C > kQuadMaxOc || c.DH != 1 || c.DW != 1 || c.SH > 2 || c.SW > 2 || c.W % bw != 0 || c.OW % 4 != 0 ||
+  // More dx channels where dy has few (a short sum per output for conv2d_direct's channel
+  // lanes) and the rows hold a subgroup of column blocks (docs/kernels.md, column quads).
+  const bool few = c.C <= kQuadMaxOc || (c.OC <= kQuadTMaxDyChannels && c.W / bw >= 8);
+  if (!few || c.DH != 1 || c.DW != 1 || c.SH > 2 || c.SW > 2 || c.W % bw != 0 || c.OW % 4 != 0 ||
       c.KH * c.KW > 64 || c.PH < 0 || c.PW < 0)
     return t;
   t.OCN = std::min<uint32_t>(c.C, 4);

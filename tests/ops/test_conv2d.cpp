@@ -336,11 +336,14 @@ const Case kBackwardCases[] = {
     {"k4s2_8to16_transposed_conv", 2, 8, 10, 14, 16, 4, 4, params(2, 2, 1, 1)},  // conv_transpose2d's k4 s2
     {"k7s2_3to8", 1, 3, 16, 20, 8, 7, 7, params(2, 2, 3, 3)},
     {"s2_d2_phase_without_taps", 1, 5, 9, 10, 6, 3, 3, params(2, 2, 2, 2, 2, 2)},  // odd rows: no tap reaches
-    // lanes8 input gradients with <= 16 input channels and rows of 4-multiples: column quads.
+    // lanes8 input gradients with <= 16 input channels and rows of 4-multiples: column quads ...
     {"quads_t_k4s2_4to8", 2, 4, 12, 16, 8, 4, 4, params(2, 2, 1, 1)},  // conv_transpose2d 8 -> 4
     {"quads_t_3x3_6to4_partial_group", 1, 6, 9, 12, 4, 3, 3, params(1, 1, 1, 1), true, true},
     {"quads_t_k7s2_3to8", 1, 3, 13, 24, 8, 7, 7, params(2, 2, 3, 3)},
     {"quads_t_k5_16to16", 1, 16, 6, 8, 16, 5, 5, params(1, 1, 2, 2)},
+    // ... and with more input channels where dy has at most 32 and the rows 8 column blocks.
+    {"quads_t_3x3_40to12_wide", 1, 40, 6, 32, 12, 3, 3, params(1, 1, 1, 1), true, true},
+    {"quads_t_k4s2_21to20_wide", 1, 21, 6, 64, 20, 4, 4, params(2, 2, 1, 1)},
 };
 
 class Conv2dBackward : public ::testing::TestWithParam<Case> {};
