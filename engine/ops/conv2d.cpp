@@ -288,12 +288,14 @@ PixelTile pixel_tile(const ConvPush& c) {
 
 // ---- conv2d_column_quads: tile choice ---------------------------------------------------
 
-// Forward passes with at most this many output channels, no dilation, and input and output
-// rows of 4-multiples put quads of output columns on the lanes. Against conv2d_pixel_lanes and
-// conv2d_direct on the DepthNet and MotionNet layers at 384x128 (batch 4): 0.3-0.4 of the time
-// for 4-10 input channels at full resolution, 0.8-0.9 for 16-34 channels with 8-16 outputs;
-// slower from 32 output channels on (conv2d_direct's lanes are all busy there).
+// Forward passes with at most this many output channels (32 on rows of 8 quads or more) and
+// input and output rows of 4-multiples put quads of output columns on the lanes. Against
+// conv2d_pixel_lanes and conv2d_direct on the DepthNet and MotionNet layers at 384x128 (batch
+// 4): 0.3-0.4 of the time for 4-10 input channels at full resolution, 0.8-0.9 for 16-34
+// channels with 8-16 outputs; 24-32 outputs 0.6-0.9 on rows of 32 and more, slower on shorter
+// rows and from 64 outputs on (conv2d_direct's lanes are all busy there).
 constexpr uint32_t kQuadMaxOc = 16;
+constexpr uint32_t kQuadWideMaxOc = 32;
 constexpr uint32_t kQuadTMaxDyChannels = 32;  // the input gradient's other case: few dy channels
 constexpr uint32_t kQuadAccumulators = 128;  // OCN * R * 4 per invocation (64 and 256: no faster)
 
@@ -306,7 +308,8 @@ struct QuadTile {
 
 QuadTile quad_tile(const ConvPush& c) {
   QuadTile t;
-  if (c.OC > kQuadMaxOc || c.W % 4 != 0 || c.OW % 4 != 0 || c.KH * c.KW > 64 || c.SW > 4) return t;
+  const bool few = c.OC <= kQuadMaxOc || (c.OC <= kQuadWideMaxOc && c.OW / 4 >= 8);
+  if (!few || c.W % 4 != 0 || c.OW % 4 != 0 || c.KH * c.KW > 64 || c.SW > 4) return t;
   t.OCN = std::min<uint32_t>(c.OC, 4);
   t.R = kQuadAccumulators / (4 * t.OCN);
   while (t.R > 1 && t.R / 2 >= c.OH) t.R /= 2;

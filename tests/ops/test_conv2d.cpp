@@ -142,6 +142,8 @@ const Case kForwardCases[] = {
     {"quads_oc3_k5_pad2", 1, 4, 6, 8, 3, 5, 5, params(1, 1, 2, 2)},
     {"quads_oc8_k7_dilation2", 2, 8, 11, 20, 8, 7, 7, params(1, 1, 6, 6, 2, 2), true, true},  // DepthNet's dilated 7x7
     {"quads_oc5_k3_dilation3x1", 1, 4, 9, 16, 5, 3, 3, params(1, 1, 3, 1, 3, 1)},
+    {"quads_oc27_wide_rows", 1, 10, 5, 32, 27, 3, 3, params(1, 1, 1, 1), true, true},  // 8 quads a row
+    {"quads_oc32_k3s2_wide_rows", 1, 6, 7, 64, 32, 3, 3, params(2, 2, 1, 1)},
 };
 
 class Conv2dForward : public ::testing::TestWithParam<Case> {};
