@@ -471,9 +471,10 @@ Tensor pack_weights(Graph& g, const ConvPush& c, const Tensor& w, uint32_t ocn, 
   const PackPush pp{grouped, inner, kk, ocn, row, div_up(grouped, ocn) * inner * row,
                     transposed ? kk : c.C * kk, transposed ? c.C * kk : kk};
   Tensor packed = g.alloc(Shape{int64_t(pp.total)}, "conv2d.packed_weights");
-  g.rec().dispatch("conv2d_pack_weights", g.ctx().kernels().get("conv2d_pack_weights", 2),
-                   {{w, Access::Read}, {packed, Access::Write}},
-                   pp, detail::grid(pp.total), {0.0, 8.0 * pp.total});
+  const bool texel = detail::texel_inputs(g.ctx(), {w});
+  g.rec().dispatch("conv2d_pack_weights", detail::io_kernel(g.ctx(), "conv2d_pack_weights", 2, texel, {0}),
+                   {detail::io_input(w, texel), {packed, Access::Write}},
+                   pp, detail::grid(pp.total / 4), {0.0, 8.0 * pp.total});
   return packed;
 }
 
