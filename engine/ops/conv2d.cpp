@@ -529,8 +529,12 @@ struct WeightTile {
 
 WeightTile weight_tile(const ConvPush& c) {
   WeightTile t;
-  // Few input channels: spread the kernel rows over the lanes too, so that lanes are not idle.
-  t.KYL = (c.C < 8 && c.KH > 1) ? 1 : 0;
+  // Few input channels: spread the kernel rows over the lanes too, so that lanes are not idle:
+  // below 8 channels, and for kernels of 5 rows and more below 16 where that fills more of the
+  // last group of 8 lanes (MotionNet's 9-channel 7x7 layer: 63 of 64 lanes against 9 of 16,
+  // 8.3 -> 3.6 ms at batch 4; 3x3 kernels were slower so).
+  const bool fuller = c.C < 16 && c.KH >= 5 && div_up(c.C * c.KH, 8) < c.KH * div_up(c.C, 8);
+  t.KYL = (c.KH > 1 && (c.C < 8 || fuller)) ? 1 : 0;
   const uint32_t rows_per_lane = t.KYL ? 1 : c.KH;
   const uint32_t per_oc = rows_per_lane * c.KW;
   const uint32_t max_ocb = std::min<uint32_t>(kMaxWeightOcBlock, kMaxWeightAccumulators / per_oc);

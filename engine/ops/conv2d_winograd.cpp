@@ -198,7 +198,7 @@ uint32_t winograd_weight_tile(Context& ctx, const WinogradPass& p) {
   const uint64_t texels = ctx.limits().maxTexelBufferElements, bytes = max_storage_binding(ctx);
   const uint64_t vec4s = aa * std::max(p.IN, p.OUT) * l.TQ;
   if (vec4s > texels || vec4s * 16 > bytes) return 0;
-  if (uint64_t(p.N) * std::max(p.IN * p.H * p.W, p.OUT * p.OH * p.OW) > texels) return 0;
+  if (uint64_t(p.N) * std::max(uint64_t(p.IN) * p.H * p.W, uint64_t(p.OUT) * p.OH * p.OW) > texels) return 0;
   const uint64_t part = uint64_t(wgrad_splits(p, l).first) * aa * p.IN * p.OUT;
   if (part > texels || part * 4 > bytes) return 0;
   return m;

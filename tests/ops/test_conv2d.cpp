@@ -215,6 +215,8 @@ TEST(Conv2dVariants, Lanes8PathsAreTaken) {
   EXPECT_EQ(variant(Conv2dPass::Forward, kForwardCases[0]), "direct q1 r4 p8 sg1");
   EXPECT_EQ(variant(Conv2dPass::Forward, kForwardCases[9]), "direct q2 r4 p16 sg2");  // 19 channels: 2 groups of 16
   EXPECT_NE(variant(Conv2dPass::BackwardWeight, kForwardCases[11]).find("ky-lanes"), std::string::npos);
+  const Case nine{"", 1, 9, 14, 20, 4, 7, 7, params(2, 2, 3, 3)};  // 9 channels, 7 rows: ky-lanes too
+  EXPECT_NE(variant(Conv2dPass::BackwardWeight, nine).find("ky-lanes"), std::string::npos);
 }
 
 // The tiled kernels take every shape, with the tile of conv2d.cpp's table.
@@ -333,6 +335,7 @@ const Case kBackwardCases[] = {
     {"k1_pad1_1x1", 2, 10, 4, 9, 12, 1, 1, params(1, 1, 1, 1), true, true},
     {"stride3_k5", 1, 5, 13, 17, 9, 5, 5, params(3, 3, 2, 2)},
     {"long_rows_split", 4, 8, 24, 16, 8, 3, 3, params(1, 1, 1, 1)},  // many splits of K
+    {"ky_lanes_9to4_k7s2", 2, 9, 14, 20, 4, 7, 7, params(2, 2, 3, 3), true, true},  // weight rows over lanes
     // Tiled: tails in M, N and K of each pass's GEMM, the phases of the input gradient.
     {"tails_81to115_k3", 1, 81, 5, 7, 115, 3, 3, params(1, 1, 1, 1)},
     {"k4s2_8to16_transposed_conv", 2, 8, 10, 14, 16, 4, 4, params(2, 2, 1, 1)},  // conv_transpose2d's k4 s2
