@@ -111,13 +111,19 @@ std::pair<uint32_t, uint32_t> wgrad_splits(const WinogradPass& p, const Layout& 
   return {div_up(l.TQ, qs), qs};
 }
 
+// The tile the policy gives p before the binding checks: the forced one, else F(4x4) where it
+// pays on lanes8, else 0.
+uint32_t policy_tile(const Context& ctx, const WinogradPass& p) {
+  const int forced = forced_tile();
+  if (forced >= 0) return uint32_t(forced);
+  return ctx.kernel_variant() == KernelVariant::Lanes8 && winograd_pays(p) ? 4 : 0;
+}
+
 }  // namespace
 
 uint32_t winograd_tile(Context& ctx, const WinogradPass& p) {
-  const int forced = forced_tile();
-  if (forced == 0) return 0;
-  if (forced < 0 && (ctx.kernel_variant() != KernelVariant::Lanes8 || !winograd_pays(p))) return 0;
-  const uint32_t m = forced < 0 ? 4 : uint32_t(forced);
+  const uint32_t m = policy_tile(ctx, p);
+  if (m == 0) return 0;
   const Layout l = layout_of(p, m);
   const uint64_t aa = uint64_t(l.alpha) * l.alpha;
   // The transformed tensors are bound whole, as texel buffers (vec4s) and as storage buffers.
@@ -188,11 +194,9 @@ Tensor record_winograd(Graph& g, const WinogradPass& p, uint32_t m, const Tensor
 // The weight gradient's tile: as the forward's, where the subgroup holds the product's
 // workgroup and the tensors fit their bindings.
 uint32_t winograd_weight_tile(Context& ctx, const WinogradPass& p) {
-  const int forced = forced_tile();
-  if (forced == 0 || p.transposed || ctx.subgroups().size < kWgradLocal || env_flag("EPC_CONV_WINOGRAD_DIRECT_WEIGHT"))
+  const uint32_t m = policy_tile(ctx, p);
+  if (m == 0 || p.transposed || ctx.subgroups().size < kWgradLocal || env_flag("EPC_CONV_WINOGRAD_DIRECT_WEIGHT"))
     return 0;
-  if (forced < 0 && (ctx.kernel_variant() != KernelVariant::Lanes8 || !winograd_pays(p))) return 0;
-  const uint32_t m = forced < 0 ? 4 : uint32_t(forced);
   const Layout l = layout_of(p, m);
   const uint64_t aa = uint64_t(l.alpha) * l.alpha;
   const uint64_t texels = ctx.limits().maxTexelBufferElements, bytes = max_storage_binding(ctx);

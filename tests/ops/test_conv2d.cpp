@@ -215,6 +215,9 @@ TEST(Conv2dVariants, Lanes8PathsAreTaken) {
   EXPECT_EQ(variant(Conv2dPass::Forward, kForwardCases[0]), "direct q1 r4 p8 sg1");
   EXPECT_EQ(variant(Conv2dPass::Forward, kForwardCases[9]), "direct q2 r4 p16 sg2");  // 19 channels: 2 groups of 16
   EXPECT_NE(variant(Conv2dPass::BackwardWeight, kForwardCases[11]).find("ky-lanes"), std::string::npos);
+  // One split: the direct weight gradient writes dw itself (accumulating in the tests' case 0).
+  EXPECT_NE(variant(Conv2dPass::BackwardWeight, kForwardCases[0]).find("splits1"), std::string::npos)
+      << variant(Conv2dPass::BackwardWeight, kForwardCases[0]);
   const Case nine{"", 1, 9, 14, 20, 4, 7, 7, params(2, 2, 3, 3)};  // 9 channels, 7 rows: ky-lanes too
   EXPECT_NE(variant(Conv2dPass::BackwardWeight, nine).find("ky-lanes"), std::string::npos);
 }
@@ -438,6 +441,18 @@ TEST(Conv2dVariants, TexelAndStorageBufferPathsAgreeBitwise) {
       EXPECT_EQ(texel_requests(), texel_before) << "with " << var << " no texel kernel is recorded";
       for (size_t i = 0; i < out.size(); ++i)
         EXPECT_EQ(out[i], ref[i]) << k->name << " pass " << i << " with " << var;
+    }
+    // The column-quads kernels' weight pack reads w through a storage buffer when the
+    // element-wise inputs do (EPC_TENSOR_IO_SSBO): the same packed values, the same bits.
+    if (std::strncmp(k->name, "quads_", 6) == 0) {
+      KernelCache& kc = ctx().kernels();
+      const size_t packs = kc.requests("conv2d_pack_weights");
+      setenv("EPC_TENSOR_IO_SSBO", "1", 1);
+      const auto out = passes();
+      unsetenv("EPC_TENSOR_IO_SSBO");
+      EXPECT_GT(kc.requests("conv2d_pack_weights"), packs) << k->name << ": the storage-buffer pack was not taken";
+      for (size_t i = 0; i < out.size(); ++i)
+        EXPECT_EQ(out[i], ref[i]) << k->name << " pass " << i << " with EPC_TENSOR_IO_SSBO";
     }
   }
 }
