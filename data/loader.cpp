@@ -4,6 +4,11 @@
 #include <chrono>
 #include <cstring>
 
+#ifdef __linux__
+#include <sys/resource.h>
+#include <unistd.h>
+#endif
+
 #include "data/random.hpp"
 #include "engine/error.hpp"
 
@@ -27,6 +32,16 @@ struct Loader::Prepared {
 };
 
 namespace {
+// The calling thread's nice value to `nice` (Linux: per thread). Best effort: a refusal leaves
+// the thread as it was.
+void lower_priority(int nice) {
+#ifdef __linux__
+  if (nice > 0) (void)setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), nice);
+#else
+  (void)nice;
+#endif
+}
+
 constexpr uint64_t kOrderSalt = 0x6f72646572ull;     // "order"
 constexpr uint64_t kAugmentSalt = 0x6175676d656eull;  // "augmen"
 }  // namespace
@@ -41,6 +56,8 @@ Loader::Loader(std::shared_ptr<const Dataset> dataset, LoaderOptions options, Lo
     throw Error("Loader: training size " + std::to_string(options_.width) + "x" + std::to_string(options_.height));
   if (options_.threads < 0) throw Error("Loader: threads must be >= 0");
   if (options_.prefetch_batches < 1) throw Error("Loader: prefetch_batches must be >= 1");
+  if (options_.thread_nice < 0 || options_.thread_nice > 19)
+    throw Error("Loader: thread_nice must be in [0, 19], not " + std::to_string(options_.thread_nice));
   num_sources_ = options_.sources < 0 ? dataset_->num_sources() : options_.sources;
   if (num_sources_ > dataset_->num_sources())
     throw Error("Loader: " + std::to_string(num_sources_) + " sources asked for, dataset '" + dataset_->name() +
@@ -78,6 +95,8 @@ Loader::Loader(std::shared_ptr<const Dataset> dataset, LoaderOptions options, Lo
     base_ = start.epoch * per_epoch_ + std::min(per_epoch_, (start.position + global_size_ - 1) / global_size_);
   }
   for (int i = 0; i < options_.threads; ++i) threads_.emplace_back([this] { worker(); });
+  std::unique_lock lk(mutex_);
+  done_cv_.wait(lk, [&] { return started_ == options_.threads; });
 }
 
 Loader::~Loader() {
@@ -198,8 +217,11 @@ Loader::Prepared Loader::prepare(uint64_t ticket) const {
 }
 
 void Loader::worker() {
+  lower_priority(options_.thread_nice);
   const uint64_t capacity = uint64_t(options_.prefetch_batches) * uint64_t(options_.batch_size);
   std::unique_lock lk(mutex_);
+  ++started_;
+  done_cv_.notify_all();
   for (;;) {
     work_cv_.wait(lk, [&] { return stop_ || (next_ticket_ < reading_ + capacity && ticket_valid(next_ticket_)); });
     if (stop_) return;

@@ -47,6 +47,10 @@ struct LoaderOptions {
   uint64_t epochs = 0;            // stop after this many epochs; 0 = endless
   int threads = 2;                // background loading threads; 0 = load on the caller's thread
   int prefetch_batches = 3;       // how many batches the threads may prepare ahead
+  // Nice value of the loading threads (Linux; 0 leaves them at the process's). On a CPU device
+  // the loaders share the cores with the device's threads, whose dispatches each wait for their
+  // slowest thread: at 19 the loaders take the idle moments instead (docs/data.md).
+  int thread_nice = 19;
   // A sample whose load fails (unreadable, truncated, wrong bit depth, size mismatch) is
   // skipped and counted in skipped(); without it, next() throws that sample's Error.
   bool skip_bad = false;
@@ -138,6 +142,7 @@ class Loader {
   uint64_t next_ticket_ = 0;  // next ticket a worker claims
   uint64_t reading_ = 0;      // next ticket next() reads (>= consumed_ inside a batch)
   bool stop_ = false;
+  int started_ = 0;  // workers past their priority change (the constructor waits for all)
   std::map<uint64_t, std::unique_ptr<Prepared>> done_;
   std::vector<std::thread> threads_;
   mutable std::mutex order_mutex_;

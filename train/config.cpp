@@ -28,7 +28,9 @@ Fields fields(DataConfig& c) {
           {"val_frames", &c.val_frames, Range::any(), "validation frames, evenly spaced over the held-out drives"},
           {"augment", &c.augment, Range::any(),
            "flip + colour jitter (networks see the jittered images, losses the plain ones)"},
-          {"threads", &c.threads, Range::at_least(0), "loader threads"}};
+          {"threads", &c.threads, Range::at_least(0), "loader threads"},
+          {"thread_nice", &c.thread_nice, Range::closed(0, 19),
+           "the loader threads' nice value (Linux): 19 leaves the cores to a CPU device's threads first; 0: the process's"}};
 }
 
 Fields fields(LossConfig& c) {

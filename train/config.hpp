@@ -74,6 +74,7 @@ struct DataConfig {
   int val_frames = 16;                 // validation frames (evenly spaced over the held-out drives)
   bool augment = true;
   int threads = 2;
+  int thread_nice = 19;  // the loader threads' nice value (data/loader.hpp)
 };
 
 struct ScheduleConfig {

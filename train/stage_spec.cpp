@@ -15,6 +15,7 @@ data::LoaderOptions loader_options(const TrainConfig& c, const StageSpec& s, int
   o.stereo = uses_stereo(c, s);
   o.keep_unjittered = c.data.augment;
   o.threads = c.data.threads;
+  o.thread_nice = c.data.thread_nice;
   const int k = c.train.grad_accumulation;
   o.shards = ranks * k;
   o.shard_begin = rank * k;

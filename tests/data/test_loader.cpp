@@ -3,7 +3,12 @@
 // data-parallel shards of a global batch.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
 #include <set>
 
 #include "data/loader.hpp"
@@ -405,6 +410,46 @@ TEST(Loader, EpochEndsWithOrWithoutTheShortBatch) {
   EXPECT_EQ(keep.stats().samples, 7u);
 }
 
+#ifdef __linux__
+// The nice values of this process's threads (field 19 of /proc/self/task/<tid>/stat).
+std::vector<int> thread_nice_values() {
+  std::vector<int> out;
+  for (const auto& e : fs::directory_iterator("/proc/self/task")) {
+    std::ifstream in(e.path() / "stat");
+    std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::istringstream fields(stat.substr(stat.rfind(')') + 2));  // after "pid (comm) "
+    std::string f;
+    for (int i = 3; i <= 19 && fields >> f; ++i)
+      if (i == 19) out.push_back(std::stoi(f));
+  }
+  return out;
+}
+
+// Once constructed, the loading threads run at thread_nice (or the process's, if that is
+// higher: an unprivileged thread cannot lower it), the others as they were.
+TEST(Loader, ThreadsRunAtTheirNiceValue) {
+  SmallRaw raw(9);
+  LoaderOptions o;
+  o.batch_size = 2;
+  o.width = 16;
+  o.height = 8;
+  o.threads = 2;
+  const std::vector<int> before = thread_nice_values();
+  ASSERT_FALSE(before.empty());
+  const int base = *std::max_element(before.begin(), before.end());
+  ASSERT_LT(base, 19) << "the tests run at nice 19 already";
+  for (int nice : {0, 19}) {
+    o.thread_nice = nice;
+    Loader l(raw.ds, o);
+    const std::vector<int> v = thread_nice_values();
+    ASSERT_EQ(v.size(), before.size() + 2);
+    EXPECT_EQ(std::count(v.begin(), v.end(), 19), nice == 19 ? 2 : 0) << "nice " << nice;
+    Batch b;
+    EXPECT_TRUE(l.next(b));
+  }
+}
+#endif
+
 TEST(Loader, BadSamplesAreErrorsOrCountedSkips) {
   SmallRaw raw(7);  // 5 samples, t = 1..5
   const fs::path victim = raw.drive / "image_02" / "data" / "0000000003.png";
@@ -476,6 +521,12 @@ TEST(Loader, OptionAndDatasetMismatches) {
   o.sources = -1;
   o.batch_size = 0;
   expect_error([&] { Loader l(folder, o); }, {"batch_size"});
+  o.batch_size = 1;
+  for (int nice : {-1, 20}) {
+    o.thread_nice = nice;
+    expect_error([&] { Loader l(folder, o); }, {"thread_nice must be in [0, 19], not " + std::to_string(nice)});
+  }
+  o.thread_nice = 19;
   o.batch_size = 1;
   o.augmentation.hue = 0.7;
   expect_error([&] { Loader l(folder, o); }, {"hue"});
