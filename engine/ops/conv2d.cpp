@@ -120,9 +120,10 @@ struct WeightDirectSpec {
   uint32_t local;        // local_size_x_id 0: one subgroup of 8
   uint32_t OCB, P;       // output channels per invocation, pixels per step
   Window window;
-  uint32_t KYL, IC;      // kernel rows over lanes (0 / 1), x columns per step
+  uint32_t KYL, IC;      // kernel rows over lanes (0 / 1), x columns per row and step
+  uint32_t RS;           // output rows per step
   std::vector<uint32_t> constants() const {
-    return spec_words(local, OCB, P, window.KH, window.KW, window.SH, window.SW, window.DH, window.DW, KYL, IC);
+    return spec_words(local, OCB, P, window.KH, window.KW, window.SH, window.SW, window.DH, window.DW, KYL, IC, RS);
   }
 };
 struct GenericSpec {  // shaders/conv2d.comp
@@ -141,6 +142,7 @@ constexpr uint32_t kMaxWeightAccumulators = 640;
 // Output channels per invocation of the weight gradient: 64 ran ~10% faster than 32 on the
 // 3x3 64->64 layer (49 vs 44 GFLOP/s) but took three times as long to compile (5 s, 1.6 s).
 constexpr uint32_t kMaxWeightOcBlock = 32;
+constexpr uint32_t kMaxWeightXRegisters = 128;  // x values an invocation of conv2d_bwd_weight_direct holds per step
 // Split-K of the weight gradient: enough workgroups to occupy the device, each split at
 // least a few output rows long, and the partial buffer within reason.
 constexpr uint32_t kTargetWorkgroups = 64;
@@ -205,7 +207,9 @@ DirectTile direct_tile(const ConvPush& c, bool transposed) {
   const uint32_t out_c = transposed ? c.C : c.OC, out_h = transposed ? c.H : c.OH, out_w = transposed ? c.W : c.OW;
   const uint32_t kk = c.KH * c.KW;
   t.Q = out_c > 8 ? 2 : 1;
-  t.P = out_w >= 12 ? 16 : 8;
+  // Output rows narrower than 8 pixels: as many pixels per row as there are (the idle slots'
+  // FMAs were as many as the used ones on DepthNet's 2x4 bottleneck planes).
+  t.P = out_w >= 12 ? 16 : out_w > 4 ? 8 : out_w > 2 ? 4 : out_w > 1 ? 2 : 1;
   t.R = out_h >= 4 ? 4 : (out_h >= 2 ? 2 : 1);
   // Upconvolutions (the input gradient of a k = 2s conv, e.g. 4x4 stride 2: every pixel takes
   // the same KH/SH x KW/SW of the KH x KW taps): each pixel has few FMAs per loaded weight, so
@@ -523,7 +527,7 @@ void check_generic_grid(Context& ctx, uint32_t y, const char* op) {
 
 struct WeightTile {
   bool ok = false;
-  uint32_t OCB = 0, P = 8, KYL = 0, IC = 0, groups_x = 0, groups_y = 0;
+  uint32_t OCB = 0, P = 8, KYL = 0, IC = 0, RS = 1, groups_x = 0, groups_y = 0;
   std::string name;
 };
 
@@ -544,12 +548,18 @@ WeightTile weight_tile(const ConvPush& c) {
   // serve all layer widths.
   const uint32_t want = div_up(c.OC, blocks);
   t.OCB = want <= 8 ? (want <= 1 ? 1 : want <= 2 ? 2 : want <= 4 ? 4 : 8) : std::min(max_ocb, div_up(want, 8) * 8);
-  t.IC = (t.P - 1) * c.SW + (c.KW - 1) * c.DW + 1;
+  // Rows narrower than the step's P pixels: RS rows per step, as many as the x registers allow
+  // (the same terms in the same order: the idle slots added zeros).
+  t.RS = c.OW <= 1 ? 8 : c.OW <= 2 ? 4 : c.OW <= 4 ? 2 : 1;
+  auto x_columns = [&] { return (t.P / t.RS - 1) * c.SW + (c.KW - 1) * c.DW + 1; };
+  while (t.RS > 1 && t.RS * rows_per_lane * x_columns() > kMaxWeightXRegisters) t.RS /= 2;
+  t.IC = x_columns();
   if (t.IC > 64 || c.KH * c.KW > 64) return t;
   t.groups_x = div_up(c.C * (t.KYL ? c.KH : 1), 8);
   t.groups_y = blocks;
   t.ok = true;
-  t.name = "direct ocb" + std::to_string(t.OCB) + " p" + std::to_string(t.P) + (t.KYL ? " ky-lanes" : "");
+  t.name = "direct ocb" + std::to_string(t.OCB) + " p" + std::to_string(t.P) + (t.KYL ? " ky-lanes" : "") +
+           (t.RS > 1 ? " rows" + std::to_string(t.RS) : "");
   return t;
 }
 
@@ -994,7 +1004,8 @@ void record_backward_weight(Graph& g, const ConvPush& c, const Tensor& dy, const
   TexelFormat f = TexelFormat::None;
   if (plan.impl == Impl::Direct) {
     const WeightTile& t = plan.weight;
-    const WeightDirectSpec spec{.local = 8, .OCB = t.OCB, .P = t.P, .window = window_of(c), .KYL = t.KYL, .IC = t.IC};
+    const WeightDirectSpec spec{
+        .local = 8, .OCB = t.OCB, .P = t.P, .window = window_of(c), .KYL = t.KYL, .IC = t.IC, .RS = t.RS};
     if (use_texel(g.ctx(), dy, x)) {
       f = TexelFormat::R32F;
       k = &g.ctx().kernels().get("conv2d_bwd_weight_direct_texel", 3, spec, binding_bits({0, 1}));

@@ -11,10 +11,15 @@ layout(constant_id = 6) const uint SW_ = 1;
 layout(constant_id = 7) const uint DH_ = 1;
 layout(constant_id = 8) const uint DW_ = 1;
 layout(constant_id = 9) const uint KYL = 0u;   // 1: kernel rows spread over lanes
-layout(constant_id = 10) const uint IC = 10u;  // x columns per step: (P-1)*SW + (KW-1)*DW + 1
+layout(constant_id = 10) const uint IC = 10u;  // x columns per row and step: (PC-1)*SW + (KW-1)*DW + 1
+// Output rows per step (1, 2, 4 or 8): rows narrower than 8 pixels share a step's P pixels,
+// PC = P / RS columns of each of RS rows, so that no pixel slot is idle (the 2x4 and 1x2
+// planes of DepthNet's bottleneck).
+layout(constant_id = 11) const uint RS = 1u;
 const uint KHL = KYL != 0u ? KH_ : 1u;  // kernel rows per lane index
 const uint RL = KYL != 0u ? 1u : KH_;   // kernel rows per invocation
 const uint NS = P / 8u;
+const uint PC = P / RS;  // columns per row and step
 
 // [splits][OC*C*KH*KW]; with one split the weight gradient itself, added to where
 // CONV_ACCUMULATE is set (each element is read and written by one invocation only).
@@ -32,42 +37,53 @@ void main() {
 
   float acc[OCB * RL * KW_];
   [[unroll]] for (uint i = 0u; i < OCB * RL * KW_; ++i) acc[i] = 0.0;
-  for (uint row = row0; row < row1; ++row) {
-    const uint n = row / pc.OH, oy = row % pc.OH;
-    const uint xbase = (n * pc.C + cc) * pc.H * pc.W;
-    int iy[RL];
-    bool row_ok[RL];
-    [[unroll]] for (uint kr = 0u; kr < RL; ++kr) {
-      const uint ky = KYL != 0u ? kyl : kr;
-      iy[kr] = int(oy * SH_ + ky * DH_) - pc.PH;
-      row_ok[kr] = iy[kr] >= 0 && iy[kr] < int(pc.H);
+  for (uint row = row0; row < row1; row += RS) {
+    // Step rows row .. row + RS - 1 (those at or past row1 read zeros).
+    uint xbase[RS];
+    int iy[RS * RL];
+    bool row_ok[RS * RL];
+    [[unroll]] for (uint sr = 0u; sr < RS; ++sr) {
+      const uint rr = min(row + sr, row1 - 1u);
+      const uint n = rr / pc.OH, oy = rr % pc.OH;
+      xbase[sr] = (n * pc.C + cc) * pc.H * pc.W;
+      [[unroll]] for (uint kr = 0u; kr < RL; ++kr) {
+        const uint ky = KYL != 0u ? kyl : kr;
+        iy[sr * RL + kr] = int(oy * SH_ + ky * DH_) - pc.PH;
+        row_ok[sr * RL + kr] = row + sr < row1 && iy[sr * RL + kr] >= 0 && iy[sr * RL + kr] < int(pc.H);
+      }
     }
-    for (uint ox0 = 0u; ox0 < pc.OW; ox0 += P) {
+    for (uint ox0 = 0u; ox0 < pc.OW; ox0 += PC) {
       float seg[OCB * NS];
-      [[unroll]] for (uint o = 0u; o < OCB; ++o) {
-        const uint oc = obase + o;
-        [[unroll]] for (uint s = 0u; s < NS; ++s) {
-          const uint ox = ox0 + s * 8u + lane;
-          const bool ok = oc < pc.OC && ox < pc.OW;
-          const float v = LOAD_DY(ok ? (n * pc.OC + oc) * ohw + oy * pc.OW + ox : 0u);
+      [[unroll]] for (uint s = 0u; s < NS; ++s) {
+        // This lane's pixel slot s * 8 + lane: column q of step row sr.
+        const uint slot = s * 8u + lane, sr = slot / PC, ox = ox0 + slot % PC;
+        const uint rr = row + sr;
+        const uint dyrow = (rr / pc.OH) * pc.OC * ohw + (rr % pc.OH) * pc.OW + ox;
+        [[unroll]] for (uint o = 0u; o < OCB; ++o) {
+          const uint oc = obase + o;
+          const bool ok = oc < pc.OC && ox < pc.OW && rr < row1;
+          const float v = LOAD_DY(ok ? dyrow + oc * ohw : 0u);
           seg[o * NS + s] = ok ? v : 0.0;
         }
       }
       const int ix0 = int(ox0 * SW_) - pc.PW;
-      float xr[RL * IC];
-      [[unroll]] for (uint kr = 0u; kr < RL; ++kr)
-        [[unroll]] for (uint i = 0u; i < IC; ++i) {
-          const int ix = ix0 + int(i);
-          const bool ok = row_ok[kr] && ix >= 0 && ix < int(pc.W);
-          const float v = LOAD_X(ok ? xbase + uint(iy[kr]) * pc.W + uint(ix) : 0u);
-          xr[kr * IC + i] = ok ? v : 0.0;
-        }
+      float xr[RS * RL * IC];
+      [[unroll]] for (uint sr = 0u; sr < RS; ++sr)
+        [[unroll]] for (uint kr = 0u; kr < RL; ++kr)
+          [[unroll]] for (uint i = 0u; i < IC; ++i) {
+            const int ix = ix0 + int(i);
+            const uint k = sr * RL + kr;
+            const bool ok = row_ok[k] && ix >= 0 && ix < int(pc.W);
+            const float v = LOAD_X(ok ? xbase[sr] + uint(iy[k]) * pc.W + uint(ix) : 0u);
+            xr[k * IC + i] = ok ? v : 0.0;
+          }
       [[unroll]] for (uint o = 0u; o < OCB; ++o)
         [[unroll]] for (uint p = 0u; p < P; ++p) {
           const float g = subgroupShuffle(seg[o * NS + p / 8u], p % 8u);
+          const uint sr = p / PC, q = p % PC;
           [[unroll]] for (uint kr = 0u; kr < RL; ++kr)
             [[unroll]] for (uint kx = 0u; kx < KW_; ++kx)
-              acc[(o * RL + kr) * KW_ + kx] += g * xr[kr * IC + p * SW_ + kx * DW_];
+              acc[(o * RL + kr) * KW_ + kx] += g * xr[(sr * RL + kr) * IC + q * SW_ + kx * DW_];
         }
     }
   }

@@ -18,9 +18,10 @@
 // the same tolerances apply to the gradients.
 #include <gtest/gtest.h>
 
-#include <iterator>
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
+#include <iterator>
 
 #include "engine/context.hpp"
 #include "engine/error.hpp"
@@ -144,6 +145,9 @@ const Case kForwardCases[] = {
     {"quads_oc5_k3_dilation3x1", 1, 4, 9, 16, 5, 3, 3, params(1, 1, 3, 1, 3, 1)},
     {"quads_oc27_wide_rows", 1, 10, 5, 32, 27, 3, 3, params(1, 1, 1, 1), true, true},  // 8 quads a row
     {"quads_oc32_k3s2_wide_rows", 1, 6, 7, 64, 32, 3, 3, params(2, 2, 1, 1)},
+    // Rows narrower than 8 pixels (DepthNet's bottleneck): the direct kernels' narrow tiles.
+    {"narrow_2x4_20to12", 3, 20, 2, 4, 12, 3, 3, params(1, 1, 1, 1), true, true},
+    {"narrow_k4s2_to_1x2", 3, 10, 2, 4, 9, 4, 4, params(2, 2, 1, 1)},
 };
 
 class Conv2dForward : public ::testing::TestWithParam<Case> {};
@@ -339,6 +343,12 @@ const Case kBackwardCases[] = {
     {"stride3_k5", 1, 5, 13, 17, 9, 5, 5, params(3, 3, 2, 2)},
     {"long_rows_split", 4, 8, 24, 16, 8, 3, 3, params(1, 1, 1, 1)},  // many splits of K
     {"ky_lanes_9to4_k7s2", 2, 9, 14, 20, 4, 7, 7, params(2, 2, 3, 3), true, true},  // weight rows over lanes
+    // Rows narrower than 8 pixels: 2, 4 and 8 rows per step of the direct weight gradient,
+    // partial last steps (3 and 5 rows), an idle column (3 of 4).
+    {"narrow_rows2_2x4", 3, 20, 2, 4, 12, 3, 3, params(1, 1, 1, 1), true, true},
+    {"narrow_rows4_k4s2_1x2", 3, 10, 2, 4, 9, 4, 4, params(2, 2, 1, 1), true, true},
+    {"narrow_rows8_1x1", 5, 7, 1, 1, 6, 3, 3, params(1, 1, 1, 1)},
+    {"narrow_rows2_3cols", 1, 6, 5, 3, 10, 3, 3, params(1, 1, 1, 1)},
     // Tiled: tails in M, N and K of each pass's GEMM, the phases of the input gradient.
     {"tails_81to115_k3", 1, 81, 5, 7, 115, 3, 3, params(1, 1, 1, 1)},
     {"k4s2_8to16_transposed_conv", 2, 8, 10, 14, 16, 4, 4, params(2, 2, 1, 1)},  // conv_transpose2d's k4 s2
@@ -401,6 +411,27 @@ TEST_P(Conv2dBackward, EveryKernelMatchesReference) {
 
 INSTANTIATE_TEST_SUITE_P(Shapes, Conv2dBackward, ::testing::ValuesIn(kBackwardCases),
                          case_name);
+
+// The narrow cases above reach the direct kernels' narrow tiles: several rows per step in the
+// weight gradient, fewer columns per row in the forward and input gradient.
+TEST(Conv2dVariants, NarrowRowsTakeTheNarrowTiles) {
+  if (!supports(KernelVariant::Lanes8)) GTEST_SKIP() << "device has no 8-lane subgroups: no lanes8 kernels";
+  ScopedKernelVariant use(KernelVariant::Lanes8);
+  auto find = [](const char* name) -> const Case& {
+    return *std::find_if(std::begin(kBackwardCases), std::end(kBackwardCases),
+                         [&](const Case& b) { return std::strcmp(b.name, name) == 0; });
+  };
+  const std::pair<const char*, const char*> rows[] = {{"narrow_rows2_2x4", " rows2 "},
+                                                      {"narrow_rows4_k4s2_1x2", " rows4 "},
+                                                      {"narrow_rows8_1x1", " rows8 "},
+                                                      {"narrow_rows2_3cols", " rows2 "}};
+  for (const auto& [name, want] : rows)
+    EXPECT_NE(variant(Conv2dPass::BackwardWeight, find(name)).find(want), std::string::npos)
+        << name << ": " << variant(Conv2dPass::BackwardWeight, find(name));
+  EXPECT_EQ(variant(Conv2dPass::BackwardData, find("narrow_rows2_2x4")), "direct-t q2 r2 p4 sg2");
+  EXPECT_EQ(variant(Conv2dPass::Forward, find("narrow_rows4_k4s2_1x2")), "direct q2 r1 p2 sg1");
+  EXPECT_EQ(variant(Conv2dPass::Forward, find("narrow_rows8_1x1")), "direct q1 r1 p1 sg1");
+}
 
 // The lanes8 kernels' texel-buffer loads (their default where the tensors fit the texel
 // limits) and their storage-buffer loads (forced with EPC_CONV_SSBO=1, and taken by
