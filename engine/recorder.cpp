@@ -117,6 +117,8 @@ std::vector<Recorder::Use> Recorder::uses(const Command& c, bool bind) const {
       if (b.access != Access::Write) out.push_back({r, false});
       if (b.access != Access::Read) out.push_back({r, true});
     }
+  } else if (c.fill) {
+    out.push_back({range(c.bindings[0].tensor, 0, c.bytes), true});
   } else if (!c.bindings.empty()) {
     out.push_back({range(c.bindings[0].tensor, c.src_offset, c.bytes), false});
     out.push_back({range(c.bindings[1].tensor, c.dst_offset, c.bytes), true});
@@ -307,6 +309,22 @@ void Recorder::copy(const std::string& op, const Tensor& src, VkDeviceSize src_a
   commands_.push_back(std::move(c));
 }
 
+void Recorder::fill(const std::string& op, const Tensor& dst, uint32_t word) {
+  require_recording(op);
+  if (!dst.defined()) throw Error(op + ": fill of an undefined tensor");
+  if (!dst.impl()->storage) throw Error(op + ": tensor '" + dst.name() + "' has no storage");
+  require_unshared(op, dst);
+  if (dst.bytes() % 4 != 0) throw Error(op + ": tensor '" + dst.name() + "' is not a whole number of 32-bit words");
+  Command c;
+  c.op = op;
+  c.bindings = {{dst, Access::Write}};
+  c.bytes = dst.bytes();
+  c.fill = true;
+  c.word = word;
+  c.cost = {0, double(dst.bytes())};
+  commands_.push_back(std::move(c));
+}
+
 void Recorder::for_each_binding(const std::function<void(size_t command, const Binding&)>& f) const {
   for (size_t i = 0; i < commands_.size(); ++i)
     for (const Binding& b : commands_[i].bindings) f(i, b);
@@ -357,10 +375,18 @@ void Recorder::emit_copy(const Command& c) {
   timestamp(false, c.op, c.cost);
 }
 
+void Recorder::emit_fill(const Command& c) {
+  const std::vector<Use> u = uses(c, true);
+  barrier_if_needed(u);
+  timestamp(true, c.op, c.cost);
+  if (c.bytes > 0) vkCmdFillBuffer(cmd_, u[0].range.buffer, u[0].range.begin, c.bytes, c.word);
+  timestamp(false, c.op, c.cost);
+}
+
 void Recorder::finish() {
   require_recording("finish");
   try {
-    for (const Command& c : commands_) c.pipeline ? emit_dispatch(c) : emit_copy(c);
+    for (const Command& c : commands_) c.pipeline ? emit_dispatch(c) : c.fill ? emit_fill(c) : emit_copy(c);
   } catch (const std::exception& e) {
     poison(std::string("writing the command buffer failed: ") + e.what());
     throw;

@@ -95,6 +95,10 @@ class Recorder {
   void copy(const std::string& op, const Tensor& src, VkDeviceSize src_at, const Tensor& dst, VkDeviceSize dst_at,
             VkDeviceSize bytes);
 
+  // Fills a tensor with a 32-bit word (vkCmdFillBuffer: a transfer command, on lavapipe a fill on
+  // the queue's thread that wakes no worker, unlike a dispatch), hazard-tracked.
+  void fill(const std::string& op, const Tensor& dst, uint32_t word);
+
   // Writes the commands into the command buffer and ends it (with the barrier that makes
   // results visible to the host).
   void finish();
@@ -139,9 +143,9 @@ class Recorder {
     // in front of the command (and the earlier uses are no longer pending).
     bool add(const std::vector<Use>& uses);
   };
-  // One recorded command: a dispatch (pipeline set), a copy between tensors (two bindings,
-  // offsets from their first bytes) or between raw buffer ranges. The kernel's handles, not the
-  // Kernel: ops may pass copies that die before finish().
+  // One recorded command: a dispatch (pipeline set), a fill of a tensor (`fill`, one binding), a
+  // copy between tensors (two bindings, offsets from their first bytes) or between raw buffer
+  // ranges. The kernel's handles, not the Kernel: ops may pass copies that die before finish().
   struct Command {
     std::string op;
     VkPipeline pipeline = VK_NULL_HANDLE;
@@ -154,6 +158,8 @@ class Recorder {
     OpCost cost;
     VkBuffer src = VK_NULL_HANDLE, dst = VK_NULL_HANDLE;
     VkDeviceSize src_offset = 0, dst_offset = 0, bytes = 0;
+    bool fill = false;
+    uint32_t word = 0;  // fill: the value
   };
   void require_recording(const std::string& op) const;
   void require_unshared(const std::string& op, const Tensor& t) const;
@@ -164,6 +170,7 @@ class Recorder {
   void timestamp(bool before, const std::string& op, OpCost cost);
   void emit_dispatch(const Command& c);
   void emit_copy(const Command& c);
+  void emit_fill(const Command& c);
 
   Context& ctx_;
   RecorderOptions options_;

@@ -90,7 +90,6 @@ Tensor slice_channels(Graph& g, const Tensor& x, int64_t first, int64_t count) {
     throw Error("slice_channels: channels [" + std::to_string(first) + ", " + std::to_string(first + count) +
                 ") outside input " + s.str());
   g.ctx().kernels().get("channel_copy", 2);
-  g.ctx().kernels().get("fill", 1);
   Tensor y = g.alloc(Shape{s[0], count, s[2], s[3]}, "slice(" + x.name() + ")");
   copy_channels_by_transfer(g, "slice_channels", x, first, y, 0, count);
   if (g.needs_grad({x})) {
@@ -118,7 +117,6 @@ Tensor slice_batch(Graph& g, const Tensor& x, int64_t first, int64_t count) {
   dims[0] = count;
   const Shape out(dims);
   detail::unary_bwd_kernel(g.ctx(), Unary::Affine);  // copy_or_add's
-  g.ctx().kernels().get("fill", 1);
   Tensor y = Tensor::view(x, first * per, out, "slice_batch(" + x.name() + ")");
   if (g.needs_grad({x})) {
     g.record_backward("slice_batch", {y}, [=](Graph& gg) {

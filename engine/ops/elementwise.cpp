@@ -1,5 +1,6 @@
 #include "engine/ops/elementwise.hpp"
 
+#include <bit>
 #include <cstddef>
 
 #include "engine/context.hpp"
@@ -36,8 +37,6 @@ struct BinaryBwdSpec {  // shaders/binary_bwd.comp
   std::vector<uint32_t> constants() const { return spec_words(op, wrt, broadcast, row_chunks); }
 };
 
-struct FillPush { uint32_t n; float value; };  // P of fill.comp
-static_assert(sizeof(FillPush) == 8);
 struct UnaryPush { uint32_t n; float a, b; };  // P of unary.comp
 static_assert(sizeof(UnaryPush) == 12);
 struct UnaryBwdPush { uint32_t n; float a, b; uint32_t accumulate; };  // P of unary_bwd.comp
@@ -95,9 +94,8 @@ Shape broadcast_shape(const Shape& a, const Shape& b, const char* op) {
 void fill(Graph& g, const Tensor& t, float value) {
   Graph::OpScope scope(g, "fill");
   detail::require_defined("fill", "tensor", t);
-  const FillPush push{u32(t.numel(), "fill"), value};
-  const Kernel& k = g.ctx().kernels().get("fill", 1);
-  g.rec().dispatch("fill", k, {{t, Access::Write}}, push, detail::ew_grid(t.numel()), {0, double(t.bytes())});
+  // A transfer command, not a dispatch: on lavapipe it wakes no worker thread (docs/engine.md).
+  g.rec().fill("fill", t, std::bit_cast<uint32_t>(value));
 }
 
 Tensor unary(Graph& g, Unary op, const Tensor& x, float a, float b) {

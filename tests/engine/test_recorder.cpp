@@ -40,7 +40,7 @@ TEST(Recorder, IndependentDispatchesShareNoBarrier) {
     ops::fill(g, a, 1.0f);
     ops::fill(g, b, 2.0f);
     ops::fill(g, c, 3.0f);
-    EXPECT_EQ(g.rec().dispatch_count(), 3u);
+    EXPECT_EQ(g.rec().command_count(), 3u);
     Tensor x, y;
     if (read_twice) {
       x = ops::exp(g, a);  // RAW on a: one barrier
@@ -203,7 +203,8 @@ TEST(Recorder, BindingATensorOverTheStorageRangeIsATypedErrorNamingOpAndTensor) 
   Graph g(test::ctx());
   Tensor big = g.alloc(Shape{2048}, "big_activation");  // 8 KiB
   try {
-    ops::fill(g, big, 1.0f);
+    const struct { uint32_t n; float value; } push{2048, 1.0f};  // fill.comp's
+    g.rec().dispatch("fill", g.ctx().kernels().get("fill", 1), {{big, Access::Write}}, push, {1, 1, 1});
     unsetenv("EPC_MAX_STORAGE_RANGE");
     FAIL() << "an 8 KiB binding passed a 4 KiB limit";
   } catch (const BindingRangeError& e) {
@@ -212,6 +213,28 @@ TEST(Recorder, BindingATensorOverTheStorageRangeIsATypedErrorNamingOpAndTensor) 
       EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << part << " in: " << e.what();
   }
   EXPECT_EQ(max_storage_binding(test::ctx()), test::ctx().limits().maxStorageBufferRange);
+}
+
+// ops::fill is a transfer command: it needs no binding (a tensor over one storage binding
+// fills whole), keeps the dispatch count, and is ordered after the dispatch that wrote the
+// tensor before it and before the one that reads it after.
+TEST(Recorder, FillIsAHazardTrackedTransferCommand) {
+  setenv("EPC_MAX_STORAGE_RANGE", "4096", 1);
+  Graph g(test::ctx());
+  Tensor big = g.alloc(Shape{2048}, "big");  // 8 KiB, over the lowered binding limit
+  ops::fill(g, big, -2.5f);
+  unsetenv("EPC_MAX_STORAGE_RANGE");
+  Tensor t = g.alloc(Shape{1000}, "t");
+  ops::fill(g, t, 3.0f);
+  Tensor u = ops::add(g, t, t);  // reads t: after the fill
+  ops::fill(g, t, 0.5f);         // overwrites t: after the add
+  Tensor v = ops::add(g, t, u);
+  EXPECT_EQ(g.rec().dispatch_count(), 2u);
+  for (const Tensor& r : {big, u, v}) g.fetch(r);
+  g.run();
+  EXPECT_EQ(g.read(big), std::vector<float>(2048, -2.5f));
+  EXPECT_EQ(g.read(u), std::vector<float>(1000, 6.0f));
+  EXPECT_EQ(g.read(v), std::vector<float>(1000, 6.5f));
 }
 
 }  // namespace
