@@ -4,6 +4,7 @@
 
 #include "engine/context.hpp"
 #include "engine/kernel.hpp"
+#include "engine/kernel_variant.hpp"
 #include "engine/ops/op_common.hpp"
 #include "engine/ops/tensor_io.hpp"
 
@@ -19,8 +20,12 @@ struct BnPush {  // BnPush of shaders/common/batch_norm.glsl
   uint32_t flags;
 };
 static_assert(sizeof(BnPush) == 32);
-// Bits of BnPush::flags: accumulate into dx, dgamma, dbeta.
-constexpr uint32_t kAccDx = 1, kAccGamma = 2, kAccBeta = 4;
+// Bits of BnPush::flags: accumulate into dx, dgamma, dbeta; (batch_norm_small_bwd) write dx.
+constexpr uint32_t kAccDx = 1, kAccGamma = 2, kAccBeta = 4, kWantDx = 8;
+// Training channels of at most this many values (N*H*W) on lanes8 devices go to the one-dispatch
+// kernels, batch_norm_small*.comp: one 8-lane workgroup per channel (each lane at most 2,048
+// loop iterations per pass, far from the loop limit).
+constexpr uint64_t kSmallChannelValues = 16384;
 
 struct BnApplySpec {  // shaders/batch_norm.comp
   bool relu = false;  // RELU: y = relu(batch norm)
@@ -34,6 +39,27 @@ struct BnBwdDataSpec {  // shaders/batch_norm_bwd_data.comp
   bool training = true, relu = false;
   std::vector<uint32_t> constants() const { return spec_words(training, relu); }
 };
+
+// batch_norm_small_bwd.comp: dgamma, dbeta and (where x needs it) dx in one dispatch.
+void record_small_backward(Graph& g, const Tensor& x, const Tensor& dy, const Tensor& y, const Tensor& stats,
+                           const BatchNorm2d& bn, bool relu, bool texel, BnPush push) {
+  const int64_t C = x.shape()[1];
+  GradTarget dgamma = bn.gamma.requires_grad() ? g.grad_target(bn.gamma)
+                                               : GradTarget{g.alloc(Shape{C}, "dgamma.scratch"), false};
+  GradTarget dbeta = bn.beta.requires_grad() ? g.grad_target(bn.beta)
+                                             : GradTarget{g.alloc(Shape{C}, "dbeta.scratch"), false};
+  GradTarget dx = x.requires_grad() ? g.grad_target(x) : GradTarget{g.alloc(Shape{4}, "dx.scratch"), false};
+  push.flags = (dgamma.accumulate ? kAccGamma : 0) | (dbeta.accumulate ? kAccBeta : 0) |
+               (x.requires_grad() ? kWantDx : 0) | (dx.accumulate ? kAccDx : 0);
+  const Kernel& k = detail::io_kernel(g.ctx(), "batch_norm_small_bwd", 8, texel, {0, 1, 7}, BnApplySpec{.relu = relu});
+  const double n = double(x.numel());
+  g.rec().dispatch("batch_norm2d_bwd", k,
+                   {detail::io_input(x, texel), detail::io_input(dy, texel), {stats, Access::Read},
+                    {bn.gamma, Access::Read}, {dgamma.grad, dgamma.accumulate ? Access::ReadWrite : Access::Write},
+                    {dbeta.grad, dbeta.accumulate ? Access::ReadWrite : Access::Write},
+                    {dx.grad, dx.accumulate ? Access::ReadWrite : Access::Write}, detail::io_input(relu ? y : dy, texel)},
+                   push, {push.C, 1, 1}, {10 * n, (x.requires_grad() ? 5.0 + dx.accumulate : 2.0) * double(x.bytes())});
+}
 
 void check_vector(const Tensor& t, int64_t c, const char* what, const Tensor& x) {
   if (!t.defined()) throw Error(std::string("batch_norm2d: ") + what + " is undefined");
@@ -82,7 +108,18 @@ Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool train
   Tensor stats = g.alloc(Shape{C, 2}, "batch_norm2d.stats");
   Tensor y = g.alloc(x.shape(), std::string(relu ? "relu(batch_norm2d(" : "batch_norm2d(") + x.name() + (relu ? "))" : ")"));
   const double n = double(x.numel());
-  if (training) {
+  // Small channels: one dispatch forward, one backward (EPC_BN_CHUNKED=1 keeps the three-pass
+  // kernels everywhere, for A/B runs and tests).
+  const bool small = training && g.ctx().kernel_variant() == KernelVariant::Lanes8 &&
+                     uint64_t(push.N) * push.HW <= kSmallChannelValues && !detail::env_flag("EPC_BN_CHUNKED");
+  if (small) {
+    const Kernel& k_small = detail::io_kernel(g.ctx(), "batch_norm_small", 7, texel, {0}, BnApplySpec{.relu = relu});
+    g.rec().dispatch("batch_norm2d", k_small,
+                     {detail::io_input(x, texel), {bn.running_mean, Access::ReadWrite},
+                      {bn.running_var, Access::ReadWrite}, {stats, Access::Write}, {bn.gamma, Access::Read},
+                      {bn.beta, Access::Read}, {y, Access::Write}},
+                     push, {push.C, 1, 1}, {5 * n, 3 * double(x.bytes())});
+  } else if (training) {
     Tensor part = g.alloc(Shape{int64_t(chunks), 3}, "batch_norm2d.partials");
     g.rec().dispatch("batch_norm2d", k_stats, {detail::io_input(x, texel), {part, Access::Write}}, push,
                      detail::grid(chunks), {3 * n, 2 * double(x.bytes())});
@@ -95,15 +132,20 @@ Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool train
                      {{bn.running_mean, Access::Read}, {bn.running_var, Access::Read}, {stats, Access::Write}},
                      push, detail::grid(C), {2.0 * double(C), 16.0 * double(C)});
   }
-  g.rec().dispatch("batch_norm2d", k_apply,
-                   {detail::io_input(x, texel), {stats, Access::Read}, {bn.gamma, Access::Read},
-                    {bn.beta, Access::Read}, {y, Access::Write}},
-                   push, plane_grid, {2 * n, 2 * double(x.bytes())});
+  if (!small)
+    g.rec().dispatch("batch_norm2d", k_apply,
+                     {detail::io_input(x, texel), {stats, Access::Read}, {bn.gamma, Access::Read},
+                      {bn.beta, Access::Read}, {y, Access::Write}},
+                     push, plane_grid, {2 * n, 2 * double(x.bytes())});
 
   if (g.needs_grad({x, bn.gamma, bn.beta})) {
     g.record_backward("batch_norm2d", {y}, [=](Graph& gg) {
       Tensor dy = gg.grad(y);
       const bool tb = detail::texel_inputs(gg.ctx(), {x, dy, y});
+      if (small) {
+        record_small_backward(gg, x, dy, y, stats, bn, relu, tb, push);
+        return;
+      }
       const Kernel& k_bwd_reduce =
           detail::io_kernel(gg.ctx(), "batch_norm_bwd_reduce", 5, tb, {0, 1, 4}, BnBwdReduceSpec{.relu = relu});
       const Kernel& k_bwd_data = detail::io_kernel(gg.ctx(), "batch_norm_bwd_data", 7, tb, {0, 1, 6},

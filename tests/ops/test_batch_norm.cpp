@@ -2,10 +2,13 @@
 // gradients vs finite differences, replay bits and bad input.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <cstring>
+#include <string>
 
 #include "engine/ops/batch_norm.hpp"
 #include "engine/ops/elementwise.hpp"
+#include "engine/ops/reduce.hpp"
 #include "tests/reference/batch_norm_ref.hpp"
 #include "tests/support/kernel_variants.hpp"
 #include "tests/support/op_harness.hpp"
@@ -37,7 +40,20 @@ std::vector<double> bn_ref(const std::vector<std::vector<double>>& in, const Sha
 
 const Shape kShapes[] = {Shape{2, 3, 5, 7}, Shape{1, 8, 16, 16}, Shape{4, 5, 1, 3}, Shape{3, 2, 33, 65}};
 
+// Training takes one-dispatch kernels for small channels on lanes8 devices
+// (batch_norm_small*.comp) and the three-pass ones elsewhere; EPC_BN_CHUNKED=1 forces the
+// latter. Runs `body` under both, with the kernels' name for messages.
+template <class Body>
+void for_both_kernels(Body body) {
+  for (bool chunked : {false, true}) {
+    if (chunked) setenv("EPC_BN_CHUNKED", "1", 1);
+    body(std::string(chunked ? " (three-pass)" : " (small-channel)"));
+    unsetenv("EPC_BN_CHUNKED");
+  }
+}
+
 TEST(BatchNorm, ForwardMatchesReferenceInBothModes) {
+  for_both_kernels([&](const std::string& kernels) {
   for (bool training : {true, false})
     for (const Shape& s : kShapes) {
       HostTensor x = test::random_tensor(s, 71, -2.f, 3.f);
@@ -45,11 +61,13 @@ TEST(BatchNorm, ForwardMatchesReferenceInBothModes) {
       auto r = test::run_op({x, gamma, beta}, bn_op(training));
       auto expect = bn_ref({test::to_double(x.data), test::to_double(gamma.data), test::to_double(beta.data)}, s, training);
       // Normalised values are O(1); float32 statistics over <= 8.6k values: 1e-5.
-      test::expect_close(r.output, expect, 1e-5, 1e-5, std::string(training ? "train " : "eval ") + s.str());
+      test::expect_close(r.output, expect, 1e-5, 1e-5, std::string(training ? "train " : "eval ") + s.str() + kernels);
     }
+  });
 }
 
 TEST(BatchNorm, TrainingUpdatesRunningAverages) {
+  for_both_kernels([&](const std::string& kernels) {
   const Shape s{2, 3, 6, 5};
   HostTensor x = test::random_tensor(s, 74, -1.f, 2.f);
   HostTensor gamma = test::random_tensor(Shape{3}, 75), beta = test::random_tensor(Shape{3}, 76);
@@ -66,11 +84,13 @@ TEST(BatchNorm, TrainingUpdatesRunningAverages) {
     em.push_back(0.9 * 0.25 + 0.1 * mean[size_t(c)]);
     ev.push_back(0.9 * 2.0 + 0.1 * var[size_t(c)]);
   }
-  test::expect_close(og.graph().read(rm), em, 1e-6, 1e-6, "running mean");
-  test::expect_close(og.graph().read(rv), ev, 1e-6, 1e-6, "running var");
+  test::expect_close(og.graph().read(rm), em, 1e-6, 1e-6, "running mean" + kernels);
+  test::expect_close(og.graph().read(rv), ev, 1e-6, 1e-6, "running var" + kernels);
+  });
 }
 
 TEST(BatchNorm, GradientsMatchFiniteDifferences) {
+  for_both_kernels([&](const std::string& kernels) {
   for (bool training : {true, false})
     for (const Shape& s : {Shape{2, 3, 4, 5}, Shape{3, 2, 3, 1}}) {
       HostTensor x = test::random_tensor(s, 77, -2.f, 2.f);
@@ -79,12 +99,13 @@ TEST(BatchNorm, GradientsMatchFiniteDifferences) {
       HostTensor dy = test::random_tensor(out, 80);
       auto r = test::run_op({x, gamma, beta}, bn_op(training), &dy.data);
       auto ref_fn = [&](const std::vector<std::vector<double>>& in) { return bn_ref(in, s, training); };
-      const std::string what = std::string(training ? "train " : "eval ") + s.str();
+      const std::string what = std::string(training ? "train " : "eval ") + s.str() + kernels;
       // The training-mode dx is a difference of O(1) terms: 2e-5 absolute.
       for (size_t i = 0; i < 3; ++i)
         test::expect_close(r.grads[i], test::finite_difference(ref_fn, {x, gamma, beta}, i, dy.data), 2e-5, 1e-4,
                            what + " input " + std::to_string(i));
     }
+  });
 }
 
 TEST(BatchNorm, ReplaysAreBitwiseIdentical) {
@@ -97,6 +118,7 @@ TEST(BatchNorm, ReplaysAreBitwiseIdentical) {
 // The fused relu gives the bits of batch_norm2d followed by ops::relu: output, dx, dgamma, dbeta,
 // on a vec4-aligned shape and one that takes the scalar head and tail of every plane.
 TEST(BatchNorm, FusedReluMatchesBatchNormThenReluBitwise) {
+  for_both_kernels([&](const std::string& kernels) {
   for (bool training : {true, false})
     for (const Shape& s : {Shape{2, 3, 8, 8}, Shape{3, 2, 5, 7}}) {
       HostTensor x = test::random_tensor(s, 85, -2.f, 2.f);
@@ -114,10 +136,11 @@ TEST(BatchNorm, FusedReluMatchesBatchNormThenReluBitwise) {
       };
       auto fused = test::run_op({x, gamma, beta}, op(true), &dy.data);
       auto plain = test::run_op({x, gamma, beta}, op(false), &dy.data);
-      const std::string what = std::string(training ? "train " : "eval ") + s.str();
+      const std::string what = std::string(training ? "train " : "eval ") + s.str() + kernels;
       EXPECT_EQ(fused.output, plain.output) << what;
       for (size_t i = 0; i < 3; ++i) EXPECT_EQ(fused.grads[i], plain.grads[i]) << what << " gradient " << i;
     }
+  });
 }
 
 // The texel-buffer kernels (lavapipe's default) and their storage-buffer twins give the same
@@ -139,10 +162,51 @@ TEST(BatchNorm, TexelAndStorageBufferPathsAgreeBitwise) {
           return ops::batch_norm2d(g, in[0], bn, training, relu);
         };
         const std::string what = std::string(training ? "train " : "eval ") + (relu ? "relu " : "") + s.str();
-        test::expect_texel_inputs_agree({x, gamma, beta}, op, &dy.data, "batch_norm_texel", s.numel() % 4 == 0, what);
-        test::expect_texel_inputs_agree({x, gamma, beta}, op, &dy.data, "batch_norm_bwd_data_texel", s.numel() % 4 == 0,
-                                        what);
+        const bool texel = s.numel() % 4 == 0;
+        for_both_kernels([&](const std::string& kernels) {
+          const bool small = training && kernels == " (small-channel)";
+          test::expect_texel_inputs_agree({x, gamma, beta}, op, &dy.data,
+                                          small ? "batch_norm_small_texel" : "batch_norm_texel", texel, what + kernels);
+          test::expect_texel_inputs_agree({x, gamma, beta}, op, &dy.data,
+                                          small ? "batch_norm_small_bwd_texel" : "batch_norm_bwd_data_texel", texel,
+                                          what + kernels);
+        });
       }
+}
+
+// Which kernels a training batch norm takes: one dispatch each way for channels of at most
+// 16,384 values on lanes8 devices, three each way above (and under EPC_BN_CHUNKED=1); the
+// two give the same values up to rounding (the sums run in another order).
+TEST(BatchNorm, SmallChannelsTakeOneDispatchEachWay) {
+  if (!test::supports_variant(KernelVariant::Lanes8)) GTEST_SKIP() << "no lanes8 on this device";
+  auto dispatches = [](const Shape& s) {
+    Graph g(test::ctx());
+    Tensor x = g.input(s, "x");
+    x.set_requires_grad(true);
+    Tensor gamma = g.input(Shape{s[1]}, "gamma"), beta = g.input(Shape{s[1]}, "beta");
+    gamma.set_requires_grad(true);
+    beta.set_requires_grad(true);
+    ops::BatchNorm2d bn{gamma, beta, g.alloc(Shape{s[1]}, "rm"), g.alloc(Shape{s[1]}, "rv")};
+    const size_t before = g.rec().dispatch_count();
+    Tensor y = ops::batch_norm2d(g, x, bn, true, true);
+    const size_t forward = g.rec().dispatch_count() - before;
+    g.backward(ops::sum(g, y));
+    return std::pair{forward, g.rec().dispatch_count() - before - forward};
+  };
+  const auto small = dispatches(Shape{4, 3, 64, 64});  // 16,384 values a channel
+  EXPECT_EQ(small.first, 1u);
+  const auto large = dispatches(Shape{4, 3, 64, 65});
+  EXPECT_EQ(large.first, 3u);
+  EXPECT_GT(large.second, small.second);
+  // Same values, up to rounding, on the largest small shape.
+  const Shape s{4, 3, 64, 64};
+  HostTensor x = test::random_tensor(s, 93, -2.f, 3.f), dy = test::random_tensor(s, 94);
+  HostTensor gamma = test::random_tensor(Shape{3}, 95, 0.5f, 1.5f), beta = test::random_tensor(Shape{3}, 96);
+  std::vector<test::OpResult> r;
+  for_both_kernels([&](const std::string&) { r.push_back(test::run_op({x, gamma, beta}, bn_op(true), &dy.data)); });
+  test::expect_close(r[0].output, test::to_double(r[1].output), 1e-5, 1e-5, "output");
+  for (size_t i = 0; i < 3; ++i)
+    test::expect_close(r[0].grads[i], test::to_double(r[1].grads[i]), 1e-4, 1e-4, "gradient " + std::to_string(i));
 }
 
 TEST(BatchNorm, BadInputsThrowAndRecordNothing) {
