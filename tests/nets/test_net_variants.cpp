@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <functional>
 #include <memory>
 #include <string>
@@ -65,6 +66,14 @@ std::vector<std::vector<float>> run_net(const NetCase& net, const std::vector<Ho
 void expect_variants_agree(const NetCase& net, const std::vector<HostTensor>& inputs, double rtol) {
   const std::vector<KernelVariant> variants = test::kernel_variants();
   if (variants.size() < 2) GTEST_SKIP() << "the device supports one kernel variant only";
+  // Batch norm the same way under every variant (lanes8 would take its small-channel kernels,
+  // which sum in another order): these nets' deepest batch norms see 2 values a channel, where
+  // the input gradient is exactly 0 in theory and rounding noise times 1/std in float, and
+  // that noise would reach every gradient upstream. The batch-norm tests cover both kernels.
+  setenv("EPC_BN_CHUNKED", "1", 1);
+  struct Unset {
+    ~Unset() { unsetenv("EPC_BN_CHUNKED"); }
+  } unset;
   std::vector<std::string> names;
   std::vector<std::vector<float>> reference;
   for (KernelVariant v : variants) {
