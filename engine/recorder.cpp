@@ -81,6 +81,12 @@ void Recorder::require_unshared(const std::string& op, const Tensor& t) const {
                 "keep a handle to it while that graph is recorded to use it elsewhere");
 }
 
+void Recorder::require_transfer_tensor(const std::string& op, const char* command, const Tensor& t) const {
+  if (!t.defined()) throw Error(op + ": " + command + " of an undefined tensor");
+  if (!t.impl()->storage) throw Error(op + ": tensor '" + t.name() + "' has no storage");
+  require_unshared(op, t);
+}
+
 void Recorder::poison(const std::string& why) {
   if (poison_reason_.empty()) poison_reason_ = why;
 }
@@ -292,9 +298,7 @@ void Recorder::copy(const std::string& op, const Tensor& src, VkDeviceSize src_a
                     VkDeviceSize dst_at, VkDeviceSize bytes) {
   require_recording(op);
   for (const auto& [t, at] : {std::pair{&src, src_at}, std::pair{&dst, dst_at}}) {
-    if (!t->defined()) throw Error(op + ": copy of an undefined tensor");
-    if (!t->impl()->storage) throw Error(op + ": tensor '" + t->name() + "' has no storage");
-    require_unshared(op, *t);
+    require_transfer_tensor(op, "copy", *t);
     if (at + bytes > t->bytes())
       throw Error(op + ": bytes [" + std::to_string(at) + ", " + std::to_string(at + bytes) + ") outside tensor '" +
                   t->name() + "' of " + std::to_string(t->bytes()));
@@ -311,9 +315,7 @@ void Recorder::copy(const std::string& op, const Tensor& src, VkDeviceSize src_a
 
 void Recorder::fill(const std::string& op, const Tensor& dst, uint32_t word) {
   require_recording(op);
-  if (!dst.defined()) throw Error(op + ": fill of an undefined tensor");
-  if (!dst.impl()->storage) throw Error(op + ": tensor '" + dst.name() + "' has no storage");
-  require_unshared(op, dst);
+  require_transfer_tensor(op, "fill", dst);
   if (dst.bytes() % 4 != 0) throw Error(op + ": tensor '" + dst.name() + "' is not a whole number of 32-bit words");
   Command c;
   c.op = op;

@@ -163,6 +163,8 @@ class Recorder {
   };
   void require_recording(const std::string& op) const;
   void require_unshared(const std::string& op, const Tensor& t) const;
+  // A copy's or fill's tensor: defined, with storage, not an intermediate of a finished graph.
+  void require_transfer_tensor(const std::string& op, const char* command, const Tensor& t) const;
   // What a command reads and writes; unbound storages as their own spaces unless `bind`.
   std::vector<Use> uses(const Command& c, bool bind) const;
   void barrier_if_needed(const std::vector<Use>& uses);

@@ -40,15 +40,18 @@ struct BnBwdDataSpec {  // shaders/batch_norm_bwd_data.comp
   std::vector<uint32_t> constants() const { return spec_words(training, relu); }
 };
 
+// The gradient target of t, or (a gradient nobody asked for) a scratch tensor of its shape.
+GradTarget grad_or_scratch(Graph& g, const Tensor& t, const char* scratch) {
+  return t.requires_grad() ? g.grad_target(t) : GradTarget{g.alloc(t.shape(), scratch), false};
+}
+
 // batch_norm_small_bwd.comp: dgamma, dbeta and (where x needs it) dx in one dispatch.
 void record_small_backward(Graph& g, const Tensor& x, const Tensor& dy, const Tensor& y, const Tensor& stats,
                            const BatchNorm2d& bn, bool relu, bool texel, BnPush push) {
-  const int64_t C = x.shape()[1];
-  GradTarget dgamma = bn.gamma.requires_grad() ? g.grad_target(bn.gamma)
-                                               : GradTarget{g.alloc(Shape{C}, "dgamma.scratch"), false};
-  GradTarget dbeta = bn.beta.requires_grad() ? g.grad_target(bn.beta)
-                                             : GradTarget{g.alloc(Shape{C}, "dbeta.scratch"), false};
-  GradTarget dx = x.requires_grad() ? g.grad_target(x) : GradTarget{g.alloc(Shape{4}, "dx.scratch"), false};
+  const GradTarget dgamma = grad_or_scratch(g, bn.gamma, "dgamma.scratch");
+  const GradTarget dbeta = grad_or_scratch(g, bn.beta, "dbeta.scratch");
+  // Without a wanted dx the kernel writes none: a 4-float placeholder holds the binding.
+  const GradTarget dx = x.requires_grad() ? g.grad_target(x) : GradTarget{g.alloc(Shape{4}, "dx.unused"), false};
   push.flags = (dgamma.accumulate ? kAccGamma : 0) | (dbeta.accumulate ? kAccBeta : 0) |
                (x.requires_grad() ? kWantDx : 0) | (dx.accumulate ? kAccDx : 0);
   const Kernel& k = detail::io_kernel(g.ctx(), "batch_norm_small_bwd", 8, texel, {0, 1, 7}, BnApplySpec{.relu = relu});
@@ -99,41 +102,45 @@ Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool train
   // x (and in the backward dy and y) through texel buffers where they fit (tensor_io.hpp).
   const bool texel = detail::texel_inputs(g.ctx(), {x});
   KernelCache& kc = g.ctx().kernels();
-  const Kernel& k_stats = detail::io_kernel(g.ctx(), "batch_norm_stats", 2, texel, {0});
-  // Training: the batch statistics and the running update; inference: the running averages.
-  const Kernel& k_final = training ? kc.get("batch_norm_finalize", 4) : kc.get("batch_norm_running", 3);
-  const Kernel& k_apply = detail::io_kernel(g.ctx(), "batch_norm", 5, texel, {0}, BnApplySpec{.relu = relu});
-  const Kernel& k_bwd_params = kc.get("batch_norm_bwd_params", 4);
+  // Small channels: one dispatch forward, one backward (EPC_BN_CHUNKED=1 keeps the three-pass
+  // kernels everywhere, for A/B runs and tests). Only the taken path's pipelines are created.
+  const bool small = training && g.ctx().kernel_variant() == KernelVariant::Lanes8 &&
+                     uint64_t(push.N) * push.HW <= kSmallChannelValues && !detail::env_flag("EPC_BN_CHUNKED");
+  const Kernel* k_small = nullptr;
+  const Kernel *k_stats = nullptr, *k_final = nullptr, *k_apply = nullptr;
+  if (small) {
+    k_small = &detail::io_kernel(g.ctx(), "batch_norm_small", 7, texel, {0}, BnApplySpec{.relu = relu});
+  } else {
+    if (training) k_stats = &detail::io_kernel(g.ctx(), "batch_norm_stats", 2, texel, {0});
+    // Training: the batch statistics and the running update; inference: the running averages.
+    k_final = training ? &kc.get("batch_norm_finalize", 4) : &kc.get("batch_norm_running", 3);
+    k_apply = &detail::io_kernel(g.ctx(), "batch_norm", 5, texel, {0}, BnApplySpec{.relu = relu});
+  }
 
   Tensor stats = g.alloc(Shape{C, 2}, "batch_norm2d.stats");
   Tensor y = g.alloc(x.shape(), std::string(relu ? "relu(batch_norm2d(" : "batch_norm2d(") + x.name() + (relu ? "))" : ")"));
   const double n = double(x.numel());
-  // Small channels: one dispatch forward, one backward (EPC_BN_CHUNKED=1 keeps the three-pass
-  // kernels everywhere, for A/B runs and tests).
-  const bool small = training && g.ctx().kernel_variant() == KernelVariant::Lanes8 &&
-                     uint64_t(push.N) * push.HW <= kSmallChannelValues && !detail::env_flag("EPC_BN_CHUNKED");
   if (small) {
-    const Kernel& k_small = detail::io_kernel(g.ctx(), "batch_norm_small", 7, texel, {0}, BnApplySpec{.relu = relu});
-    g.rec().dispatch("batch_norm2d", k_small,
+    g.rec().dispatch("batch_norm2d", *k_small,
                      {detail::io_input(x, texel), {bn.running_mean, Access::ReadWrite},
                       {bn.running_var, Access::ReadWrite}, {stats, Access::Write}, {bn.gamma, Access::Read},
                       {bn.beta, Access::Read}, {y, Access::Write}},
                      push, {push.C, 1, 1}, {5 * n, 3 * double(x.bytes())});
   } else if (training) {
     Tensor part = g.alloc(Shape{int64_t(chunks), 3}, "batch_norm2d.partials");
-    g.rec().dispatch("batch_norm2d", k_stats, {detail::io_input(x, texel), {part, Access::Write}}, push,
+    g.rec().dispatch("batch_norm2d", *k_stats, {detail::io_input(x, texel), {part, Access::Write}}, push,
                      detail::grid(chunks), {3 * n, 2 * double(x.bytes())});
-    g.rec().dispatch("batch_norm2d", k_final,
+    g.rec().dispatch("batch_norm2d", *k_final,
                      {{part, Access::Read}, {bn.running_mean, Access::ReadWrite}, {bn.running_var, Access::ReadWrite},
                       {stats, Access::Write}},
                      push, detail::grid(C), {10.0 * double(chunks), 12.0 * double(chunks)});
   } else {
-    g.rec().dispatch("batch_norm2d", k_final,
+    g.rec().dispatch("batch_norm2d", *k_final,
                      {{bn.running_mean, Access::Read}, {bn.running_var, Access::Read}, {stats, Access::Write}},
                      push, detail::grid(C), {2.0 * double(C), 16.0 * double(C)});
   }
   if (!small)
-    g.rec().dispatch("batch_norm2d", k_apply,
+    g.rec().dispatch("batch_norm2d", *k_apply,
                      {detail::io_input(x, texel), {stats, Access::Read}, {bn.gamma, Access::Read},
                       {bn.beta, Access::Read}, {y, Access::Write}},
                      push, plane_grid, {2 * n, 2 * double(x.bytes())});
@@ -158,13 +165,10 @@ Tensor batch_norm2d(Graph& g, const Tensor& x, const BatchNorm2d& bn, bool train
                         push,
                         detail::grid(chunks), {4 * n, 2 * double(x.bytes())});
       BnPush bp = push;
-      // Gradients nobody asked for go to scratch tensors.
-      GradTarget dgamma = bn.gamma.requires_grad() ? gg.grad_target(bn.gamma)
-                                                   : GradTarget{gg.alloc(Shape{C}, "dgamma.scratch"), false};
-      GradTarget dbeta = bn.beta.requires_grad() ? gg.grad_target(bn.beta)
-                                                 : GradTarget{gg.alloc(Shape{C}, "dbeta.scratch"), false};
+      const GradTarget dgamma = grad_or_scratch(gg, bn.gamma, "dgamma.scratch");
+      const GradTarget dbeta = grad_or_scratch(gg, bn.beta, "dbeta.scratch");
       bp.flags = (dgamma.accumulate ? kAccGamma : 0) | (dbeta.accumulate ? kAccBeta : 0);
-      gg.rec().dispatch("batch_norm2d_bwd", k_bwd_params,
+      gg.rec().dispatch("batch_norm2d_bwd", gg.ctx().kernels().get("batch_norm_bwd_params", 4),
                         {{part, Access::Read},
                          {dgamma.grad, dgamma.accumulate ? Access::ReadWrite : Access::Write},
                          {dbeta.grad, dbeta.accumulate ? Access::ReadWrite : Access::Write},

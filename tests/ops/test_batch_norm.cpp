@@ -197,7 +197,7 @@ TEST(BatchNorm, SmallChannelsTakeOneDispatchEachWay) {
   EXPECT_EQ(small.first, 1u);
   const auto large = dispatches(Shape{4, 3, 64, 65});
   EXPECT_EQ(large.first, 3u);
-  EXPECT_GT(large.second, small.second);
+  EXPECT_EQ(large.second, small.second + 2) << "backward: one dispatch against three";  // the rest is the sum's
   // Same values, up to rounding, on the largest small shape.
   const Shape s{4, 3, 64, 64};
   HostTensor x = test::random_tensor(s, 93, -2.f, 3.f), dy = test::random_tensor(s, 94);
@@ -207,6 +207,25 @@ TEST(BatchNorm, SmallChannelsTakeOneDispatchEachWay) {
   test::expect_close(r[0].output, test::to_double(r[1].output), 1e-5, 1e-5, "output");
   for (size_t i = 0; i < 3; ++i)
     test::expect_close(r[0].grads[i], test::to_double(r[1].grads[i]), 1e-4, 1e-4, "gradient " + std::to_string(i));
+  // Without a gradient for x (flags without kWantDx, a placeholder bound for dx) the
+  // small-channel backward still gives dgamma and dbeta, bit for bit those of the run with dx.
+  Graph g(test::ctx());
+  Tensor xi = g.input(s, "x"), gi = g.input(Shape{3}, "gamma"), bi = g.input(Shape{3}, "beta");
+  gi.set_requires_grad(true);
+  bi.set_requires_grad(true);
+  ops::BatchNorm2d bn{gi, bi, g.alloc(Shape{3}, "rm"), g.alloc(Shape{3}, "rv")};
+  ops::fill(g, bn.running_mean, 0.0f);
+  ops::fill(g, bn.running_var, 1.0f);
+  Tensor dyi = g.input(s, "dy");
+  g.backward(ops::sum(g, ops::mul(g, ops::batch_norm2d(g, xi, bn, true), dyi)));
+  for (const Tensor& t : {g.grad(gi), g.grad(bi)}) g.fetch(t);
+  g.set_input(xi, x.data);
+  g.set_input(gi, gamma.data);
+  g.set_input(bi, beta.data);
+  g.set_input(dyi, dy.data);
+  g.run();
+  EXPECT_EQ(g.read(g.grad(gi)), r[0].grads[1]);
+  EXPECT_EQ(g.read(g.grad(bi)), r[0].grads[2]);
 }
 
 TEST(BatchNorm, BadInputsThrowAndRecordNothing) {
